@@ -1,0 +1,1 @@
+"""Comparison harness: observables of run outputs, comparisons with tolerances, reports, figures, benchmarks."""

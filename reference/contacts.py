@@ -1,0 +1,54 @@
+"""Contact detection: a Verlet neighbour list with a skin, built with a KD-tree in O(N log N) time, O(N) memory.
+
+Candidate pairs (i < j) are those with |R_i - R_j| < a_i + a_j + skin when the list is built; the list stays
+valid while no disc has moved more than skin/2 since, so no contact can appear unseen between rebuilds.
+Pair histories (the shear displacement ds) are carried across rebuilds by matching pair keys i*N + j.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+class NeighbourList:
+    """Candidate particle pairs with a skin, rebuilt only when needed.
+
+    Attributes: ``i``, ``j`` (M,) int arrays with i < j; ``keys`` (M,) sorted int64 pair keys.
+    """
+
+    def __init__(self, radius: np.ndarray, skin: float):
+        self.radius = np.asarray(radius, float)
+        self.skin = float(skin)
+        self.n = len(self.radius)
+        self.reach = 2 * self.radius.max() + self.skin
+        self.i = self.j = self.keys = np.zeros(0, np.int64)
+        self.pos_at_build = None
+        self.builds = 0
+
+    def update(self, pos: np.ndarray) -> bool:
+        """Rebuild from ``pos`` (N, 2) if any disc moved more than skin/2; return True when rebuilt."""
+        if self.pos_at_build is not None:
+            moved = pos - self.pos_at_build
+            if np.einsum("ij,ij->i", moved, moved).max() < (0.5 * self.skin) ** 2:
+                return False
+        self.build(pos)
+        return True
+
+    def build(self, pos: np.ndarray) -> None:
+        pairs = cKDTree(pos).query_pairs(self.reach, output_type="ndarray")
+        i, j = pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
+        d = pos[i] - pos[j]
+        near = np.einsum("ij,ij->i", d, d) < (self.radius[i] + self.radius[j] + self.skin) ** 2
+        keys = np.sort(i[near] * self.n + j[near])
+        self.i, self.j, self.keys = keys // self.n, keys % self.n, keys
+        self.pos_at_build = pos.copy()
+        self.builds += 1
+
+    def carry(self, old_keys: np.ndarray, old_values: np.ndarray) -> np.ndarray:
+        """Map per-pair values (e.g. ds) from an older list onto this one; new pairs get 0. Shape (M,)."""
+        out = np.zeros(len(self.keys))
+        if len(old_keys) and len(self.keys):
+            where = np.searchsorted(old_keys, self.keys).clip(max=len(old_keys) - 1)
+            found = old_keys[where] == self.keys
+            out[found] = old_values[where[found]]
+        return out

@@ -1,0 +1,104 @@
+"""Time integrators: Gear's 6-value predictor–corrector (the paper's) and leapfrog (YADE's step order).
+
+Both advance positions and velocities (N, 2) of the discs by one step of ``dt`` under contact forces from a
+:class:`reference.forces.ForceField` and gravity (0, -g). Wall positions are exact functions of time.
+
+* ``gear5``: scaled derivatives r_k = dt^k/k! d^k x/dt^k, k = 0..5 (array (6, N, 2)); Pascal-triangle
+  predictor; forces from the predicted positions and velocities; corrector r_k += c_k Δ with
+  Δ = dt²/2 a(r_p, v_p) − r_2p and c = (3/16, 251/360, 1, 11/18, 1/6, 1/60) (Allen & Tildesley, for
+  velocity-dependent forces). Shear histories advance once per step, with the predicted velocity.
+* ``leapfrog``: forces from x_n and v_{n-1/2} with the wall velocity (x_w(t_n) − x_w(t_n − dt))/dt, then
+  v += dt a, x += dt v — YADE's ``NewtonIntegrator``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import walls
+
+GEAR_CORRECTOR = np.array([3.0 / 16.0, 251.0 / 360.0, 1.0, 11.0 / 18.0, 1.0 / 6.0, 1.0 / 60.0])
+GEAR_CORRECTOR_POSITION_ONLY_C0 = 3.0 / 20.0
+PASCAL = np.array([[math.comb(col, row) for col in range(6)] for row in range(6)], float)
+
+
+class Gear5:
+    """Gear 6-value predictor–corrector for x'' = F(x, x')/m + g."""
+
+    name = "gear5"
+
+    def __init__(self, field, pos, vel, gravity, corrector=GEAR_CORRECTOR, derivatives=None):
+        """``derivatives``: optional (a, x''', x'''', x''''') arrays (N, 2) for a consistent start;
+        by default a comes from the forces at t = 0 and the higher derivatives are 0."""
+        self.field, self.dt = field, field.dt
+        self.gravity = np.array([0.0, -gravity])
+        self.c = np.asarray(corrector, float)
+        self.r = np.zeros((6,) + np.shape(pos))
+        self.r[0], self.r[1] = pos, np.asarray(vel) * self.dt
+        if derivatives is None:
+            scene = field.scene
+            field.evaluate(self.r[0], vel, walls.positions(scene, 0.0), walls.velocities(scene, 0.0))
+            derivatives = (self.acceleration(field.latest.force), 0.0, 0.0, 0.0)
+        for k, d in enumerate(derivatives, start=2):
+            self.r[k] = d * self.dt ** k / math.factorial(k)
+
+    def metadata(self) -> dict:
+        return {"name": self.name, "corrector": self.c.tolist(), "values": 6}
+
+    def acceleration(self, force):
+        return force / self.field.mass[:, None] + self.gravity
+
+    @property
+    def pos(self):
+        return self.r[0]
+
+    @property
+    def vel(self):
+        return self.r[1] / self.dt
+
+    def step(self, t: float) -> None:
+        """Advance from t to t + dt."""
+        predicted = np.tensordot(PASCAL, self.r, axes=1)
+        scene, t1 = self.field.scene, t + self.dt
+        ev = self.field.evaluate(predicted[0], predicted[1] / self.dt, walls.positions(scene, t1),
+                                 walls.velocities(scene, t1))
+        delta = 0.5 * self.dt ** 2 * self.acceleration(ev.force) - predicted[2]
+        self.r = predicted + self.c[:, None, None] * delta
+        self.field.commit()
+
+    def state(self) -> dict:
+        return {"r": self.r.copy()}
+
+    def restore(self, state: dict) -> None:
+        self.r = state["r"].copy()
+
+
+class Leapfrog:
+    """YADE's leapfrog: v_{n+1/2} = v_{n-1/2} + dt a(x_n, v_{n-1/2}); x_{n+1} = x_n + dt v_{n+1/2}."""
+
+    name = "leapfrog"
+
+    def __init__(self, field, pos, vel, gravity):
+        self.field, self.dt = field, field.dt
+        self.gravity = np.array([0.0, -gravity])
+        self.pos, self.vel = np.array(pos, float), np.array(vel, float)
+
+    def metadata(self) -> dict:
+        return {"name": self.name, "order": "velocity then position (YADE NewtonIntegrator)"}
+
+    def step(self, t: float) -> None:
+        scene = self.field.scene
+        ev = self.field.evaluate(self.pos, self.vel, walls.positions(scene, t), walls.step_velocities(scene, t, self.dt))
+        self.vel = self.vel + self.dt * (ev.force / self.field.mass[:, None] + self.gravity)
+        self.pos = self.pos + self.dt * self.vel
+        self.field.commit()
+
+    def state(self) -> dict:
+        return {"pos": self.pos.copy(), "vel": self.vel.copy()}
+
+    def restore(self, state: dict) -> None:
+        self.pos, self.vel = state["pos"].copy(), state["vel"].copy()
+
+
+INTEGRATORS = {"gear5": Gear5, "leapfrog": Leapfrog}

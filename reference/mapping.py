@@ -1,0 +1,131 @@
+"""Mapping of Eq. (1)'s parameter sets onto YADE's Hertz–Mindlin materials (the ``hertz-mindlin`` law).
+
+YADE's ``Ip2_FrictMat_FrictMat_MindlinPhys`` derives each contact's stiffness from Young's moduli E, Poisson's
+ratio ν and the radii: kno = 4/3 E* sqrt(R*), kso = 8 G* sqrt(R*), with R* = a_i a_j/(a_i + a_j) between discs
+and R* ≈ a (``hertzian=True``) at a wall. Its damping is cn = 2 β sqrt(m_e · 1.5 kno sqrt δ). The choices:
+
+* **E** so that kno equals Lee's k_n for the mean pair (two discs of the mean radius; one at a wall).
+  The particle material is fixed by the particle–particle k_n, each wall material by its own k_n.
+* **ν = 0.5** for every material: the smallest kso/kno that YADE allows (kso = kno for like materials).
+  Lee's shear spring is linear (k_s = 1e4 dyn/cm); Mindlin's is kso sqrt(δ) ≈ 5e4 dyn/cm at a typical
+  overlap of 3e-3 cm, so the native shear springs stay stiffer than Lee's. kso cannot be set per material.
+* **β** so that a head-on impact of the mean pair at ``V_REF`` has Lee's restitution (with the scene's
+  ``normal`` option). Lee's e grows slowly with impact speed (ζ ∝ v0^-1/5); Mindlin's does not, so slower
+  impacts are damped more in Lee's law than in the native one.
+* **β_s** so that cs = 2 β_s sqrt(m_e ks) equals γ_s m_e at the reference overlap (0 when γ_s = 0).
+* μ per pair kind is passed to YADE by a ``MatchMaker`` (tan φ = μ).
+
+Residual differences of the native model from Eq. (1): kno varies as sqrt(R*) with the radii (±20 % for
+sd/mean = 0.2), damping ∝ δ^{1/4} instead of constant, kso sqrt(δ) instead of k_s, and the truncated,
+incremental Cundall–Strack shear spring. Standard library, numpy and scipy.
+"""
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .impact import hertz_scale, impact, lee_force, mindlin_force
+from .particles import disc_masses
+
+NU = 0.5
+V_REF = 20.0          # cm/s: reference impact speed for matching restitution
+WALL_RADIUS_FACTOR = 1e8  # YADE's Ig2_Wall_Sphere_ScGeom(hertzian=True): refR1 = 1e8 * a
+PAIR_KINDS = ("particle", "side", "bottom")
+
+
+def wall_reduced_radius(a):
+    """R* of a disc of radius a at a wall as YADE computes it with ``hertzian=True``."""
+    return a * WALL_RADIUS_FACTOR / (WALL_RADIUS_FACTOR + 1.0)
+
+
+def shear_modulus(e: float, nu: float = NU) -> float:
+    return e / (2.0 * (1.0 + nu))
+
+
+def young_moduli(scene: dict) -> dict:
+    """Young's modulus of the particle material and of each wall material (dyn/cm²), keyed by pair kind."""
+    a = scene["particles"]["mean"]
+    c = scene["contact"]
+    e_star_pp = c["particle"]["kn"] / (4.0 / 3.0 * math.sqrt(a / 2.0))
+    e_p = 2.0 * (1.0 - NU ** 2) * e_star_pp
+    moduli = {"particle": e_p}
+    for kind in ("side", "bottom"):
+        e_star_w = c[kind]["kn"] / (4.0 / 3.0 * math.sqrt(wall_reduced_radius(a)))
+        inverse = 1.0 / e_star_w - (1.0 - NU ** 2) / e_p
+        if inverse <= 0:
+            raise ValueError(f"contact.{kind}.kn is too large for a Hertz–Mindlin wall material: "
+                             f"it needs k_n,wall < {4/3*math.sqrt(a)*e_p/(1-NU**2):.4g}")
+        moduli[kind] = (1.0 - NU ** 2) / inverse
+    return moduli
+
+
+def effective_moduli(e1: float, e2: float) -> tuple[float, float]:
+    """E* and G* of a contact between two materials of the same ν (YADE's combination rules)."""
+    e_star = e1 * e2 / ((1.0 - NU ** 2) * e2 + (1.0 - NU ** 2) * e1)
+    g_star = 1.0 / ((2.0 - NU) / shear_modulus(e1) + (2.0 - NU) / shear_modulus(e2))
+    return e_star, g_star
+
+
+def mean_pair(scene: dict, kind: str) -> tuple[float, float]:
+    """Effective mass (g) and k_n of the mean pair of a kind: two mean discs, or one mean disc at a wall."""
+    m = float(disc_masses(np.array([scene["particles"]["mean"]]), scene["particles"]["density"],
+                          scene["options"]["mass"])[0])
+    return (m / 2.0 if kind == "particle" else m), scene["contact"][kind]["kn"]
+
+
+@functools.lru_cache(maxsize=256)
+def matched_betan(kn: float, gn: float, m_e: float, normal: str) -> float:
+    """β for which YADE's Mindlin damping gives Lee's restitution at V_REF for this pair."""
+    end = "overlap" if normal == "literal" else "force"
+    target = impact(lee_force(kn, gn, m_e), m_e, V_REF, end=end).restitution
+    if target >= 1.0 - 1e-12:
+        return 0.0
+    e_of = lambda beta: impact(mindlin_force(kn, beta, m_e), m_e, V_REF, end="force", rtol=1e-9).restitution
+    return brentq(lambda beta: e_of(beta) - target, 0.0, 20.0, xtol=1e-8)
+
+
+def mindlin_materials(scene: dict) -> dict:
+    """Everything YADE needs, per pair kind: E of the non-particle side, ν, β_n, β_s and μ.
+
+    Returns ``{"nu": ν, "young": {kind: E}, "betan": {kind: β}, "betas": {kind: β_s}, "mu": {kind: μ}}``.
+    """
+    young = young_moduli(scene)
+    betan, betas = {}, {}
+    for kind in PAIR_KINDS:
+        m_e, kn = mean_pair(scene, kind)
+        c = scene["contact"][kind]
+        betan[kind] = matched_betan(kn, c["gn"], m_e, scene["options"]["normal"])
+        d_ref, _ = hertz_scale(m_e, kn, V_REF)
+        e_other = young["particle" if kind == "particle" else kind]
+        _, g_star = effective_moduli(young["particle"], e_other)
+        r_star = scene["particles"]["mean"] / 2.0 if kind == "particle" else wall_reduced_radius(scene["particles"]["mean"])
+        ks_ref = 8.0 * g_star * math.sqrt(r_star) * math.sqrt(d_ref)
+        betas[kind] = c["gs"] * m_e / (2.0 * math.sqrt(m_e * ks_ref)) if c["gs"] > 0 else 0.0
+    return {"nu": NU, "young": young, "betan": betan, "betas": betas,
+            "mu": {k: scene["contact"][k]["mu"] for k in PAIR_KINDS}}
+
+
+def mindlin_contact_parameters(scene: dict, kind: str, a_i, a_j=None) -> dict:
+    """Per-contact kno, kso (dyn/cm^1.5) and β_n, β_s, μ as YADE's Ip2 computes them; a_i, a_j (M,) radii,
+    a_j None for a wall of the given kind."""
+    mat = mindlin_materials_cached(scene)
+    e_other = mat["young"]["particle" if kind == "particle" else kind]
+    e_star, g_star = effective_moduli(mat["young"]["particle"], e_other)
+    a_i = np.asarray(a_i, float)
+    r_star = wall_reduced_radius(a_i) if a_j is None else a_i * a_j / (a_i + a_j)
+    root = np.sqrt(r_star)
+    return {"kno": 4.0 / 3.0 * e_star * root, "kso": 8.0 * g_star * root, "betan": mat["betan"][kind],
+            "betas": mat["betas"][kind], "mu": mat["mu"][kind]}
+
+
+def mindlin_materials_cached(scene: dict) -> dict:
+    key = repr((scene["particles"], scene["contact"], scene["options"]))
+    if key not in _MATERIALS:
+        _MATERIALS[key] = mindlin_materials(scene)
+    return _MATERIALS[key]
+
+
+_MATERIALS: dict = {}

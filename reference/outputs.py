@@ -1,0 +1,141 @@
+"""Run outputs: the one schema (DESIGN §6) and the one writer that both engines use.
+
+A run is a directory holding ``meta.json`` and ``series.npz``. ``meta.json`` is written first with
+``status: running``; the series are written to a temporary file and moved into place, and only then is
+``meta.json`` replaced (atomically) by one with ``status: complete``. A run that fails is marked
+``status: failed`` with the error; one that is killed stays ``running``. Readers accept only ``complete``.
+
+Series (T samples): ``t`` (T,), ``step`` (T,), ``phase`` (T,) NaN without vibration, ``wall_pos`` (T, 3, 2),
+``wall_force`` (T, 3, 2) force of each wall (left, right, bottom) on the particles, ``coordination`` (T,)
+particle–particle contacts per particle, ``n_contacts`` (T,) particle–particle contacts, ``kinetic_energy`` (T,)
+erg, ``heap_angle`` (T,) degrees. Snapshots (S): ``snap_step`` (S,), ``snap_pos`` (S, N, 2), ``snap_vel`` (S, N, 2);
+and ``radius`` (N,). Standard library and numpy only, so that YADE's Python imports it too.
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import socket
+import time
+from pathlib import Path
+
+import numpy as np
+
+from compare.observables.heap import heap_angle_of_scene
+
+PROJECT_VERSION = "0.1.0"
+SERIES_KEYS = ("t", "step", "phase", "wall_pos", "wall_force", "coordination", "n_contacts",
+               "kinetic_energy", "heap_angle")
+SNAPSHOT_KEYS = ("snap_step", "snap_pos", "snap_vel")
+REQUIRED_META = ("engine", "engine_version", "law", "options", "integrator", "scene", "seed", "steps", "dt",
+                 "wall_clock_s", "particle_steps_per_s", "status")
+
+
+class RunIncomplete(RuntimeError):
+    """A run directory that is missing, not a run, or not marked complete."""
+
+
+def write_json_atomic(path: Path, data: dict) -> None:
+    """Write JSON to ``path`` through a temporary file and an atomic rename."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w") as fh:
+        json.dump(data, fh, indent=1, sort_keys=True, default=float)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+class Recorder:
+    """Collects samples and snapshots during a run and writes the run directory.
+
+    ``meta`` must hold the engine-side fields (engine, engine_version, law, options, integrator, scene, seed,
+    dt, steps and anything else worth recording); the recorder adds timing, status and the series.
+    """
+
+    def __init__(self, out_dir: str | os.PathLike, meta: dict, radius: np.ndarray):
+        self.dir = Path(out_dir)
+        self.scene = meta["scene"]
+        self.radius = np.asarray(radius, float)
+        self.meta = {**meta, "project_version": PROJECT_VERSION, "host": socket.gethostname(),
+                     "python": platform.python_version(), "numpy": np.__version__, "status": "running"}
+        self.series = {key: [] for key in SERIES_KEYS}
+        self.snaps = {key: [] for key in SNAPSHOT_KEYS}
+        self.started = time.perf_counter()
+
+    def start(self) -> None:
+        """Create the directory and mark it as running (refuses to overwrite a complete run)."""
+        meta_path = self.dir / "meta.json"
+        if meta_path.exists() and read_meta(self.dir).get("status") == "complete":
+            raise FileExistsError(f"{self.dir} already holds a complete run; choose another --out")
+        self.dir.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(meta_path, self.meta)
+
+    def sample(self, step: int, t: float, phase: float, pos: np.ndarray, wall_pos: np.ndarray,
+               wall_force: np.ndarray, n_contacts: int, kinetic_energy: float) -> None:
+        """Record one sample; pos (N, 2) cm, wall_pos and wall_force (3, 2) cm and dyn."""
+        values = dict(t=t, step=step, phase=phase, wall_pos=np.array(wall_pos, float),
+                      wall_force=np.array(wall_force, float), coordination=2.0 * n_contacts / len(self.radius),
+                      n_contacts=n_contacts, kinetic_energy=kinetic_energy,
+                      heap_angle=heap_angle_of_scene(pos, self.radius, wall_pos, self.scene))
+        for key, value in values.items():
+            self.series[key].append(value)
+
+    def snapshot(self, step: int, pos: np.ndarray, vel: np.ndarray) -> None:
+        """Record positions and velocities, each (N, 2)."""
+        self.snaps["snap_step"].append(step)
+        self.snaps["snap_pos"].append(np.array(pos, float))
+        self.snaps["snap_vel"].append(np.array(vel, float))
+
+    def arrays(self) -> dict:
+        n = len(self.radius)
+        out = {key: np.asarray(v, float) for key, v in self.series.items()}
+        out["step"] = out["step"].astype(np.int64)
+        out["n_contacts"] = out["n_contacts"].astype(np.int64)
+        out["wall_pos"] = out["wall_pos"].reshape(-1, 3, 2)
+        out["wall_force"] = out["wall_force"].reshape(-1, 3, 2)
+        out["snap_step"] = np.asarray(self.snaps["snap_step"], np.int64)
+        out["snap_pos"] = np.asarray(self.snaps["snap_pos"], float).reshape(-1, n, 2)
+        out["snap_vel"] = np.asarray(self.snaps["snap_vel"], float).reshape(-1, n, 2)
+        out["radius"] = self.radius
+        return out
+
+    def finish(self, steps_done: int, extra: dict | None = None) -> dict:
+        """Write ``series.npz`` then mark the run complete; returns the final meta."""
+        wall = time.perf_counter() - self.started
+        tmp = self.dir / f".series.{os.getpid()}.tmp.npz"
+        np.savez_compressed(tmp, **self.arrays())
+        os.replace(tmp, self.dir / "series.npz")
+        self.meta.update(extra or {})
+        self.meta.update(status="complete", steps_done=steps_done, wall_clock_s=wall,
+                         particle_steps_per_s=steps_done * len(self.radius) / max(wall, 1e-12))
+        write_json_atomic(self.dir / "meta.json", self.meta)
+        return self.meta
+
+    def fail(self, error: str) -> None:
+        """Mark the run failed (series are not written, so nothing looks complete)."""
+        self.meta.update(status="failed", error=error, wall_clock_s=time.perf_counter() - self.started)
+        if self.dir.exists():
+            write_json_atomic(self.dir / "meta.json", self.meta)
+
+
+def read_meta(run_dir: str | os.PathLike) -> dict:
+    path = Path(run_dir) / "meta.json"
+    try:
+        with open(path) as fh:
+            return json.load(fh)
+    except (OSError, json.JSONDecodeError) as err:
+        raise RunIncomplete(f"{run_dir}: no readable meta.json ({err})") from None
+
+
+def load_run(run_dir: str | os.PathLike) -> tuple[dict, dict]:
+    """Read a complete run: returns ``(meta, series)``; raises :class:`RunIncomplete` otherwise."""
+    meta = read_meta(run_dir)
+    if meta.get("status") != "complete":
+        raise RunIncomplete(f"{run_dir}: run is not complete (status: {meta.get('status')!r})")
+    with np.load(Path(run_dir) / "series.npz") as data:
+        series = {key: data[key] for key in data.files}
+    missing = [k for k in SERIES_KEYS + SNAPSHOT_KEYS + ("radius",) if k not in series]
+    if missing:
+        raise RunIncomplete(f"{run_dir}: series.npz lacks {', '.join(missing)}")
+    return meta, series

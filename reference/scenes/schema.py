@@ -1,0 +1,204 @@
+"""The scene schema: every key a scene file may hold, its type, default and allowed range.
+
+A scene is a nested ``dict`` (the parsed TOML file). :func:`resolve` checks it against :data:`SCHEMA`,
+fills in the defaults (the paper's common parameters, DESIGN §4) and returns a complete, validated copy.
+Both engines read only resolved scenes, so a value is defined here and nowhere else.
+
+Units are CGS throughout: cm, g, s, dyn.
+"""
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+
+class SceneError(ValueError):
+    """A scene file or an override is invalid; the message names the key and the allowed values."""
+
+
+@dataclass(frozen=True)
+class Field:
+    """One leaf of the schema: ``kind`` is the expected type, ``check`` returns an error text or None."""
+
+    kind: type | tuple
+    default: Any
+    doc: str
+    check: Callable[[Any], str | None] | None = None
+
+
+def positive(x):
+    return None if x > 0 else "must be > 0"
+
+
+def non_negative(x):
+    return None if x >= 0 else "must be >= 0"
+
+
+def one_of(*choices):
+    def check(x):
+        return None if x in choices else f"must be one of {', '.join(map(repr, choices))}"
+    return check
+
+
+def vector2(x):
+    if len(x) != 2 or not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in x):
+        return "must be a list of two numbers [x, y]"
+    return None
+
+
+def contact_set(kn, ks, gn, mu, gs=0.0):
+    """Schema of one parameter set of Eq. (1): k_n [dyn/cm^1.5], k_s [dyn/cm], γ_n, γ_s [1/s], μ."""
+    return {
+        "kn": Field(float, kn, "Hertz normal stiffness k_n [dyn cm^-3/2]", positive),
+        "ks": Field(float, ks, "shear spring stiffness k_s [dyn/cm]", non_negative),
+        "gn": Field(float, gn, "normal damping γ_n [1/s] (force = γ_n m_e v_n)", non_negative),
+        "gs": Field(float, gs, "shear damping γ_s [1/s]", non_negative),
+        "mu": Field(float, mu, "Coulomb friction coefficient μ", non_negative),
+    }
+
+
+def wall(motion="fixed", velocity=(0.0, 0.0), amplitude=(0.0, 0.0), frequency=0.0):
+    """Schema of one rigid kinematic wall; its displacement d(t) is 0, velocity·t or amplitude·sin(2π f t)."""
+    return {
+        "motion": Field(str, motion, "fixed | velocity | sine", one_of("fixed", "velocity", "sine")),
+        "velocity": Field(list, list(velocity), "constant velocity [vx, vy] in cm/s (motion = velocity)", vector2),
+        "amplitude": Field(list, list(amplitude), "sinusoid amplitude [Ax, Ay] in cm (motion = sine)", vector2),
+        "frequency": Field(float, frequency, "sinusoid frequency f in Hz (motion = sine)", non_negative),
+    }
+
+
+SCHEMA: dict = {
+    "name": Field(str, "scene", "scene name, used in outputs"),
+    "description": Field(str, "", "one line describing the scene"),
+    "box": {
+        "width": Field(float, 3.0, "box width W in cm (left wall x = 0, right wall x = W)", positive),
+        "n": Field(int, 150, "number of discs", positive),
+        "fill_height": Field(float, 0.0, "height of the random-insertion region in cm; 0 = automatic", non_negative),
+    },
+    "particles": {
+        "radii": Field(str, "gaussian", "gaussian | mono | explicit", one_of("gaussian", "mono", "explicit")),
+        "mean": Field(float, 0.1, "mean radius (gaussian) or the radius (mono), cm", positive),
+        "sd": Field(float, 0.02, "standard deviation of the gaussian radius, cm", non_negative),
+        "min": Field(float, 0.05, "radii outside [min, max] are redrawn, cm", positive),
+        "max": Field(float, 0.15, "radii outside [min, max] are redrawn, cm", positive),
+        "density": Field(float, 0.5, "material density ρ in g/cm^3 (g/cm^2 for disc mass)", positive),
+        "pos": Field(list, [], "explicit: positions [[x, y], ...] in cm"),
+        "radius": Field(list, [], "explicit: radii [a, ...] in cm"),
+        "vel": Field(list, [], "explicit: velocities [[vx, vy], ...] in cm/s (default zero)"),
+    },
+    "gravity": Field(float, 980.0, "gravitational acceleration g in cm/s^2, acting along -y", non_negative),
+    "contact": {
+        "particle": contact_set(kn=1e6, ks=1e4, gn=1e3, mu=0.2),
+        "side": contact_set(kn=2e6, ks=1e4, gn=5e2, mu=5.0),
+        "bottom": contact_set(kn=2e6, ks=1e4, gn=5e2, mu=0.2),
+    },
+    "walls": {"left": wall(), "right": wall(), "bottom": wall()},
+    "options": {
+        "mass": Field(str, "disc", "disc: m = ρπa² | sphere: m = 4/3 ρπa³", one_of("disc", "sphere")),
+        "normal": Field(str, "literal", "literal: F_n may be < 0 | clamped: F_n >= 0", one_of("literal", "clamped")),
+        "shear_history": Field(str, "total", "total: ds never truncated | truncated: Cundall-Strack reset at the cap",
+                               one_of("total", "truncated")),
+    },
+    "run": {
+        "dt": Field(float, 5e-5, "time step in s", positive),
+        "steps": Field(int, 80000, "number of driven steps", positive),
+        "sample_every": Field(int, 100, "steps between samples of the series", positive),
+        "snapshot_every": Field(int, 2000, "steps between snapshots of positions and velocities", positive),
+        "skin": Field(float, 0.02, "neighbour-list skin in cm (reference engine)", positive),
+    },
+    "packing": {
+        "ke_per_particle": Field(float, 1e-6, "settling ends when kinetic energy per disc falls below this [erg]",
+                                 positive),
+        "max_steps": Field(int, 400000, "settling gives up after this many steps", positive),
+        "check_every": Field(int, 500, "steps between kinetic-energy checks while settling", positive),
+    },
+    "observables": {
+        "heap": Field(str, "tilted", "tilted: one slope (asymmetric shear) | peaked: two halves (symmetric piles)",
+                      one_of("tilted", "peaked")),
+        "bin_width": Field(float, 0.3, "column width of the surface profile, cm", positive),
+        "transient_steps": Field(int, 0, "steps excluded from time averages", non_negative),
+    },
+}
+
+KINDS = {float: (int, float), int: (int,), str: (str,), list: (list,)}
+
+
+def resolve(raw: dict, schema: dict = SCHEMA, prefix: str = "") -> dict:
+    """Validate ``raw`` against ``schema`` and return a complete scene with defaults filled in.
+
+    Raises :class:`SceneError` naming the dotted key for unknown keys, wrong types and values out of range.
+    """
+    if not isinstance(raw, dict):
+        raise SceneError(f"{prefix.rstrip('.') or 'scene'}: must be a table")
+    unknown = sorted(set(raw) - set(schema))
+    if unknown:
+        raise SceneError(f"unknown key '{prefix}{unknown[0]}' (allowed here: {', '.join(sorted(schema))})")
+    out = {}
+    for key, spec in schema.items():
+        path = prefix + key
+        if isinstance(spec, dict):
+            out[key] = resolve(raw.get(key, {}), spec, path + ".")
+            continue
+        value = raw.get(key, copy.deepcopy(spec.default))
+        out[key] = check_leaf(path, value, spec)
+    if not prefix:
+        check_scene(out)
+    return out
+
+
+def check_leaf(path: str, value, spec: Field):
+    """Type-check one value (ints are accepted for floats) and apply the field's range check."""
+    ok = KINDS[spec.kind]
+    if isinstance(value, bool) or not isinstance(value, ok):
+        raise SceneError(f"'{path}' must be of type {spec.kind.__name__} ({spec.doc}); got {value!r}")
+    if spec.kind is float:
+        value = float(value)
+        if not math.isfinite(value):
+            raise SceneError(f"'{path}' must be finite; got {value!r}")
+    if spec.check is not None:
+        problem = spec.check(value)
+        if problem:
+            raise SceneError(f"'{path}' {problem} ({spec.doc}); got {value!r}")
+    return value
+
+
+def check_scene(scene: dict) -> None:
+    """Cross-field checks that no single field can make."""
+    p = scene["particles"]
+    if p["min"] > p["max"]:
+        raise SceneError(f"'particles.min' ({p['min']}) must not exceed 'particles.max' ({p['max']})")
+    if p["radii"] == "gaussian" and not p["min"] <= p["mean"] <= p["max"]:
+        raise SceneError("'particles.mean' must lie within [particles.min, particles.max]")
+    if p["radii"] == "explicit":
+        check_explicit(scene)
+    elif p["pos"] or p["radius"] or p["vel"]:
+        raise SceneError("'particles.pos/radius/vel' are only allowed with particles.radii = 'explicit'")
+    if 2 * p["max"] >= scene["box"]["width"]:
+        raise SceneError("'box.width' must exceed the largest particle diameter (2 * particles.max)")
+    for name, w in scene["walls"].items():
+        if w["motion"] == "sine" and w["frequency"] <= 0:
+            raise SceneError(f"'walls.{name}.frequency' must be > 0 for motion = 'sine'")
+    run = scene["run"]
+    if run["snapshot_every"] % run["sample_every"]:
+        raise SceneError("'run.snapshot_every' must be a multiple of 'run.sample_every'")
+
+
+def check_explicit(scene: dict) -> None:
+    """An explicit particle list: n positions, n positive radii, optional n velocities, inside the box."""
+    p, n, width = scene["particles"], scene["box"]["n"], scene["box"]["width"]
+    if len(p["pos"]) != n or len(p["radius"]) != n:
+        raise SceneError(f"'particles.pos' and 'particles.radius' must each hold box.n = {n} entries")
+    if p["vel"] and len(p["vel"]) != n:
+        raise SceneError(f"'particles.vel' must hold box.n = {n} entries or be empty")
+    for k, (xy, a) in enumerate(zip(p["pos"], p["radius"])):
+        if vector2(xy):
+            raise SceneError(f"'particles.pos[{k}]' must be [x, y]")
+        if not isinstance(a, (int, float)) or a <= 0:
+            raise SceneError(f"'particles.radius[{k}]' must be > 0; got {a!r}")
+        if not (0 < xy[0] < width):
+            raise SceneError(f"'particles.pos[{k}]' lies outside the box 0 < x < {width}")
+    for k, v in enumerate(p["vel"]):
+        if vector2(v):
+            raise SceneError(f"'particles.vel[{k}]' must be [vx, vy]")
