@@ -1,0 +1,32 @@
+# Two commands: `make demo` (run a scene in both engines and print the comparison) and `make test` (the suite).
+# Both install the Debian packages they need first (as root; otherwise they print the sudo line to run).
+PY := /usr/bin/python3
+DEBS := yade python3-numpy python3-scipy python3-matplotlib python3-pytest python3-tqdm python3-hypothesis
+PYTEST_ARGS ?=
+
+.PHONY: setup demo test test-fast reproduce bench
+setup:
+	@missing=$$(for p in $(DEBS); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing Debian packages:" $$missing; \
+	    apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q $$missing; \
+	  else \
+	    echo "missing Debian packages; run: sudo apt-get install -y" $$missing; exit 1; \
+	  fi; \
+	fi
+
+demo: setup
+	$(PY) -m compare demo
+
+test: setup
+	$(PY) -m pytest tests -q -ra $(PYTEST_ARGS)
+
+test-fast: setup
+	$(PY) -m pytest tests -q -m "not slow and not yade"
+
+reproduce: setup
+	$(PY) -m compare reproduce --out reproduction
+
+bench: setup
+	$(PY) -m compare bench --out bench

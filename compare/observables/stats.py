@@ -1,0 +1,187 @@
+"""Time averages and seed averages with standard errors (DESIGN §7, §8).
+
+Every average is an :class:`Estimate`: the mean, its standard error, the number of independent samples the
+error rests on (blocks of one series, or seeds) and the averaging window. Standard library and numpy only.
+
+Time series. A series sampled every Δ is correlated over its integrated autocorrelation time τ_int (in
+samples), so the naive error σ/√n is too small by √(2τ_int). :func:`time_average` uses Flyvbjerg–Petersen
+blocking (H. Flyvbjerg and H. G. Petersen, J. Chem. Phys. 91, 461 (1989)): the series is repeatedly halved
+by averaging neighbouring pairs; at each level j (n_j blocks of 2^j samples) the estimate of the standard
+error is √(s_j² / (n_j − 1)). It grows with j until the blocks are longer than the correlation time and
+then stays on a plateau. The level is chosen with a stated rule (the hypothesis test of M. Jonsson,
+Phys. Rev. E 98, 043304 (2018), in our own form): the lag-one autocorrelation r_k of the block means of
+level k is, for uncorrelated blocks, ≈ N(0, 1/n_k), so M_j = Σ_{k ≥ j} n_k r_k² is ≈ χ² with (L − j)
+degrees of freedom (L levels in all); the chosen level is the first j with M_j below the 99 % quantile.
+An estimate with fewer than ``min_blocks`` blocks at that level, or where no level passes, is marked
+``reliable = False``.
+
+Seeds. Independent runs are independent samples: :func:`seed_mean` takes the mean over seeds and the
+standard error from the seed-to-seed spread, s/√n with s the (n − 1) standard deviation. DESIGN §8: error
+bars of ⟨θ⟩ come from seeds, not from the samples of one run, because θ is not stationary at small v_s.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable, Sequence
+
+import numpy as np
+
+Z_99 = 2.3263478740408408  # standard normal quantile at 0.99
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A mean with its standard error.
+
+    mean, se: in the units of the averaged quantity; n: number of independent samples behind ``se``
+    (blocks or seeds); window: (first, last) value of the time axis used, in its units (None for seeds
+    whose windows differ); reliable: False when the error rests on too few independent samples.
+    """
+
+    mean: float
+    se: float
+    n: int
+    window: tuple[float, float] | None = None
+    reliable: bool = True
+
+
+def chi2_quantile_99(dof: int) -> float:
+    """99 % quantile of χ² with ``dof`` degrees of freedom (Wilson–Hilferty; within 1 % for dof ≥ 1)."""
+    h = 2.0 / (9.0 * dof)
+    return dof * (1.0 - h + Z_99 * math.sqrt(h)) ** 3
+
+
+def halve(x: np.ndarray) -> np.ndarray:
+    """One blocking step: means of neighbouring pairs, (n,) -> (n // 2,); an odd first sample is dropped."""
+    x = x[len(x) % 2:]
+    return 0.5 * (x[0::2] + x[1::2])
+
+
+def blocking_levels(x: np.ndarray) -> list[tuple[int, float, float]]:
+    """Per blocking level j = 0, 1, ... (while at least 2 blocks): (n_j, variance s_j², lag-1 autocovariance).
+
+    x (n,) finite; s_j² and the autocovariance are the biased (1/n_j) estimates over the n_j block means.
+    """
+    levels = []
+    y = np.asarray(x, float)
+    while len(y) >= 2:
+        d = y - y.mean()
+        n = len(y)
+        levels.append((n, float(d @ d) / n, float(d[:-1] @ d[1:]) / n))
+        y = halve(y)
+    return levels
+
+
+def chosen_level(levels: Sequence[tuple[int, float, float]]) -> int | None:
+    """The first level j whose blocks look uncorrelated (M_j below the χ² 99 % quantile), or None."""
+    terms = np.array([n * (g / v) ** 2 if v > 0 else 0.0 for n, v, g in levels])
+    tail_sums = np.cumsum(terms[::-1])[::-1]  # M_j = sum over k >= j
+    for j, m in enumerate(tail_sums):
+        if m < chi2_quantile_99(len(levels) - j):
+            return j
+    return None
+
+
+def blocked_se(x: np.ndarray, min_blocks: int = 8) -> tuple[float, int, bool]:
+    """Standard error of the mean of a correlated series x (n,) by blocking: (se, n_blocks, reliable).
+
+    Where no level passes the test, the largest error over the levels with at least ``min_blocks`` blocks
+    (a lower bound on the true error) is returned, marked unreliable.
+    """
+    levels = blocking_levels(x)
+    if not levels:
+        return math.nan, len(x), False
+    ses = [math.sqrt(v / (n - 1)) for n, v, _ in levels]
+    j = chosen_level(levels)
+    if j is not None:
+        return ses[j], levels[j][0], levels[j][0] >= min_blocks
+    usable = [k for k, (n, _, _) in enumerate(levels) if n >= min_blocks] or [0]
+    k = max(usable, key=lambda i: ses[i])
+    return ses[k], levels[k][0], False
+
+
+def window_mask(t: np.ndarray, start: float | None = None, end: float | None = None) -> np.ndarray:
+    """Boolean mask (T,) of the samples with start <= t <= end (either bound may be None)."""
+    t = np.asarray(t, float)
+    mask = np.ones(t.shape, bool)
+    if start is not None:
+        mask &= t >= start
+    if end is not None:
+        mask &= t <= end
+    return mask
+
+
+def time_average(t: np.ndarray, x: np.ndarray, start: float | None = None, end: float | None = None,
+                 min_blocks: int = 8) -> Estimate:
+    """Mean of x (T,) over the samples with start <= t <= end, with a block-averaged standard error.
+
+    t (T,) is the time axis in any unit (s or steps); ``window`` is reported in that unit. Samples where x
+    is not finite (e.g. a heap angle with too few columns) are dropped. n = number of blocks.
+    """
+    t, x = np.asarray(t, float), np.asarray(x, float)
+    keep = window_mask(t, start, end) & np.isfinite(x)
+    if not keep.any():
+        return Estimate(math.nan, math.nan, 0, None, False)
+    used, tt = x[keep], t[keep]
+    se, n_blocks, reliable = blocked_se(used, min_blocks)
+    return Estimate(float(used.mean()), se, n_blocks, (float(tt[0]), float(tt[-1])), reliable)
+
+
+def heap_angle_average(series: dict, transient_steps: int = 0, end_step: int | None = None,
+                       min_blocks: int = 8) -> Estimate:
+    """⟨θ⟩ in degrees of one run's ``heap_angle`` series after ``transient_steps``; window in steps.
+
+    series: the run's arrays (``step`` (T,), ``heap_angle`` (T,) degrees), as from ``load_run``.
+    """
+    return time_average(series["step"], series["heap_angle"], transient_steps, end_step, min_blocks)
+
+
+def autocorrelation(x: np.ndarray) -> np.ndarray:
+    """Normalised autocorrelation ρ(k), k = 0 .. n-1, of x (n,) (biased estimator, via FFT); ρ(0) = 1."""
+    d = np.asarray(x, float) - np.mean(x)
+    n = len(d)
+    spec = np.fft.rfft(d, 2 * n)
+    acov = np.fft.irfft(spec * np.conj(spec), 2 * n)[:n]
+    return acov / acov[0] if acov[0] > 0 else np.zeros(n)
+
+
+def integrated_autocorr_time(x: np.ndarray, c: float = 5.0) -> float:
+    """τ_int = 1/2 + Σ_{k=1}^{M} ρ(k) of x (n,), in samples, with Sokal's window: the first M >= c τ_int(M).
+
+    Convention: var(mean) = 2 τ_int σ²/n (τ_int = 1/2 for white noise; (1+φ)/(2(1−φ)) for AR(1) with
+    coefficient φ). Multiply by the sample spacing (e.g. ``sample_every`` steps) for a time.
+    """
+    rho = autocorrelation(x)
+    tau = 0.5 + np.cumsum(rho[1:])  # tau[M-1] = τ_int(M)
+    m = np.arange(1, len(rho))
+    ok = m >= c * tau
+    return float(tau[np.argmax(ok)] if ok.any() else tau[-1])
+
+
+def seed_mean(values: Iterable[float | Estimate]) -> Estimate:
+    """Mean over seeds with the standard error from the seed-to-seed spread, s/√n with s the (n−1) SD.
+
+    values: one number or :class:`Estimate` per seed (their own errors are not used; the spread is the
+    error). window: the common window of the Estimates, None if they differ or for plain numbers.
+    """
+    items = list(values)
+    means = np.array([v.mean if isinstance(v, Estimate) else float(v) for v in items], float)
+    n = len(means)
+    windows = {v.window for v in items if isinstance(v, Estimate)}
+    window = windows.pop() if len(windows) == 1 and len(items) and all(isinstance(v, Estimate) for v in items) \
+        else None
+    if n == 0:
+        return Estimate(math.nan, math.nan, 0, window, False)
+    se = float(np.std(means, ddof=1) / math.sqrt(n)) if n > 1 else math.nan
+    return Estimate(float(means.mean()), se, n, window, n > 1)
+
+
+def combined_se(a_se, b_se):
+    """Standard error of a difference of two independent estimates, √(a_se² + b_se²) (floats or arrays)."""
+    return np.hypot(a_se, b_se)
+
+
+def z_score(a: Estimate, b: Estimate) -> float:
+    """(a − b) in units of their combined standard error."""
+    return float((a.mean - b.mean) / combined_se(a.se, b.se))

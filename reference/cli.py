@@ -1,0 +1,127 @@
+"""Command line of the reference solver: ``/usr/bin/python3 -m reference {list,run,pack}``.
+
+Exit status: 0 on success, 1 when a run fails (e.g. blow-up), 2 on bad input (nothing is written then).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import engine, packing
+from .integrators import INTEGRATORS
+from .laws import LAWS
+from .progress import Progress
+from .scenes import SceneError, list_presets, list_sweeps, load_scene, parse_override
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def scene_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments shared by every command that takes a scene (also used by the YADE runner)."""
+    parser.add_argument("scene", help="preset name (see 'list') or path to a .toml scene file")
+    parser.add_argument("--steps", type=int, help="driven steps (overrides run.steps)")
+    parser.add_argument("--seed", type=int, default=1, help="seed of the random packing (default 1)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scene value by its dotted key, e.g. contact.side.mu=3.0 (repeatable)")
+    parser.add_argument("--packing", type=Path, help="start from this packing file instead of making one")
+
+
+def resolve_scene(args) -> dict:
+    """The scene named on the command line with --set and --steps applied; raises SceneError."""
+    overrides = dict(parse_override(text) for text in args.overrides)
+    if args.steps is not None:
+        overrides["run.steps"] = args.steps
+    return load_scene(args.scene, overrides)
+
+
+def obtain_packing(scene: dict, args, quiet: bool = False) -> dict:
+    """The packing of a run: the explicit particle list, the --packing file, or a new one from --seed."""
+    if scene["particles"]["radii"] == "explicit":
+        return packing.explicit_packing(scene)
+    if args.packing is not None:
+        return packing.load_packing(args.packing, scene)
+    label = f"settling {scene['name']} (seed {args.seed})"
+    report = None if quiet else (lambda steps, ke: print(f"{label}: {steps} steps, KE/disc {ke:.2e} erg",
+                                                         file=sys.stderr, flush=True) if steps % 10000 == 0 else None)
+    return packing.make_packing(scene, args.seed, report)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python3 -m reference", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="list preset scenes and sweeps, one per line, name first")
+    run = sub.add_parser("run", help="run a scene and write a run directory")
+    scene_arguments(run)
+    run.add_argument("--law", choices=sorted(LAWS), default="lee1993")
+    run.add_argument("--integrator", choices=sorted(INTEGRATORS), default="gear5")
+    run.add_argument("--out", type=Path, required=True, help="run directory to write")
+    run.add_argument("--quiet", action="store_true", help="no progress output")
+    pack = sub.add_parser("pack", help="make a settled packing file")
+    pack.add_argument("scene")
+    pack.add_argument("--seed", type=int, default=1)
+    pack.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    pack.add_argument("--out", type=Path, required=True, help="packing file to write (.npz)")
+    return parser
+
+
+def command_list(_args) -> int:
+    for name, text in list_presets().items():
+        print(f"{name}\tscene\t{text}")
+    for name, text in list_sweeps().items():
+        print(f"{name}\tsweep\t{text}")
+    return EXIT_OK
+
+
+def command_pack(args) -> int:
+    args.steps, args.packing = None, None
+    scene = resolve_scene(args)
+    made = obtain_packing(scene, args)
+    digest = packing.save_packing(args.out, made)
+    print(f"{scene['name']}: {len(made['radius'])} discs settled in {made['settle_steps']} steps "
+          f"(KE/disc {made['ke_per_particle']:.2e} erg) -> {args.out} sha256 {digest[:12]}")
+    return EXIT_OK
+
+
+def command_run(args) -> int:
+    scene = resolve_scene(args)
+    if (args.out / "meta.json").exists():
+        raise SceneError(f"{args.out} already holds a run; choose another --out")
+    start = obtain_packing(scene, args, args.quiet)
+    args.out.mkdir(parents=True, exist_ok=True)
+    if "file" not in start and scene["particles"]["radii"] != "explicit":
+        start["hash"] = packing.save_packing(args.out / "packing.npz", start)
+        start["file"] = str(args.out / "packing.npz")
+    label = f"{scene['name']} reference/{args.law}+{args.integrator}"
+    bar = Progress(scene["run"]["steps"], label, enabled=not args.quiet)
+    try:
+        meta = engine.run(scene, start["radius"], start["pos"], start["vel"], args.out, args.law, args.integrator,
+                          args.seed, packing.packing_info(start), bar.update)
+    finally:
+        bar.close()
+    print(summary_line(label, meta, args.out))
+    return EXIT_OK
+
+
+def summary_line(label: str, meta: dict, out: Path) -> str:
+    """One line: steps, wall-clock, throughput and the final heap angle (read back from the run)."""
+    from .outputs import load_run
+    _, series = load_run(out)
+    return (f"{label}: {meta['steps_done']} steps in {meta['wall_clock_s']:.1f} s "
+            f"({meta['particle_steps_per_s']:.0f} particle-steps/s), final heap angle "
+            f"{series['heap_angle'][-1]:.1f} deg -> {out}")
+
+
+COMMANDS = {"list": command_list, "run": command_run, "pack": command_pack}
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except (SceneError, packing.PackingError, FileExistsError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except engine.BlowUp as err:
+        print(f"run failed: {err}", file=sys.stderr)
+        return EXIT_FAILED

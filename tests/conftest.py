@@ -1,0 +1,45 @@
+"""Shared fixtures and markers of the cross-validation suite.
+
+Markers: ``yade`` (needs Debian's YADE), ``slow`` (minutes; run in CI, deselect with -m "not slow"),
+``full`` (full-size versions of the statistical checks; not run by default, select with -m full).
+"""
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from reference.scenes import apply_overrides, resolve  # noqa: E402
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "yade: needs Debian's YADE 2023.02a")
+    config.addinivalue_line("markers", "slow: takes minutes")
+    config.addinivalue_line("markers", "full: full-size statistical check, selected explicitly with -m full")
+
+
+def pytest_collection_modifyitems(config, items):
+    if "full" in (config.getoption("-m") or ""):
+        return
+    skip = pytest.mark.skip(reason="full-size check: select with -m full")
+    for item in items:
+        if "full" in item.keywords:
+            item.add_marker(skip)
+
+
+def explicit_scene(pos, radius, vel=None, width=3.0, **overrides):
+    """A resolved scene with an explicit particle list; ``overrides`` are dotted keys (``contact.side.mu``)."""
+    raw = {"name": "test", "box": {"width": width, "n": len(radius)},
+           "particles": {"radii": "explicit", "pos": [list(map(float, p)) for p in pos],
+                         "radius": [float(a) for a in radius], "min": min(radius), "max": max(radius),
+                         "mean": float(sum(radius) / len(radius)),
+                         "vel": [list(map(float, v)) for v in vel] if vel is not None else []}}
+    return resolve(apply_overrides(raw, overrides))
+
+
+@pytest.fixture
+def make_scene():
+    return explicit_scene
