@@ -34,6 +34,11 @@ class Evaluation:
     wall_history: np.ndarray
 
 
+def as_complex(xy: np.ndarray) -> np.ndarray:
+    """View (N, 2) real coordinates as (N,) complex x + iy (no copy when contiguous)."""
+    return np.ascontiguousarray(xy, dtype=float).view(complex).ravel()
+
+
 class ForceField:
     """Contact forces of one system of N discs in the box of a resolved scene."""
 
@@ -60,9 +65,11 @@ class ForceField:
             return {k: self.scene["contact"][kind][k] for k in ("kn", "ks", "gn", "gs", "mu")}
         return mindlin_contact_parameters(self.scene, kind, self.radius[i], None if j is None else self.radius[j])
 
-    def parameters_for_walls(self) -> list[dict]:
+    def parameters_for_walls(self) -> dict:
+        """Law parameters of every disc at every wall: dict of (N, 3) arrays."""
         every = np.arange(self.n)
-        return [self.parameters(PARAMETER_SETS[WALL_KIND[w]], every, None) for w in range(3)]
+        per_wall = [self.parameters(PARAMETER_SETS[WALL_KIND[w]], every, None) for w in range(3)]
+        return {k: np.column_stack([np.broadcast_to(p[k], self.n) for p in per_wall]) for k in per_wall[0]}
 
     # -- pipeline ---------------------------------------------------------------------------------
     def evaluate(self, pos: np.ndarray, vel: np.ndarray, wall_pos: np.ndarray, wall_vel: np.ndarray) -> Evaluation:
@@ -72,10 +79,17 @@ class ForceField:
             self.pair_history = self.neighbours.carry(old_keys, self.pair_history)
             self.pair_keys = self.neighbours.keys
             self.pair_params = self.parameters("particle", self.neighbours.i, self.neighbours.j)
-        force = np.zeros((self.n, 2))
-        n_pp, ratio_pp, pair_history = self.pair_forces(pos, vel, force)
-        wall_force, ratio_w, wall_history = self.wall_forces(pos, vel, wall_pos, wall_vel, force)
-        self.latest = Evaluation(force, wall_force, n_pp, max(ratio_pp, ratio_w), pair_history, wall_history)
+            i, j = self.neighbours.i, self.neighbours.j
+            self.radius_sum = self.radius[i] + self.radius[j]
+            self.radius_min = np.minimum(self.radius[i], self.radius[j])
+        ci, cj, f_pp, ratio_pp, pair_history = self.pair_forces(pos, vel)
+        cw, wall, f_w, ratio_w, wall_history = self.wall_forces(pos, vel, wall_pos, wall_vel)
+        # one scatter for every contact: +f on i, -f on j, +f on the disc at a wall
+        on = np.concatenate((ci, cj, cw))
+        f = np.concatenate((f_pp, -f_pp, f_w))
+        force = np.column_stack((np.bincount(on, f[:, 0], self.n), np.bincount(on, f[:, 1], self.n)))
+        wall_force = np.column_stack((np.bincount(wall, f_w[:, 0], 3), np.bincount(wall, f_w[:, 1], 3)))
+        self.latest = Evaluation(force, wall_force, len(ci), max(ratio_pp, ratio_w), pair_history, wall_history)
         return self.latest
 
     def commit(self) -> None:
@@ -83,51 +97,41 @@ class ForceField:
         self.pair_history = self.latest.pair_history
         self.wall_history = self.latest.wall_history
 
-    def pair_forces(self, pos, vel, force):
-        """Add particle–particle forces into ``force`` (N, 2); returns (contacts, overlap ratio, history (M,))."""
-        i, j = self.neighbours.i, self.neighbours.j
-        history = np.zeros(len(i))
-        r = pos[i] - pos[j]
-        dist = np.sqrt(np.einsum("ij,ij->i", r, r))
-        overlap = self.radius[i] + self.radius[j] - dist
-        touching = np.flatnonzero(overlap > 0)
-        if len(touching) == 0:
-            return 0, 0.0, history
-        ci, cj, ov = i[touching], j[touching], overlap[touching]
-        n = r[touching] / dist[touching, None]
-        s = np.column_stack((n[:, 1], -n[:, 0]))
-        v = vel[ci] - vel[cj]
-        m_e = self.mass[ci] * self.mass[cj] / (self.mass[ci] + self.mass[cj])
-        params = {k: (p[touching] if np.ndim(p) else p) for k, p in self.pair_params.items()}
-        fn, fs, new = self.law(ov, np.einsum("ij,ij->i", v, n), np.einsum("ij,ij->i", v, s), m_e,
-                               self.pair_history[touching], params, self.dt, **self.law_options)
-        history[touching] = new
-        f = fn[:, None] * n + fs[:, None] * s
-        for axis in (0, 1):
-            force[:, axis] += np.bincount(ci, f[:, axis], self.n) - np.bincount(cj, f[:, axis], self.n)
-        ratio = float((ov / np.minimum(self.radius[ci], self.radius[cj])).max())
-        return len(touching), ratio, history
+    def pair_forces(self, pos, vel):
+        """Particle–particle contacts: (i, j, force on i (C, 2), overlap ratio, history (M,)).
 
-    def wall_forces(self, pos, vel, wall_pos, wall_vel, force):
-        """Add disc–wall forces into ``force``; returns (wall forces (3, 2), overlap ratio, history (N, 3))."""
+        Vectors are handled as complex numbers x + iy: s = -i n, v·n = Re(v n*), v·s = -Im(v n*).
+        """
+        i, j = self.neighbours.i, self.neighbours.j
+        z, w = as_complex(pos), as_complex(vel)
+        r = z[i] - z[j]
+        dist = np.abs(r)
+        overlap = self.radius_sum - dist
+        touching = np.flatnonzero(overlap > 0)
+        ci, cj, ov = i[touching], j[touching], overlap[touching]
+        n = r[touching] / dist[touching]
+        vn_conj = (w[ci] - w[cj]) * n.conj()
+        mi, mj = self.mass[ci], self.mass[cj]
+        params = {k: (p[touching] if isinstance(p, np.ndarray) else p) for k, p in self.pair_params.items()}
+        fn, fs, new = self.law(ov, vn_conj.real, -vn_conj.imag, mi * mj / (mi + mj), self.pair_history[touching],
+                               params, self.dt, **self.law_options)
+        history = np.zeros(len(i))
+        history[touching] = new
+        ratio = float((ov / self.radius_min[touching]).max()) if len(ov) else 0.0
+        f = n * (fn - 1j * fs)
+        return ci, cj, np.column_stack((f.real, f.imag)), ratio, history
+
+    def wall_forces(self, pos, vel, wall_pos, wall_vel):
+        """Disc–wall contacts: (disc, wall, force on the disc (C, 2), overlap ratio, history (N, 3))."""
         overlap = self.radius[:, None] - walls.gaps(pos, wall_pos)  # (N, 3)
+        disc, wall = np.nonzero(overlap > 0)
+        n, s = walls.NORMALS[wall], walls.TANGENTS[wall]
+        v = vel[disc] - wall_vel[wall]
+        ov = overlap[disc, wall]
+        params = {k: p[disc, wall] for k, p in self.wall_params.items()}
+        fn, fs, new = self.law(ov, np.einsum("ij,ij->i", v, n), np.einsum("ij,ij->i", v, s), self.mass[disc],
+                               self.wall_history[disc, wall], params, self.dt, **self.law_options)
         history = np.zeros((self.n, 3))
-        wall_force = np.zeros((3, 2))
-        ratio = 0.0
-        for w in range(3):
-            touching = np.flatnonzero(overlap[:, w] > 0)
-            if len(touching) == 0:
-                continue
-            n = walls.NORMALS[w]
-            s = np.array([n[1], -n[0]])
-            v = vel[touching] - wall_vel[w]
-            params = {k: (p[touching] if np.ndim(p) else p) for k, p in self.wall_params[w].items()}
-            ov = overlap[touching, w]
-            fn, fs, new = self.law(ov, v @ n, v @ s, self.mass[touching], self.wall_history[touching, w],
-                                   params, self.dt, **self.law_options)
-            history[touching, w] = new
-            f = fn[:, None] * n + fs[:, None] * s
-            force[touching] += f
-            wall_force[w] = f.sum(axis=0)
-            ratio = max(ratio, float((ov / self.radius[touching]).max()))
-        return wall_force, ratio, history
+        history[disc, wall] = new
+        ratio = float((ov / self.radius[disc]).max()) if len(ov) else 0.0
+        return disc, wall, fn[:, None] * n + fs[:, None] * s, ratio, history

@@ -15,6 +15,7 @@ from .scenes import WALLS
 
 # Unit normal of each wall, pointing into the box (towards the particles it touches).
 NORMALS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]])
+TANGENTS = np.column_stack((NORMALS[:, 1], -NORMALS[:, 0]))  # s: n rotated clockwise by π/2
 AXIS = np.array([0, 0, 1])  # the coordinate that each wall's plane fixes: x, x, y
 
 

@@ -57,6 +57,7 @@ def test_hertz_impact_on_bottom_wall(make_scene, integrator):
     assert force.max() == pytest.approx(k * d_max ** 1.5, rel=5e-3)
     assert contact_time(t, overlap) == pytest.approx(HERTZ_C * d_max / v0, rel=5e-3)
     # δ_max ∝ k^-2/5: the 0.5 % tolerance rejects a k_n that is 2 % off
+    d_wrong = (5 * M * v0 ** 2 / (4 * 1.02 * k)) ** 0.4
     assert abs(overlap.max() / d_wrong - 1) > 5e-3
 
 
