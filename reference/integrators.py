@@ -23,6 +23,20 @@ GEAR_CORRECTOR_POSITION_ONLY_C0 = 3.0 / 20.0
 PASCAL = np.array([[math.comb(col, row) for col in range(6)] for row in range(6)], float)
 
 
+def taylor_predict(r: np.ndarray) -> np.ndarray:
+    """Pascal-triangle predictor P r for scaled derivatives r (6, N, 2), written out element-wise.
+
+    Equal to ``PASCAL @ r`` but with a fixed order of additions, so results do not depend on a BLAS kernel.
+    """
+    r0, r1, r2, r3, r4, r5 = r
+    return np.stack((r0 + r1 + r2 + r3 + r4 + r5,
+                     r1 + 2 * r2 + 3 * r3 + 4 * r4 + 5 * r5,
+                     r2 + 3 * r3 + 6 * r4 + 10 * r5,
+                     r3 + 4 * r4 + 10 * r5,
+                     r4 + 5 * r5,
+                     r5))
+
+
 class Gear5:
     """Gear 6-value predictor–corrector for x'' = F(x, x')/m + g."""
 
@@ -59,7 +73,7 @@ class Gear5:
 
     def step(self, t: float) -> None:
         """Advance from t to t + dt."""
-        predicted = np.tensordot(PASCAL, self.r, axes=1)
+        predicted = taylor_predict(self.r)
         scene, t1 = self.field.scene, t + self.dt
         ev = self.field.evaluate(predicted[0], predicted[1] / self.dt, walls.positions(scene, t1),
                                  walls.velocities(scene, t1))

@@ -95,3 +95,9 @@ def test_wall_kinematics_are_exact(make_scene):
     # Γ = A (2πf)² / g of Fig. 2 and one period = 1000 steps (verification.md §6)
     assert 0.19 * (2 * math.pi * 20) ** 2 / 980 == pytest.approx(3.0616, abs=1e-4)
     assert 1 / (20 * dt) == pytest.approx(1000)
+
+
+def test_taylor_predictor_is_the_pascal_matrix():
+    from reference.integrators import PASCAL, taylor_predict
+    r = np.random.default_rng(0).normal(size=(6, 7, 2))
+    assert np.allclose(taylor_predict(r), np.tensordot(PASCAL, r, axes=1), rtol=1e-14, atol=1e-14)
