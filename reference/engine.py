@@ -5,9 +5,6 @@ Data flow: scene (resolved) + packing → :class:`ForceField` + integrator → s
 """
 from __future__ import annotations
 
-import math
-import time
-
 import numpy as np
 
 from . import walls
@@ -51,7 +48,7 @@ class Simulation:
 
     def kinetic_energy(self) -> float:
         v = self.integrator.vel
-        return float(0.5 * np.sum(self.field.mass * np.einsum("ij,ij->i", v, v)))
+        return float(0.5 * np.sum(self.field.mass * (v[:, 0] ** 2 + v[:, 1] ** 2)))
 
     def check(self) -> None:
         """Raise :class:`BlowUp` on non-finite positions or an overlap beyond the bound."""

@@ -34,9 +34,9 @@ class Evaluation:
     wall_history: np.ndarray
 
 
-def as_complex(xy: np.ndarray) -> np.ndarray:
-    """View (N, 2) real coordinates as (N,) complex x + iy (no copy when contiguous)."""
-    return np.ascontiguousarray(xy, dtype=float).view(complex).ravel()
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot product of (M, 2) arrays, in a fixed order of operations (einsum's is not)."""
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
 
 
 class ForceField:
@@ -100,26 +100,26 @@ class ForceField:
     def pair_forces(self, pos, vel):
         """Particle–particle contacts: (i, j, force on i (C, 2), overlap ratio, history (M,)).
 
-        Vectors are handled as complex numbers x + iy: s = -i n, v·n = Re(v n*), v·s = -Im(v n*).
+        Real arithmetic only: numpy's SIMD kernels for complex abs/division differ from its scalar ones in the
+        last bit, which would make runs depend on memory alignment.
         """
         i, j = self.neighbours.i, self.neighbours.j
-        z, w = as_complex(pos), as_complex(vel)
-        r = z[i] - z[j]
-        dist = np.abs(r)
+        rx, ry = pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1]
+        dist = np.sqrt(rx * rx + ry * ry)
         overlap = self.radius_sum - dist
         touching = np.flatnonzero(overlap > 0)
         ci, cj, ov = i[touching], j[touching], overlap[touching]
-        n = r[touching] / dist[touching]
-        vn_conj = (w[ci] - w[cj]) * n.conj()
+        nx, ny = rx[touching] / dist[touching], ry[touching] / dist[touching]
+        vx, vy = vel[ci, 0] - vel[cj, 0], vel[ci, 1] - vel[cj, 1]
         mi, mj = self.mass[ci], self.mass[cj]
         params = {k: (p[touching] if isinstance(p, np.ndarray) else p) for k, p in self.pair_params.items()}
-        fn, fs, new = self.law(ov, vn_conj.real, -vn_conj.imag, mi * mj / (mi + mj), self.pair_history[touching],
-                               params, self.dt, **self.law_options)
+        # s = (ny, -nx): v·s = vx ny - vy nx
+        fn, fs, new = self.law(ov, vx * nx + vy * ny, vx * ny - vy * nx, mi * mj / (mi + mj),
+                               self.pair_history[touching], params, self.dt, **self.law_options)
         history = np.zeros(len(i))
         history[touching] = new
         ratio = float((ov / self.radius_min[touching]).max()) if len(ov) else 0.0
-        f = n * (fn - 1j * fs)
-        return ci, cj, np.column_stack((f.real, f.imag)), ratio, history
+        return ci, cj, np.column_stack((fn * nx + fs * ny, fn * ny - fs * nx)), ratio, history
 
     def wall_forces(self, pos, vel, wall_pos, wall_vel):
         """Disc–wall contacts: (disc, wall, force on the disc (C, 2), overlap ratio, history (N, 3))."""
@@ -129,7 +129,7 @@ class ForceField:
         v = vel[disc] - wall_vel[wall]
         ov = overlap[disc, wall]
         params = {k: p[disc, wall] for k, p in self.wall_params.items()}
-        fn, fs, new = self.law(ov, np.einsum("ij,ij->i", v, n), np.einsum("ij,ij->i", v, s), self.mass[disc],
+        fn, fs, new = self.law(ov, dot(v, n), dot(v, s), self.mass[disc],
                                self.wall_history[disc, wall], params, self.dt, **self.law_options)
         history = np.zeros((self.n, 3))
         history[disc, wall] = new

@@ -33,7 +33,8 @@ def fitted_slope(x, h):
     """Least-squares slope dh/dx of h (K,) against x (K,); NaN with fewer than two columns."""
     if len(x) < 2:
         return math.nan
-    return float(np.polyfit(x, h, 1)[0])
+    dx = x - x.mean()  # closed-form least squares: deterministic, unlike a LAPACK call
+    return float(np.sum(dx * (h - h.mean())) / np.sum(dx * dx))
 
 
 def tilted_angle(pos, radius, x_left, x_right, bin_width=0.3, rising="right"):

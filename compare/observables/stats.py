@@ -11,9 +11,10 @@ error is √(s_j² / (n_j − 1)). It grows with j until the blocks are longer t
 then stays on a plateau. The level is chosen with a stated rule (the hypothesis test of M. Jonsson,
 Phys. Rev. E 98, 043304 (2018), in our own form): the lag-one autocorrelation r_k of the block means of
 level k is, for uncorrelated blocks, ≈ N(0, 1/n_k), so M_j = Σ_{k ≥ j} n_k r_k² is ≈ χ² with (L − j)
-degrees of freedom (L levels in all); the chosen level is the first j with M_j below the 99 % quantile.
-An estimate with fewer than ``min_blocks`` blocks at that level, or where no level passes, is marked
-``reliable = False``.
+degrees of freedom (L levels in all); the chosen level is the first j with M_j below the 99 % quantile
+and with blocks at least 4 τ_int long (τ_int by Sokal's windowing). An estimate where no level passes, with
+fewer than ``min_blocks`` blocks left, or from a series shorter than 50 τ_int is marked ``reliable = False``
+(the test alone has little power on short series).
 
 Seeds. Independent runs are independent samples: :func:`seed_mean` takes the mean over seeds and the
 standard error from the seed-to-seed spread, s/√n with s the (n − 1) standard deviation. DESIGN §8: error
@@ -28,6 +29,8 @@ from typing import Iterable, Sequence
 import numpy as np
 
 Z_99 = 2.3263478740408408  # standard normal quantile at 0.99
+TAU_BLOCKS = 4.0  # blocks at least this many integrated autocorrelation times long
+TAU_SPAN = 50.0   # a reliable error needs a series at least this many τ_int long
 
 
 @dataclass(frozen=True)
@@ -86,16 +89,22 @@ def chosen_level(levels: Sequence[tuple[int, float, float]]) -> int | None:
 def blocked_se(x: np.ndarray, min_blocks: int = 8) -> tuple[float, int, bool]:
     """Standard error of the mean of a correlated series x (n,) by blocking: (se, n_blocks, reliable).
 
-    Where no level passes the test, the largest error over the levels with at least ``min_blocks`` blocks
-    (a lower bound on the true error) is returned, marked unreliable.
+    The level is the first that passes the test of :func:`chosen_level` and whose blocks are at least
+    ``TAU_BLOCKS`` × τ_int long (τ_int from :func:`integrated_autocorr_time`). ``reliable`` requires that a
+    level passed the test, that at least ``min_blocks`` blocks are left, and that the series spans at least
+    ``TAU_SPAN`` × τ_int samples (Sokal's rule). Where no level passes, the largest error over the levels
+    with at least ``min_blocks`` blocks (a lower bound on the true error) is returned, marked unreliable.
     """
     levels = blocking_levels(x)
     if not levels:
         return math.nan, len(x), False
-    ses = [math.sqrt(v / (n - 1)) for n, v, _ in levels]
+    ses = [math.sqrt(v / (n - 1)) if n > 1 else math.nan for n, v, _ in levels]
+    tau = integrated_autocorr_time(x)
     j = chosen_level(levels)
     if j is not None:
-        return ses[j], levels[j][0], levels[j][0] >= min_blocks
+        j = max(j, min(len(levels) - 1, math.ceil(math.log2(max(TAU_BLOCKS * tau, 1.0)))))
+        n_blocks = levels[j][0]
+        return ses[j], n_blocks, n_blocks >= min_blocks and len(x) >= TAU_SPAN * tau
     usable = [k for k, (n, _, _) in enumerate(levels) if n >= min_blocks] or [0]
     k = max(usable, key=lambda i: ses[i])
     return ses[k], levels[k][0], False
@@ -168,9 +177,8 @@ def seed_mean(values: Iterable[float | Estimate]) -> Estimate:
     items = list(values)
     means = np.array([v.mean if isinstance(v, Estimate) else float(v) for v in items], float)
     n = len(means)
-    windows = {v.window for v in items if isinstance(v, Estimate)}
-    window = windows.pop() if len(windows) == 1 and len(items) and all(isinstance(v, Estimate) for v in items) \
-        else None
+    windows = {v.window if isinstance(v, Estimate) else None for v in items}
+    window = windows.pop() if len(windows) == 1 else None
     if n == 0:
         return Estimate(math.nan, math.nan, 0, window, False)
     se = float(np.std(means, ddof=1) / math.sqrt(n)) if n > 1 else math.nan
