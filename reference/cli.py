@@ -12,14 +12,16 @@ from . import engine, packing
 from .integrators import INTEGRATORS
 from .laws import LAWS
 from .progress import Progress
+from .outputs import RunIncomplete, read_meta
 from .scenes import SceneError, list_presets, list_sweeps, load_scene, parse_override
+from .scenes.schema import check_time_step, resolve
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
 def scene_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments shared by every command that takes a scene (also used by the YADE runner)."""
-    parser.add_argument("scene", help="preset name (see 'list') or path to a .toml scene file")
+    parser.add_argument("scene", nargs="?", help="preset name (see 'list') or path to a .toml scene file")
     parser.add_argument("--steps", type=int, help="driven steps (overrides run.steps)")
     parser.add_argument("--seed", type=int, default=1, help="seed of the random packing (default 1)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -55,7 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     scene_arguments(run)
     run.add_argument("--law", choices=sorted(LAWS), default="lee1993")
     run.add_argument("--integrator", choices=sorted(INTEGRATORS), default="gear5")
-    run.add_argument("--out", type=Path, required=True, help="run directory to write")
+    run.add_argument("--out", type=Path, help="run directory to write")
+    run.add_argument("--resume", type=Path, metavar="DIR", help="continue the killed or failed run in DIR from "
+                     "its last checkpoint (scene, law, integrator and packing are read from DIR/meta.json)")
     run.add_argument("--quiet", action="store_true", help="no progress output")
     pack = sub.add_parser("pack", help="make a settled packing file")
     pack.add_argument("scene")
@@ -84,23 +88,48 @@ def command_pack(args) -> int:
 
 
 def command_run(args) -> int:
-    scene = resolve_scene(args)
-    if (args.out / "meta.json").exists():
-        raise SceneError(f"{args.out} already holds a run; choose another --out")
-    start = obtain_packing(scene, args, args.quiet)
-    args.out.mkdir(parents=True, exist_ok=True)
-    if "file" not in start and scene["particles"]["radii"] != "explicit":
-        start["hash"] = packing.save_packing(args.out / "packing.npz", start)
-        start["file"] = str(args.out / "packing.npz")
+    if args.resume is not None:
+        scene, start = resume_arguments(args)
+    else:
+        if args.scene is None or args.out is None:
+            raise SceneError("run needs a SCENE and --out DIR (or --resume DIR)")
+        scene = resolve_scene(args)
+        if (args.out / "meta.json").exists():
+            raise SceneError(f"{args.out} already holds a run; choose another --out (or --resume it)")
+        start = obtain_packing(scene, args, args.quiet)
+        args.out.mkdir(parents=True, exist_ok=True)
+        if "file" not in start and scene["particles"]["radii"] != "explicit":
+            start["hash"] = packing.save_packing(args.out / "packing.npz", start)
+            start["file"] = str((args.out / "packing.npz").resolve())
+    for warning in check_time_step(scene):
+        print(f"warning: {warning}", file=sys.stderr)
     label = f"{scene['name']} reference/{args.law}+{args.integrator}"
     bar = Progress(scene["run"]["steps"], label, enabled=not args.quiet)
     try:
         meta = engine.run(scene, start["radius"], start["pos"], start["vel"], args.out, args.law, args.integrator,
-                          args.seed, packing.packing_info(start), bar.update)
+                          args.seed, packing.packing_info(start), bar.update, resume=args.resume is not None)
     finally:
         bar.close()
     print(summary_line(label, meta, args.out))
     return EXIT_OK
+
+
+def resume_arguments(args) -> tuple[dict, dict]:
+    """Scene and packing of the run to resume; sets args.out, law, integrator and seed from its meta.json."""
+    try:
+        meta = read_meta(args.resume)
+    except RunIncomplete as err:
+        raise SceneError(str(err)) from None
+    if meta.get("status") == "complete":
+        raise SceneError(f"{args.resume} is already complete; nothing to resume")
+    if meta.get("engine") != engine.ENGINE:
+        raise SceneError(f"{args.resume} is a run of engine '{meta.get('engine')}', not of the reference")
+    args.out, args.law, args.integrator = args.resume, meta["law"], meta["integrator"]["name"]
+    args.seed = meta["seed"]
+    scene = resolve(meta["scene"])
+    if scene["particles"]["radii"] == "explicit":
+        return scene, packing.explicit_packing(scene)
+    return scene, packing.load_packing(meta["packing"]["file"], scene)
 
 
 def summary_line(label: str, meta: dict, out: Path) -> str:

@@ -5,6 +5,9 @@ Data flow: scene (resolved) + packing → :class:`ForceField` + integrator → s
 """
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 
 from . import walls
@@ -66,11 +69,16 @@ class Simulation:
                         self.kinetic_energy())
 
 
+CHECKPOINT = "checkpoint.npz"
+
+
 def run(scene: dict, radius, pos, vel, out_dir, law="lee1993", integrator="gear5", seed=None,
-        packing_info=None, progress=None) -> dict:
+        packing_info=None, progress=None, resume: bool = False) -> dict:
     """Run ``scene['run']['steps']`` driven steps and write the run directory; returns its meta.
 
-    ``progress(done, total)`` is called after every chunk of steps when given.
+    Every ``run.checkpoint_every`` steps the whole state (integrator, contact histories, series so far) is
+    written atomically to ``checkpoint.npz``; with ``resume`` the run continues from it and the series are
+    bit-identical to an uninterrupted run. ``progress(done, total)`` is called after every sample.
     """
     run_cfg = scene["run"]
     sim = Simulation(scene, radius, pos, vel, law, integrator)
@@ -78,22 +86,51 @@ def run(scene: dict, radius, pos, vel, out_dir, law="lee1993", integrator="gear5
             "integrator": sim.integrator.metadata(), "scene": scene, "seed": seed, "steps": run_cfg["steps"],
             "dt": run_cfg["dt"], "packing": packing_info or {}}
     recorder = Recorder(out_dir, meta, radius)
-    recorder.start()
+    checkpoint = Path(out_dir) / CHECKPOINT
+    if resume and checkpoint.exists():
+        restore_checkpoint(sim, recorder, checkpoint)
+        recorder.start(resumed_from=sim.step_count)
+    else:
+        recorder.start()
     try:
-        sim.field.evaluate(sim.integrator.pos, sim.integrator.vel, walls.positions(scene, 0.0),
-                           walls.velocities(scene, 0.0))
-        record(sim, recorder)
+        if sim.step_count == 0:
+            sim.field.evaluate(sim.integrator.pos, sim.integrator.vel, walls.positions(scene, 0.0),
+                               walls.velocities(scene, 0.0))
+            record(sim, recorder)
         total, every = run_cfg["steps"], run_cfg["sample_every"]
         while sim.step_count < total:
             sim.advance(min(every, total - sim.step_count))
             sim.check()
             record(sim, recorder)
+            if sim.step_count % run_cfg["checkpoint_every"] == 0 and sim.step_count < total:
+                save_checkpoint(sim, recorder, checkpoint)
             if progress:
                 progress(sim.step_count, total)
     except BaseException as err:
         recorder.fail(f"{type(err).__name__}: {err}")
         raise
-    return recorder.finish(sim.step_count, {"neighbour_builds": sim.field.neighbours.builds})
+    meta = recorder.finish(sim.step_count, {"neighbour_builds": sim.field.neighbours.builds})
+    checkpoint.unlink(missing_ok=True)
+    return meta
+
+
+def save_checkpoint(sim: Simulation, recorder: Recorder, path: Path) -> None:
+    """Write the full state atomically (a kill during the write leaves the previous checkpoint)."""
+    state = {**{f"int_{k}": v for k, v in sim.integrator.state().items()},
+             **{f"ff_{k}": v for k, v in sim.field.state().items()}, **recorder.state(),
+             "step_count": np.array(sim.step_count)}
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
+    np.savez(tmp, **state)
+    os.replace(tmp, path)
+
+
+def restore_checkpoint(sim: Simulation, recorder: Recorder, path: Path) -> None:
+    with np.load(path) as data:
+        state = {k: data[k] for k in data.files}
+    sim.integrator.restore({k[4:]: v for k, v in state.items() if k.startswith("int_")})
+    sim.field.restore({k[3:]: v for k, v in state.items() if k.startswith("ff_")})
+    recorder.restore(state)
+    sim.step_count = int(state["step_count"])
 
 
 def record(sim: Simulation, recorder: Recorder) -> None:

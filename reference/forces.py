@@ -54,6 +54,7 @@ class ForceField:
         self.dt = scene["run"]["dt"]
         self.neighbours = NeighbourList(self.radius, scene["run"]["skin"])
         self.pair_history = np.zeros(0)
+        self.pair_keys = np.zeros(0, np.int64)
         self.wall_history = np.zeros((self.n, 3))
         self.wall_params = self.parameters_for_walls()
         self.latest: Evaluation | None = None
@@ -75,13 +76,8 @@ class ForceField:
     def evaluate(self, pos: np.ndarray, vel: np.ndarray, wall_pos: np.ndarray, wall_vel: np.ndarray) -> Evaluation:
         """Contact forces for positions and velocities (N, 2); wall_pos and wall_vel (3, 2)."""
         if self.neighbours.update(pos):
-            old_keys = getattr(self, "pair_keys", np.zeros(0, np.int64))
-            self.pair_history = self.neighbours.carry(old_keys, self.pair_history)
-            self.pair_keys = self.neighbours.keys
-            self.pair_params = self.parameters("particle", self.neighbours.i, self.neighbours.j)
-            i, j = self.neighbours.i, self.neighbours.j
-            self.radius_sum = self.radius[i] + self.radius[j]
-            self.radius_min = np.minimum(self.radius[i], self.radius[j])
+            self.pair_history = self.neighbours.carry(self.pair_keys, self.pair_history)
+            self.adopt_neighbours()
         ci, cj, f_pp, ratio_pp, pair_history = self.pair_forces(pos, vel)
         cw, wall, f_w, ratio_w, wall_history = self.wall_forces(pos, vel, wall_pos, wall_vel)
         # one scatter for every contact: +f on i, -f on j, +f on the disc at a wall
@@ -91,6 +87,31 @@ class ForceField:
         wall_force = np.column_stack((np.bincount(wall, f_w[:, 0], 3), np.bincount(wall, f_w[:, 1], 3)))
         self.latest = Evaluation(force, wall_force, len(ci), max(ratio_pp, ratio_w), pair_history, wall_history)
         return self.latest
+
+    def adopt_neighbours(self) -> None:
+        """Per-pair arrays that follow the neighbour list: keys, parameters, radius sums and minima."""
+        i, j = self.neighbours.i, self.neighbours.j
+        self.pair_keys = self.neighbours.keys
+        self.pair_params = self.parameters("particle", i, j)
+        self.radius_sum = self.radius[i] + self.radius[j]
+        self.radius_min = np.minimum(self.radius[i], self.radius[j])
+
+    def state(self) -> dict:
+        """Everything a checkpoint needs to continue bit-identically (arrays only)."""
+        nl = self.neighbours
+        return {"pair_keys": self.pair_keys, "pair_history": self.pair_history, "wall_history": self.wall_history,
+                "nl_pos_at_build": nl.pos_at_build if nl.pos_at_build is not None else np.zeros((0, 2)),
+                "nl_builds": np.array(nl.builds)}
+
+    def restore(self, state: dict) -> None:
+        nl = self.neighbours
+        nl.keys = state["pair_keys"].astype(np.int64)
+        nl.i, nl.j = nl.keys // self.n, nl.keys % self.n
+        nl.pos_at_build = state["nl_pos_at_build"] if len(state["nl_pos_at_build"]) else None
+        nl.builds = int(state["nl_builds"])
+        self.adopt_neighbours()
+        self.pair_history = state["pair_history"].copy()
+        self.wall_history = state["wall_history"].copy()
 
     def commit(self) -> None:
         """Keep the contact histories of the latest evaluation (call once per accepted step)."""

@@ -63,12 +63,14 @@ class Recorder:
         self.snaps = {key: [] for key in SNAPSHOT_KEYS}
         self.started = time.perf_counter()
 
-    def start(self) -> None:
+    def start(self, resumed_from: int | None = None) -> None:
         """Create the directory and mark it as running (refuses to overwrite a complete run)."""
         meta_path = self.dir / "meta.json"
         if meta_path.exists() and read_meta(self.dir).get("status") == "complete":
             raise FileExistsError(f"{self.dir} already holds a complete run; choose another --out")
         self.dir.mkdir(parents=True, exist_ok=True)
+        if resumed_from is not None:
+            self.meta.setdefault("resumed_from_steps", []).append(resumed_from)
         write_json_atomic(meta_path, self.meta)
 
     def sample(self, step: int, t: float, phase: float, pos: np.ndarray, wall_pos: np.ndarray,
@@ -99,6 +101,17 @@ class Recorder:
         out["snap_vel"] = np.asarray(self.snaps["snap_vel"], float).reshape(-1, n, 2)
         out["radius"] = self.radius
         return out
+
+    def state(self) -> dict:
+        """The series so far as arrays, for a checkpoint."""
+        return {f"rec_{k}": v for k, v in self.arrays().items() if k != "radius"}
+
+    def restore(self, state: dict) -> None:
+        """Continue from a checkpoint's series (the inverse of :meth:`state`)."""
+        for key in SERIES_KEYS:
+            self.series[key] = list(state[f"rec_{key}"])
+        for key in SNAPSHOT_KEYS:
+            self.snaps[key] = list(state[f"rec_{key}"])
 
     def finish(self, steps_done: int, extra: dict | None = None) -> dict:
         """Write ``series.npz`` then mark the run complete; returns the final meta."""

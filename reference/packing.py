@@ -131,7 +131,7 @@ def load_packing(path: str | os.PathLike, scene: dict | None = None) -> dict:
     except (OSError, KeyError, ValueError) as err:
         raise PackingError(f"{path}: not a packing file ({err})") from None
     packing["hash"] = file_hash(path)
-    packing["file"] = str(path)
+    packing["file"] = str(Path(path).resolve())
     if scene is not None:
         n, width = scene["box"]["n"], scene["box"]["width"]
         if len(packing["radius"]) != n:

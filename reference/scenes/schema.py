@@ -107,6 +107,8 @@ SCHEMA: dict = {
         "sample_every": Field(int, 100, "steps between samples of the series", positive),
         "snapshot_every": Field(int, 2000, "steps between snapshots of positions and velocities", positive),
         "skin": Field(float, 0.02, "neighbour-list skin in cm (reference engine)", positive),
+        "checkpoint_every": Field(int, 20000, "steps between checkpoints (a killed run resumes from the last)",
+                                  positive),
     },
     "packing": {
         "ke_per_particle": Field(float, 1e-6, "settling ends when kinetic energy per disc falls below this [erg]",
@@ -183,6 +185,54 @@ def check_scene(scene: dict) -> None:
     run = scene["run"]
     if run["snapshot_every"] % run["sample_every"]:
         raise SceneError("'run.snapshot_every' must be a multiple of 'run.sample_every'")
+    if run["checkpoint_every"] % run["sample_every"]:
+        raise SceneError("'run.checkpoint_every' must be a multiple of 'run.sample_every'")
+    check_time_step(scene)
+
+
+# Time-step bound. ω_max is the fastest contact frequency: the linear shear springs sqrt(k_s/m_e), the Hertz
+# tangent stiffness 1.5 k_n sqrt(δ)/m_e at an overlap of HERTZ_REFERENCE_OVERLAP × the smallest radius, and
+# the dashpots γ_n, γ_s, all for the lightest disc. Leapfrog is unstable beyond ω dt = 2, Gear's corrector
+# earlier; we refuse ω dt > 1 (fewer than 2π steps per period) and warn beyond 0.5. The paper's sidewall
+# k_s = 1e6 of Fig. 2 gives ω dt ≈ 0.8 for the smallest discs: the limit the paper itself mentions.
+HERTZ_REFERENCE_OVERLAP = 0.02
+TIME_STEP_REFUSE, TIME_STEP_WARN = 1.0, 0.5
+
+
+def smallest_radius(particles: dict) -> float:
+    if particles["radii"] == "explicit":
+        return float(min(particles["radius"]))
+    return particles["mean"] if particles["radii"] == "mono" or particles["sd"] == 0 else particles["min"]
+
+
+def fastest_contact_rate(scene: dict) -> tuple[float, str]:
+    """ω_max (1/s) of the scene's contacts and the parameter that sets it (see the bound above)."""
+    p = scene["particles"]
+    a = smallest_radius(p)
+    m = (4.0 / 3.0 * a if scene["options"]["mass"] == "sphere" else 1.0) * math.pi * p["density"] * a * a
+    rates = {}
+    for kind, c in scene["contact"].items():
+        m_e = m / 2 if kind == "particle" else m
+        hertz = 1.5 * c["kn"] * math.sqrt(HERTZ_REFERENCE_OVERLAP * a)
+        rates[f"contact.{kind}.kn"] = math.sqrt(hertz / m_e)
+        rates[f"contact.{kind}.ks"] = math.sqrt(c["ks"] / m_e)
+        rates[f"contact.{kind}.gn"] = c["gn"]
+        rates[f"contact.{kind}.gs"] = c["gs"]
+    key = max(rates, key=rates.get)
+    return rates[key], key
+
+
+def check_time_step(scene: dict) -> list[str]:
+    """Refuse a time step beyond the stability bound (SceneError); return warnings near it."""
+    rate, key = fastest_contact_rate(scene)
+    dt = scene["run"]["dt"]
+    if rate * dt > TIME_STEP_REFUSE:
+        raise SceneError(f"'run.dt' = {dt:g} s is too large for '{key}': ω dt = {rate * dt:.2f} > "
+                         f"{TIME_STEP_REFUSE} (allowed: run.dt <= {TIME_STEP_REFUSE / rate:.3g} s)")
+    if rate * dt > TIME_STEP_WARN:
+        return [f"run.dt = {dt:g} s is near the stability bound set by '{key}' (ω dt = {rate * dt:.2f}; "
+                f"refused above {TIME_STEP_REFUSE})"]
+    return []
 
 
 def check_explicit(scene: dict) -> None:
