@@ -6,6 +6,7 @@ Data flow: scene (resolved) + packing → :class:`ForceField` + integrator → s
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,15 +30,19 @@ def engine_version() -> str:
 
 
 class Simulation:
-    """One system advancing under a law and an integrator; t = 0 is the start of the driven phase."""
+    """B ≥ 1 independent systems advancing together under one law and one integrator.
 
-    def __init__(self, scene, radius, pos, vel, law="lee1993", integrator="gear5"):
+    ``scenes`` is one resolved scene or a list of B; ``system`` (N,) gives each disc's system (all 0 by
+    default). t = 0 is the start of the driven phase.
+    """
+
+    def __init__(self, scenes, radius, pos, vel, law="lee1993", integrator="gear5", system=None):
         if integrator not in INTEGRATORS:
             raise ValueError(f"unknown integrator '{integrator}' (choose from {', '.join(INTEGRATORS)})")
-        self.scene = scene
-        self.field = ForceField(scene, radius, law)
+        self.field = ForceField(scenes, radius, law, system)
+        self.scene, self.scenes = self.field.scene, self.field.scenes
         self.integrator = INTEGRATORS[integrator](self.field, np.asarray(pos, float), np.asarray(vel, float),
-                                                  scene["gravity"])
+                                                  self.scene["gravity"])
         self.step_count = 0
 
     @property
@@ -49,9 +54,11 @@ class Simulation:
             self.integrator.step(self.t)
             self.step_count += 1
 
-    def kinetic_energy(self) -> float:
+    def kinetic_energy(self) -> np.ndarray:
+        """Kinetic energy of each system, (B,), erg."""
         v = self.integrator.vel
-        return float(0.5 * np.sum(self.field.mass * (v[:, 0] ** 2 + v[:, 1] ** 2)))
+        e = 0.5 * self.field.mass * (v[:, 0] ** 2 + v[:, 1] ** 2)
+        return np.bincount(self.field.system, e, self.field.n_systems)
 
     def check(self) -> None:
         """Raise :class:`BlowUp` on non-finite positions or an overlap beyond the bound."""
@@ -62,79 +69,135 @@ class Simulation:
             raise BlowUp(f"overlap of {latest.max_overlap_ratio:.2f} radii at step {self.step_count} "
                          f"(bound {MAX_OVERLAP_RATIO}); reduce run.dt or check the stiffnesses")
 
-    def sample(self, recorder: Recorder) -> None:
-        latest = self.field.latest
-        recorder.sample(self.step_count, self.t, walls.phase(self.scene, self.t), self.integrator.pos,
-                        walls.positions(self.scene, self.t), latest.wall_force, latest.n_contacts,
-                        self.kinetic_energy())
+    def sample(self, recorders: list[Recorder], slices: list[slice]) -> None:
+        """One sample of every system into its recorder; ``slices`` select each system's discs."""
+        latest, t = self.field.latest, self.t
+        wall_pos, energy = self.field.wall_positions(t), self.kinetic_energy()
+        for b, (recorder, part) in enumerate(zip(recorders, slices)):
+            recorder.sample(self.step_count, t, walls.phase(self.scenes[b], t), self.integrator.pos[part],
+                            wall_pos[b], latest.wall_force[b], int(latest.n_contacts[b]), float(energy[b]))
+
+    def snapshot(self, recorders: list[Recorder], slices: list[slice]) -> None:
+        for recorder, part in zip(recorders, slices):
+            recorder.snapshot(self.step_count, self.integrator.pos[part], self.integrator.vel[part])
 
 
 CHECKPOINT = "checkpoint.npz"
 
 
+@dataclass
+class Member:
+    """One system of a (batched) run: its scene, starting state (radius (n,), pos and vel (n, 2)), output."""
+
+    scene: dict
+    radius: np.ndarray
+    pos: np.ndarray
+    vel: np.ndarray
+    out_dir: Path
+    seed: int | None = None
+    packing_info: dict | None = None
+
+
 def run(scene: dict, radius, pos, vel, out_dir, law="lee1993", integrator="gear5", seed=None,
         packing_info=None, progress=None, resume: bool = False) -> dict:
-    """Run ``scene['run']['steps']`` driven steps and write the run directory; returns its meta.
+    """Run ``scene['run']['steps']`` driven steps of one system and write its run directory; returns its meta.
 
     Every ``run.checkpoint_every`` steps the whole state (integrator, contact histories, series so far) is
-    written atomically to ``checkpoint.npz``; with ``resume`` the run continues from it and the series are
-    bit-identical to an uninterrupted run. ``progress(done, total)`` is called after every sample.
+    written atomically to ``checkpoint.npz`` in the run directory; with ``resume`` the run continues from it
+    and the series are bit-identical to an uninterrupted run. ``progress(done, total)`` is called per sample.
     """
-    run_cfg = scene["run"]
-    sim = Simulation(scene, radius, pos, vel, law, integrator)
-    meta = {"engine": ENGINE, "engine_version": engine_version(), "law": law, "options": scene["options"],
-            "integrator": sim.integrator.metadata(), "scene": scene, "seed": seed, "steps": run_cfg["steps"],
-            "dt": run_cfg["dt"], "packing": packing_info or {}}
-    recorder = Recorder(out_dir, meta, radius)
-    checkpoint = Path(out_dir) / CHECKPOINT
-    if resume and checkpoint.exists():
-        restore_checkpoint(sim, recorder, checkpoint)
-        recorder.start(resumed_from=sim.step_count)
+    member = Member(scene, radius, pos, vel, Path(out_dir), seed, packing_info)
+    return run_batch([member], law, integrator, progress, Path(out_dir) / CHECKPOINT, resume)[0]
+
+
+def run_batch(members: list[Member], law="lee1993", integrator="gear5", progress=None, checkpoint=None,
+              resume=False) -> list[dict]:
+    """Advance B systems together in one vectorised step and write one complete run directory each.
+
+    Each system's series equal those of running it alone (the arithmetic per contact is the same; only the
+    order of additions into a disc's force can differ, at round-off). All members share dt, the law options,
+    gravity and the number of steps. ``checkpoint``: path of the joint checkpoint file (None: no checkpoints).
+    """
+    for key in ("steps", "sample_every", "snapshot_every", "checkpoint_every"):
+        if len({m.scene["run"][key] for m in members}) > 1:
+            raise ValueError(f"members of one batch must share run.{key}")
+    cfg = members[0].scene["run"]
+    counts = np.array([len(m.radius) for m in members])
+    starts = np.concatenate(([0], np.cumsum(counts)))
+    slices = [slice(a, b) for a, b in zip(starts[:-1], starts[1:])]
+    sim = Simulation([m.scene for m in members], np.concatenate([m.radius for m in members]),
+                     np.concatenate([m.pos for m in members]), np.concatenate([m.vel for m in members]),
+                     law, integrator, np.repeat(np.arange(len(members)), counts))
+    recorders = [Recorder(m.out_dir, member_meta(m, sim, law, len(members)), m.radius) for m in members]
+    if resume and checkpoint is not None and Path(checkpoint).exists():
+        restore_checkpoint(sim, recorders, checkpoint)
+        for r in recorders:
+            r.start(resumed_from=sim.step_count)
     else:
-        recorder.start()
+        for r in recorders:
+            r.start()
     try:
-        if sim.step_count == 0:
-            sim.field.evaluate(sim.integrator.pos, sim.integrator.vel, walls.positions(scene, 0.0),
-                               walls.velocities(scene, 0.0))
-            record(sim, recorder)
-        total, every = run_cfg["steps"], run_cfg["sample_every"]
-        while sim.step_count < total:
-            sim.advance(min(every, total - sim.step_count))
-            sim.check()
-            record(sim, recorder)
-            if sim.step_count % run_cfg["checkpoint_every"] == 0 and sim.step_count < total:
-                save_checkpoint(sim, recorder, checkpoint)
-            if progress:
-                progress(sim.step_count, total)
+        drive(sim, recorders, slices, cfg["steps"], cfg["sample_every"], progress, checkpoint)
     except BaseException as err:
-        recorder.fail(f"{type(err).__name__}: {err}")
+        for r in recorders:
+            r.fail(f"{type(err).__name__}: {err}")
         raise
-    meta = recorder.finish(sim.step_count, {"neighbour_builds": sim.field.neighbours.builds})
-    checkpoint.unlink(missing_ok=True)
-    return meta
+    metas = [r.finish(sim.step_count, {"neighbour_builds": sim.field.neighbours.builds}) for r in recorders]
+    if checkpoint is not None:
+        Path(checkpoint).unlink(missing_ok=True)
+    return metas
 
 
-def save_checkpoint(sim: Simulation, recorder: Recorder, path: Path) -> None:
+def member_meta(member: Member, sim: Simulation, law: str, batch_size: int) -> dict:
+    scene = member.scene
+    return {"engine": ENGINE, "engine_version": engine_version(), "law": law, "options": scene["options"],
+            "integrator": sim.integrator.metadata(), "scene": scene, "seed": member.seed,
+            "steps": scene["run"]["steps"], "dt": scene["run"]["dt"], "packing": member.packing_info or {},
+            "batch_size": batch_size}
+
+
+def drive(sim, recorders, slices, total, every, progress, checkpoint) -> None:
+    """The sampling loop: advance, check for blow-up, sample, snapshot and checkpoint."""
+    cfg = sim.scene["run"]
+    if sim.step_count == 0:
+        sim.field.evaluate(sim.integrator.pos, sim.integrator.vel, sim.field.wall_positions(0.0),
+                           sim.field.wall_velocities(0.0))
+        record(sim, recorders, slices)
+    while sim.step_count < total:
+        sim.advance(min(every, total - sim.step_count))
+        sim.check()
+        record(sim, recorders, slices)
+        if checkpoint is not None and sim.step_count % cfg["checkpoint_every"] == 0 and sim.step_count < total:
+            save_checkpoint(sim, recorders, checkpoint)
+        if progress:
+            progress(sim.step_count, total)
+
+
+def save_checkpoint(sim: Simulation, recorders: list[Recorder], path: Path) -> None:
     """Write the full state atomically (a kill during the write leaves the previous checkpoint)."""
     state = {**{f"int_{k}": v for k, v in sim.integrator.state().items()},
-             **{f"ff_{k}": v for k, v in sim.field.state().items()}, **recorder.state(),
+             **{f"ff_{k}": v for k, v in sim.field.state().items()},
+             **{f"m{b}_{k}": v for b, r in enumerate(recorders) for k, v in r.state().items()},
              "step_count": np.array(sim.step_count)}
+    path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
     np.savez(tmp, **state)
     os.replace(tmp, path)
 
 
-def restore_checkpoint(sim: Simulation, recorder: Recorder, path: Path) -> None:
+def restore_checkpoint(sim: Simulation, recorders: list[Recorder], path: Path) -> None:
     with np.load(path) as data:
         state = {k: data[k] for k in data.files}
     sim.integrator.restore({k[4:]: v for k, v in state.items() if k.startswith("int_")})
     sim.field.restore({k[3:]: v for k, v in state.items() if k.startswith("ff_")})
-    recorder.restore(state)
+    for b, r in enumerate(recorders):
+        prefix = f"m{b}_"
+        r.restore({k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)})
     sim.step_count = int(state["step_count"])
 
 
-def record(sim: Simulation, recorder: Recorder) -> None:
+def record(sim: Simulation, recorders: list[Recorder], slices: list[slice]) -> None:
     """Sample the series, and snapshot at the snapshot interval."""
-    sim.sample(recorder)
+    sim.sample(recorders, slices)
     if sim.step_count % sim.scene["run"]["snapshot_every"] == 0:
-        recorder.snapshot(sim.step_count, sim.integrator.pos, sim.integrator.vel)
+        sim.snapshot(recorders, slices)

@@ -1,9 +1,14 @@
 """Force evaluation, in YADE's pipeline order: neighbour list → contact geometry → law → summed forces.
 
 :class:`ForceField` holds what does not change during a run (radii, masses, parameter sets, law) and the
-contact histories. ``evaluate(pos, vel, wall_pos, wall_vel)`` returns the net contact force on every disc and
-the force of each wall on the particles; ``commit()`` keeps the contact histories of that evaluation, so that
-an integrator can evaluate more than once per step without advancing the history twice.
+contact histories, for one system or for an *ensemble* of B independent systems (seeds, sweep points)
+advanced together: their discs are concatenated, ``system`` (N,) tells which box each disc is in, and each
+system has its own scene (walls, parameters). Systems never interact: the neighbour search sees each box
+shifted along x by more than the contact reach.
+
+``evaluate(pos, vel, wall_pos, wall_vel)`` returns the net contact force on every disc and the force of each
+wall on the particles of each system; ``commit()`` keeps the contact histories of that evaluation, so that an
+integrator can evaluate more than once per step without advancing the history twice.
 """
 from __future__ import annotations
 
@@ -19,16 +24,19 @@ from .particles import disc_masses
 
 PARAMETER_SETS = ("particle", "side", "bottom")  # contact kinds 0, 1, 2
 WALL_KIND = np.array([1, 1, 2])                    # left, right -> side set; bottom -> bottom set
+LEE_PARAMETERS = ("kn", "ks", "gn", "gs", "mu")
+SHARED_KEYS = (("run", "dt"), ("options", "normal"), ("options", "shear_history"), ("gravity",))
 
 
 @dataclass
 class Evaluation:
-    """Result of one force evaluation. force (N, 2) dyn; wall_force (3, 2) dyn on the particles;
-    n_contacts: particle–particle contacts; max_overlap_ratio: largest overlap / smaller radius."""
+    """Result of one force evaluation, for B systems. force (N, 2) dyn on each disc; wall_force (B, 3, 2) dyn,
+    force of each wall on the particles; n_contacts (B,) particle–particle contacts; max_overlap_ratio: the
+    largest overlap / smaller radius of all contacts."""
 
     force: np.ndarray
     wall_force: np.ndarray
-    n_contacts: int
+    n_contacts: np.ndarray
     max_overlap_ratio: float
     pair_history: np.ndarray
     wall_history: np.ndarray
@@ -39,43 +47,110 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
 
 
-class ForceField:
-    """Contact forces of one system of N discs in the box of a resolved scene."""
+def shared_value(scenes: list[dict], path: tuple) -> object:
+    """A value that every scene of an ensemble must share (time step, law options, gravity)."""
+    values = []
+    for scene in scenes:
+        node = scene
+        for key in path:
+            node = node[key]
+        values.append(node)
+    if any(v != values[0] for v in values):
+        raise ValueError(f"systems of one ensemble must share {'.'.join(path)}; got {values}")
+    return values[0]
 
-    def __init__(self, scene: dict, radius: np.ndarray, law: str = "lee1993"):
+
+class ForceField:
+    """Contact forces of B ≥ 1 systems of discs, each in the box of its own resolved scene."""
+
+    def __init__(self, scenes: dict | list[dict], radius: np.ndarray, law: str = "lee1993", system=None):
         if law not in LAWS:
             raise ValueError(f"unknown law '{law}' (choose from {', '.join(LAWS)})")
-        self.scene, self.law_name, self.law = scene, law, LAWS[law]
+        self.scenes = [scenes] if isinstance(scenes, dict) else list(scenes)
+        self.scene = self.scenes[0]
+        self.law_name, self.law = law, LAWS[law]
         self.radius = np.asarray(radius, float)
-        self.n = len(self.radius)
-        opts = scene["options"]
-        self.mass = disc_masses(self.radius, scene["particles"]["density"], opts["mass"])
+        self.n, self.n_systems = len(self.radius), len(self.scenes)
+        self.system = np.zeros(self.n, np.int64) if system is None else np.asarray(system, np.int64)
+        for path in SHARED_KEYS:
+            shared_value(self.scenes, path)
+        opts = self.scene["options"]
         self.law_options = dict(normal=opts["normal"], shear_history=opts["shear_history"]) if law == "lee1993" else {}
-        self.dt = scene["run"]["dt"]
-        self.neighbours = NeighbourList(self.radius, scene["run"]["skin"])
+        self.dt = self.scene["run"]["dt"]
+        self.mass = self.per_system(lambda s, a: disc_masses(a, s["particles"]["density"], s["options"]["mass"]))
+        self.neighbours = NeighbourList(self.radius, min(s["run"]["skin"] for s in self.scenes))
+        self.x_offset = self.box_offsets()
+        self.wall_motion = walls.WallMotion(self.scenes)
         self.pair_history = np.zeros(0)
         self.pair_keys = np.zeros(0, np.int64)
         self.wall_history = np.zeros((self.n, 3))
         self.wall_params = self.parameters_for_walls()
         self.latest: Evaluation | None = None
 
+    def per_system(self, values_of) -> np.ndarray:
+        """Concatenate ``values_of(scene, radii of its discs)`` over the systems, in disc order (N, ...)."""
+        out = np.empty(self.n)
+        for b, scene in enumerate(self.scenes):
+            mine = self.system == b
+            out[mine] = values_of(scene, self.radius[mine])
+        return out
+
+    def box_offsets(self) -> np.ndarray | None:
+        """x shift of each disc that puts the boxes side by side, far beyond contact reach (None for B = 1)."""
+        if self.n_systems == 1:
+            return None
+        gap = 2 * self.neighbours.reach + 1.0
+        widths = np.array([s["box"]["width"] for s in self.scenes])
+        starts = np.concatenate(([0.0], np.cumsum(widths + gap)[:-1]))
+        return starts[self.system]
+
+    # -- walls ------------------------------------------------------------------------------------
+    def wall_positions(self, t: float) -> np.ndarray:
+        """Wall reference points of every system at time t, (B, 3, 2)."""
+        return self.wall_motion.positions(t)
+
+    def wall_velocities(self, t: float) -> np.ndarray:
+        """Exact wall velocities of every system at time t, (B, 3, 2)."""
+        return self.wall_motion.velocities(t)
+
+    def wall_step_velocities(self, t: float) -> np.ndarray:
+        """Mean wall velocities over the step ending at t, (B, 3, 2) (leapfrog's pairing)."""
+        return self.wall_motion.step_velocities(t, self.dt)
+
     # -- parameters -------------------------------------------------------------------------------
-    def parameters(self, kind: str, i: np.ndarray, j: np.ndarray | None) -> dict:
-        """Law parameters for contacts of one kind between discs i and j (j None for a wall), each (M,) or scalar."""
+    def pair_parameters(self, i: np.ndarray, j: np.ndarray) -> dict:
+        """Law parameters of candidate pairs (i, j): per pair (M,) arrays, or scalars when all systems agree."""
         if self.law_name == "lee1993":
-            return {k: self.scene["contact"][kind][k] for k in ("kn", "ks", "gn", "gs", "mu")}
-        return mindlin_contact_parameters(self.scene, kind, self.radius[i], None if j is None else self.radius[j])
+            table = {k: np.array([s["contact"]["particle"][k] for s in self.scenes]) for k in LEE_PARAMETERS}
+            return {k: (float(v[0]) if np.all(v == v[0]) else v[self.system[i]]) for k, v in table.items()}
+        out = {k: np.empty(len(i)) for k in ("kno", "kso", "betan", "betas", "mu")}
+        for b, scene in enumerate(self.scenes):
+            mine = self.system[i] == b
+            for k, v in mindlin_contact_parameters(scene, "particle", self.radius[i[mine]],
+                                                   self.radius[j[mine]]).items():
+                out[k][mine] = v
+        return out
+
+    def wall_parameters(self, scene: dict, kind: str, a: np.ndarray) -> dict:
+        if self.law_name == "lee1993":
+            return {k: scene["contact"][kind][k] for k in LEE_PARAMETERS}
+        return mindlin_contact_parameters(scene, kind, a)
 
     def parameters_for_walls(self) -> dict:
-        """Law parameters of every disc at every wall: dict of (N, 3) arrays."""
-        every = np.arange(self.n)
-        per_wall = [self.parameters(PARAMETER_SETS[WALL_KIND[w]], every, None) for w in range(3)]
-        return {k: np.column_stack([np.broadcast_to(p[k], self.n) for p in per_wall]) for k in per_wall[0]}
+        """Law parameters of every disc at every wall of its own box: dict of (N, 3) arrays."""
+        names = ("kn", "ks", "gn", "gs", "mu") if self.law_name == "lee1993" else ("kno", "kso", "betan", "betas", "mu")
+        out = {k: np.empty((self.n, 3)) for k in names}
+        for w in range(3):
+            kind = PARAMETER_SETS[WALL_KIND[w]]
+            for k in names:
+                out[k][:, w] = self.per_system(lambda s, a: self.wall_parameters(s, kind, a)[k])
+        return out
 
     # -- pipeline ---------------------------------------------------------------------------------
     def evaluate(self, pos: np.ndarray, vel: np.ndarray, wall_pos: np.ndarray, wall_vel: np.ndarray) -> Evaluation:
-        """Contact forces for positions and velocities (N, 2); wall_pos and wall_vel (3, 2)."""
-        if self.neighbours.update(pos):
+        """Contact forces for positions and velocities (N, 2); wall_pos and wall_vel (B, 3, 2)."""
+        search = pos if self.x_offset is None else np.column_stack((pos[:, 0] + self.x_offset, pos[:, 1]))
+        if self.neighbours.update(search):
             self.pair_history = self.neighbours.carry(self.pair_keys, self.pair_history)
             self.adopt_neighbours()
         ci, cj, f_pp, ratio_pp, pair_history = self.pair_forces(pos, vel)
@@ -84,15 +159,18 @@ class ForceField:
         on = np.concatenate((ci, cj, cw))
         f = np.concatenate((f_pp, -f_pp, f_w))
         force = np.column_stack((np.bincount(on, f[:, 0], self.n), np.bincount(on, f[:, 1], self.n)))
-        wall_force = np.column_stack((np.bincount(wall, f_w[:, 0], 3), np.bincount(wall, f_w[:, 1], 3)))
-        self.latest = Evaluation(force, wall_force, len(ci), max(ratio_pp, ratio_w), pair_history, wall_history)
+        slot, bins = self.system[cw] * 3 + wall, 3 * self.n_systems
+        wall_force = np.column_stack((np.bincount(slot, f_w[:, 0], bins), np.bincount(slot, f_w[:, 1], bins)))
+        n_contacts = np.bincount(self.system[ci], minlength=self.n_systems)
+        self.latest = Evaluation(force, wall_force.reshape(self.n_systems, 3, 2), n_contacts,
+                                 max(ratio_pp, ratio_w), pair_history, wall_history)
         return self.latest
 
     def adopt_neighbours(self) -> None:
         """Per-pair arrays that follow the neighbour list: keys, parameters, radius sums and minima."""
         i, j = self.neighbours.i, self.neighbours.j
         self.pair_keys = self.neighbours.keys
-        self.pair_params = self.parameters("particle", i, j)
+        self.pair_params = self.pair_parameters(i, j)
         self.radius_sum = self.radius[i] + self.radius[j]
         self.radius_min = np.minimum(self.radius[i], self.radius[j])
 
@@ -144,10 +222,12 @@ class ForceField:
 
     def wall_forces(self, pos, vel, wall_pos, wall_vel):
         """Disc–wall contacts: (disc, wall, force on the disc (C, 2), overlap ratio, history (N, 3))."""
-        overlap = self.radius[:, None] - walls.gaps(pos, wall_pos)  # (N, 3)
+        planes = wall_pos[:, np.arange(3), walls.AXIS]                       # (B, 3)
+        gaps = (pos[:, walls.AXIS] - planes[self.system]) * walls.NORMALS[np.arange(3), walls.AXIS]
+        overlap = self.radius[:, None] - gaps                                # (N, 3)
         disc, wall = np.nonzero(overlap > 0)
         n, s = walls.NORMALS[wall], walls.TANGENTS[wall]
-        v = vel[disc] - wall_vel[wall]
+        v = vel[disc] - wall_vel[self.system[disc], wall]
         ov = overlap[disc, wall]
         params = {k: p[disc, wall] for k, p in self.wall_params.items()}
         fn, fs, new = self.law(ov, dot(v, n), dot(v, s), self.mass[disc],

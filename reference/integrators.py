@@ -16,8 +16,6 @@ import math
 
 import numpy as np
 
-from . import walls
-
 GEAR_CORRECTOR = np.array([3.0 / 16.0, 251.0 / 360.0, 1.0, 11.0 / 18.0, 1.0 / 6.0, 1.0 / 60.0])
 GEAR_CORRECTOR_POSITION_ONLY_C0 = 3.0 / 20.0
 PASCAL = np.array([[math.comb(col, row) for col in range(6)] for row in range(6)], float)
@@ -51,8 +49,7 @@ class Gear5:
         self.r = np.zeros((6,) + np.shape(pos))
         self.r[0], self.r[1] = pos, np.asarray(vel) * self.dt
         if derivatives is None:
-            scene = field.scene
-            field.evaluate(self.r[0], vel, walls.positions(scene, 0.0), walls.velocities(scene, 0.0))
+            field.evaluate(self.r[0], vel, field.wall_positions(0.0), field.wall_velocities(0.0))
             derivatives = (self.acceleration(field.latest.force), 0.0, 0.0, 0.0)
         for k, d in enumerate(derivatives, start=2):
             self.r[k] = d * self.dt ** k / math.factorial(k)
@@ -74,9 +71,9 @@ class Gear5:
     def step(self, t: float) -> None:
         """Advance from t to t + dt."""
         predicted = taylor_predict(self.r)
-        scene, t1 = self.field.scene, t + self.dt
-        ev = self.field.evaluate(predicted[0], predicted[1] / self.dt, walls.positions(scene, t1),
-                                 walls.velocities(scene, t1))
+        t1 = t + self.dt
+        ev = self.field.evaluate(predicted[0], predicted[1] / self.dt, self.field.wall_positions(t1),
+                                 self.field.wall_velocities(t1))
         delta = 0.5 * self.dt ** 2 * self.acceleration(ev.force) - predicted[2]
         self.r = predicted + self.c[:, None, None] * delta
         self.field.commit()
@@ -102,8 +99,7 @@ class Leapfrog:
         return {"name": self.name, "order": "velocity then position (YADE NewtonIntegrator)"}
 
     def step(self, t: float) -> None:
-        scene = self.field.scene
-        ev = self.field.evaluate(self.pos, self.vel, walls.positions(scene, t), walls.step_velocities(scene, t, self.dt))
+        ev = self.field.evaluate(self.pos, self.vel, self.field.wall_positions(t), self.field.wall_step_velocities(t))
         self.vel = self.vel + self.dt * (ev.force / self.field.mass[:, None] + self.gravity)
         self.pos = self.pos + self.dt * self.vel
         self.field.commit()

@@ -77,7 +77,7 @@ def settle(scene: dict, radius, pos, progress=None) -> tuple[np.ndarray, np.ndar
     while sim.step_count < cfg["max_steps"]:
         sim.advance(cfg["check_every"])
         sim.check()
-        ke = sim.kinetic_energy() / len(radius)
+        ke = float(sim.kinetic_energy()[0]) / len(radius)
         if progress:
             progress(sim.step_count, ke)
         if ke < cfg["ke_per_particle"]:

@@ -19,23 +19,37 @@ TANGENTS = np.column_stack((NORMALS[:, 1], -NORMALS[:, 0]))  # s: n rotated cloc
 AXIS = np.array([0, 0, 1])  # the coordinate that each wall's plane fixes: x, x, y
 
 
-def displacement(wall: dict, t: float) -> np.ndarray:
-    """Displacement d(t) of one wall from its rest position, shape (2,), cm."""
-    if wall["motion"] == "velocity":
-        return np.asarray(wall["velocity"], float) * t
-    if wall["motion"] == "sine":
-        return np.asarray(wall["amplitude"], float) * math.sin(2 * math.pi * wall["frequency"] * t)
-    return np.zeros(2)
+class WallMotion:
+    """Prescribed motion of the three walls of each of B boxes, evaluated for all at once.
 
+    Position x_w(t) = rest + v t + A sin(2π f t), where v is non-zero only for ``velocity`` walls and A only
+    for ``sine`` walls; each term is exact for its kind (a fixed wall stays exactly at rest).
+    """
 
-def velocity(wall: dict, t: float) -> np.ndarray:
-    """Velocity d'(t) of one wall, shape (2,), cm/s."""
-    if wall["motion"] == "velocity":
-        return np.asarray(wall["velocity"], float)
-    if wall["motion"] == "sine":
-        w = 2 * math.pi * wall["frequency"]
-        return np.asarray(wall["amplitude"], float) * w * math.cos(w * t)
-    return np.zeros(2)
+    def __init__(self, scenes: list[dict]):
+        self.rest = np.array([rest_positions(s["box"]["width"]) for s in scenes])            # (B, 3, 2)
+        tables = [[s["walls"][name] for name in WALLS] for s in scenes]
+        self.velocity = np.array([[w["velocity"] if w["motion"] == "velocity" else [0.0, 0.0] for w in row]
+                                  for row in tables], float)                                # (B, 3, 2)
+        self.amplitude = np.array([[w["amplitude"] if w["motion"] == "sine" else [0.0, 0.0] for w in row]
+                                   for row in tables], float)                               # (B, 3, 2)
+        self.omega = 2 * math.pi * np.array([[w["frequency"] if w["motion"] == "sine" else 0.0 for w in row]
+                                             for row in tables], float)[..., None]          # (B, 3, 1)
+
+    def positions(self, t: float) -> np.ndarray:
+        """Reference point of each wall at time t, (B, 3, 2), cm."""
+        return self.rest + self.velocity * t + self.amplitude * np.sin(self.omega * t)
+
+    def velocities(self, t: float) -> np.ndarray:
+        """Exact velocity of each wall at time t, (B, 3, 2), cm/s."""
+        return self.velocity + self.amplitude * self.omega * np.cos(self.omega * t)
+
+    def step_velocities(self, t: float, dt: float) -> np.ndarray:
+        """Mean velocity over the step that ends at t, (x(t) - x(t - dt)) / dt, (B, 3, 2).
+
+        This is the wall velocity that a leapfrog (YADE) step pairs with the particles' v(t - dt/2).
+        """
+        return (self.positions(t) - self.positions(t - dt)) / dt
 
 
 def rest_positions(width: float) -> np.ndarray:
@@ -44,22 +58,18 @@ def rest_positions(width: float) -> np.ndarray:
 
 
 def positions(scene: dict, t: float) -> np.ndarray:
-    """Reference point of each wall at time t, shape (3, 2), cm (the ``wall_pos`` series)."""
-    rest = rest_positions(scene["box"]["width"])
-    return rest + np.array([displacement(scene["walls"][name], t) for name in WALLS])
+    """Reference point of each wall of one scene at time t, shape (3, 2), cm (the ``wall_pos`` series)."""
+    return WallMotion([scene]).positions(t)[0]
 
 
 def velocities(scene: dict, t: float) -> np.ndarray:
-    """Velocity of each wall at time t, shape (3, 2), cm/s."""
-    return np.array([velocity(scene["walls"][name], t) for name in WALLS])
+    """Velocity of each wall of one scene at time t, shape (3, 2), cm/s."""
+    return WallMotion([scene]).velocities(t)[0]
 
 
 def step_velocities(scene: dict, t: float, dt: float) -> np.ndarray:
-    """Mean wall velocity over the step that ends at t, (x(t) - x(t - dt)) / dt, shape (3, 2).
-
-    This is the wall velocity that a leapfrog (YADE) step pairs with the particles' v(t - dt/2).
-    """
-    return (positions(scene, t) - positions(scene, t - dt)) / dt
+    """Mean wall velocities of one scene over the step that ends at t, shape (3, 2)."""
+    return WallMotion([scene]).step_velocities(t, dt)[0]
 
 
 def drive_frequency(scene: dict) -> float | None:
@@ -74,9 +84,3 @@ def phase(scene: dict, t: float) -> float:
     """Phase φ = f t mod 1 of the drive (NaN without vibration); z_b = A sin 2πφ."""
     f = drive_frequency(scene)
     return math.nan if f is None else (f * t) % 1.0
-
-
-def gaps(pos: np.ndarray, wall_pos: np.ndarray) -> np.ndarray:
-    """Distance of each disc centre from each wall plane, shape (N, 3); pos (N, 2), wall_pos (3, 2)."""
-    plane = wall_pos[np.arange(3), AXIS]  # (3,)
-    return (pos[:, AXIS] - plane) * NORMALS[np.arange(3), AXIS]

@@ -29,7 +29,7 @@ def impact_series(scene, integrator="gear5", steps=4000):
         sim.advance(1)
         t.append(sim.t)
         overlap.append(A - sim.integrator.pos[0, 1])
-        force.append(sim.field.latest.wall_force[2, 1])
+        force.append(sim.field.latest.wall_force[0, 2, 1])
     return np.array(t), np.array(overlap), np.array(force), sim
 
 

@@ -40,6 +40,11 @@ class HarmonicField:
     def commit(self):
         pass
 
+    def wall_positions(self, t):
+        return np.zeros((1, 3, 2))
+
+    wall_velocities = wall_positions
+
 
 def oscillator_error(scene, dt, periods=2.0, consistent=True):
     omega = 2 * math.pi
@@ -75,7 +80,7 @@ def test_momentum_conserved_in_an_oblique_pair_collision(make_scene):
     touched = 0
     for _ in range(600):
         sim.advance(1)
-        touched += sim.field.latest.n_contacts
+        touched += int(sim.field.latest.n_contacts[0])
         assert np.allclose((mass * sim.integrator.vel).sum(axis=0), p0, rtol=0, atol=1e-12 * np.abs(p0).max())
     assert touched > 10  # the discs did collide
     assert not np.allclose(sim.integrator.vel[0], [10.0, 3.0])
