@@ -173,6 +173,18 @@ class ForceField:
         self.pair_params = self.pair_parameters(i, j)
         self.radius_sum = self.radius[i] + self.radius[j]
         self.radius_min = np.minimum(self.radius[i], self.radius[j])
+        self.wall_candidates = self.discs_near_walls(self.neighbours.pos_at_build)
+
+    def discs_near_walls(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(disc, wall) pairs that may touch before the next rebuild: within radius + skin of the nearest
+        position the wall can reach. Valid while no disc moves more than skin/2 (the rebuild criterion)."""
+        if self.x_offset is not None:
+            pos = np.column_stack((pos[:, 0] - self.x_offset, pos[:, 1]))
+        rest = self.wall_motion.rest[:, np.arange(3), walls.AXIS][self.system]             # (N, 3)
+        gap = (pos[:, walls.AXIS] - rest) * walls.NORMALS[np.arange(3), walls.AXIS]
+        near = gap - self.wall_motion.normal_reach()[self.system] < self.radius[:, None] + self.neighbours.skin
+        disc, wall = np.nonzero(near)
+        return disc, wall
 
     def state(self) -> dict:
         """Everything a checkpoint needs to continue bit-identically (arrays only)."""
@@ -222,13 +234,15 @@ class ForceField:
 
     def wall_forces(self, pos, vel, wall_pos, wall_vel):
         """Disc–wall contacts: (disc, wall, force on the disc (C, 2), overlap ratio, history (N, 3))."""
-        planes = wall_pos[:, np.arange(3), walls.AXIS]                       # (B, 3)
-        gaps = (pos[:, walls.AXIS] - planes[self.system]) * walls.NORMALS[np.arange(3), walls.AXIS]
-        overlap = self.radius[:, None] - gaps                                # (N, 3)
-        disc, wall = np.nonzero(overlap > 0)
+        near, near_wall = self.wall_candidates
+        axis, sign = walls.AXIS[near_wall], walls.NORMALS[near_wall, walls.AXIS[near_wall]]
+        system = self.system[near]
+        gap = (pos[near, axis] - wall_pos[system, near_wall, axis]) * sign
+        overlap = self.radius[near] - gap
+        touching = np.flatnonzero(overlap > 0)
+        disc, wall, ov = near[touching], near_wall[touching], overlap[touching]
         n, s = walls.NORMALS[wall], walls.TANGENTS[wall]
-        v = vel[disc] - wall_vel[self.system[disc], wall]
-        ov = overlap[disc, wall]
+        v = vel[disc] - wall_vel[system[touching], wall]
         params = {k: p[disc, wall] for k, p in self.wall_params.items()}
         fn, fs, new = self.law(ov, dot(v, n), dot(v, s), self.mass[disc],
                                self.wall_history[disc, wall], params, self.dt, **self.law_options)

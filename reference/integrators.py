@@ -22,17 +22,15 @@ PASCAL = np.array([[math.comb(col, row) for col in range(6)] for row in range(6)
 
 
 def taylor_predict(r: np.ndarray) -> np.ndarray:
-    """Pascal-triangle predictor P r for scaled derivatives r (6, N, 2), written out element-wise.
+    """Pascal-triangle predictor applied in place to scaled derivatives r (6, N, 2); returns r.
 
-    Equal to ``PASCAL @ r`` but with a fixed order of additions, so results do not depend on a BLAS kernel.
+    Equal to ``PASCAL @ r`` (15 in-place additions, in a fixed order: the result does not depend on a BLAS
+    kernel, unlike a matrix product, whose rounding varied with memory alignment).
     """
-    r0, r1, r2, r3, r4, r5 = r
-    return np.stack((r0 + r1 + r2 + r3 + r4 + r5,
-                     r1 + 2 * r2 + 3 * r3 + 4 * r4 + 5 * r5,
-                     r2 + 3 * r3 + 6 * r4 + 10 * r5,
-                     r3 + 4 * r4 + 10 * r5,
-                     r4 + 5 * r5,
-                     r5))
+    for k in range(5):
+        for j in range(4, k - 1, -1):
+            r[j] += r[j + 1]
+    return r
 
 
 class Gear5:
@@ -75,7 +73,7 @@ class Gear5:
         ev = self.field.evaluate(predicted[0], predicted[1] / self.dt, self.field.wall_positions(t1),
                                  self.field.wall_velocities(t1))
         delta = 0.5 * self.dt ** 2 * self.acceleration(ev.force) - predicted[2]
-        self.r = predicted + self.c[:, None, None] * delta
+        predicted += self.c[:, None, None] * delta
         self.field.commit()
 
     def state(self) -> dict:

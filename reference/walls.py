@@ -36,6 +36,13 @@ class WallMotion:
         self.omega = 2 * math.pi * np.array([[w["frequency"] if w["motion"] == "sine" else 0.0 for w in row]
                                              for row in tables], float)[..., None]          # (B, 3, 1)
 
+    def normal_reach(self) -> np.ndarray:
+        """How far each wall can come towards the box from its rest plane, (B, 3), cm (inf if unbounded)."""
+        axis = np.arange(3), AXIS
+        reach = np.abs(self.amplitude[:, axis[0], axis[1]])
+        moving_normally = self.velocity[:, axis[0], axis[1]] != 0
+        return np.where(moving_normally, np.inf, reach)
+
     def positions(self, t: float) -> np.ndarray:
         """Reference point of each wall at time t, (B, 3, 2), cm."""
         return self.rest + self.velocity * t + self.amplitude * np.sin(self.omega * t)

@@ -105,4 +105,4 @@ def test_wall_kinematics_are_exact(make_scene):
 def test_taylor_predictor_is_the_pascal_matrix():
     from reference.integrators import PASCAL, taylor_predict
     r = np.random.default_rng(0).normal(size=(6, 7, 2))
-    assert np.allclose(taylor_predict(r), np.tensordot(PASCAL, r, axes=1), rtol=1e-14, atol=1e-14)
+    assert np.allclose(taylor_predict(r.copy()), np.tensordot(PASCAL, r, axes=1), rtol=1e-14, atol=1e-14)

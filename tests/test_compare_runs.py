@@ -1,0 +1,170 @@
+"""Comparison logic on synthetic run directories written with reference.outputs.Recorder (no YADE needed)."""
+import math
+
+import numpy as np
+import pytest
+
+from compare import cli, comparison
+from compare import tolerances as tol
+from reference.outputs import Recorder
+from reference.scenes import load_scene
+
+N = 30
+RADIUS = np.full(N, 0.05)
+X = 0.05 + 0.1 * np.arange(N)  # one layer across the 3 cm box
+
+
+def tilted_layer(theta_deg):
+    """Positions (N, 2) of one layer of discs whose surface has slope tan θ (rising to the right)."""
+    return np.column_stack((X, 1.0 + math.tan(math.radians(theta_deg)) * (X - 1.5)))
+
+
+def write_run(path, theta=20.0, noise=0.5, seed=0, steps=20000, every=100, fx=300.0, contacts=50, meta=None):
+    """A complete synthetic asym-shear run: θ(t) = theta + white noise; constant wall forces plus noise."""
+    scene = load_scene("asym-shear", {"box.n": N})
+    rng = np.random.default_rng(seed)
+    rec = Recorder(path, {"engine": "synthetic", "engine_version": "0", "law": "lee1993",
+                          "options": scene["options"], "integrator": {"name": "leapfrog"}, "scene": scene,
+                          "seed": seed, "steps": steps, "dt": 5e-5, **(meta or {})}, RADIUS)
+    rec.start()
+    for step in range(0, steps + 1, every):
+        pos = tilted_layer(theta + noise * rng.normal())
+        wall_pos = np.array([[0.0, -0.2 * step * 5e-5], [3.0, 0.2 * step * 5e-5], [0.0, 0.0]])
+        wall_force = np.array([[fx, -50.0], [-fx, 80.0], [0.0, 200.0]]) + rng.normal(0, 5.0, (3, 2))
+        rec.sample(step, step * 5e-5, math.nan, pos, wall_pos, wall_force, contacts + int(rng.integers(-2, 3)), 1e-3)
+        if step % 2000 == 0:
+            rec.snapshot(step, pos, np.zeros((N, 2)))
+    rec.finish(steps)
+    return path
+
+
+@pytest.fixture
+def runs(tmp_path):
+    def make(name, **kw):
+        return str(write_run(tmp_path / name, **kw))
+    return make
+
+
+def test_identical_runs_agree(runs, capsys):
+    a, b = runs("a"), runs("b")
+    assert cli.main(["runs", a, b]) == 0
+    out = capsys.readouterr().out
+    assert "heap_angle" in out and "all agree" in out
+
+
+def test_recorded_theta_is_the_constructed_slope(runs):
+    (run,) = comparison.load_runs([runs("a", noise=0.0)])
+    assert np.allclose(run.series["heap_angle"], 20.0)
+
+
+def test_theta_shifted_by_five_degrees_disagrees(runs, capsys):
+    a, b = runs("a"), runs("b", theta=25.0)
+    assert cli.main(["runs", a, b]) == 1
+    c = comparison.compare_paths([a], [b])
+    row = next(r for r in c.rows if r.name == "heap_angle")
+    assert not row.ok and row.difference == pytest.approx(-5.0, abs=0.3)
+    assert all(r.ok for r in c.rows if r.name != "heap_angle")
+    assert "DISAGREE in heap_angle" in capsys.readouterr().out
+
+
+def test_theta_shifted_within_the_floor_agrees(runs):
+    c = comparison.compare_paths([runs("a")], [runs("b", theta=21.0, seed=1)])
+    assert next(r for r in c.rows if r.name == "heap_angle").ok
+
+
+def test_incomplete_run_exits_2_with_message(runs, tmp_path, capsys):
+    a = runs("a")
+    scene = load_scene("asym-shear", {"box.n": N})
+    rec = Recorder(tmp_path / "killed", {"engine": "synthetic", "law": "lee1993", "options": {}, "integrator": {},
+                                         "scene": scene, "seed": 1, "steps": 10, "dt": 5e-5}, RADIUS)
+    rec.start()  # never finished: status 'running'
+    assert cli.main(["runs", a, str(tmp_path / "killed")]) == 2
+    err = capsys.readouterr().err
+    assert "not complete" in err and "killed" in err
+
+
+def test_failed_and_missing_runs_exit_2(runs, tmp_path, capsys):
+    scene = load_scene("asym-shear", {"box.n": N})
+    rec = Recorder(tmp_path / "failed", {"engine": "synthetic", "law": "lee1993", "options": {}, "integrator": {},
+                                         "scene": scene, "seed": 1, "steps": 10, "dt": 5e-5}, RADIUS)
+    rec.start()
+    rec.fail("BlowUp: test")
+    assert cli.main(["runs", runs("a"), str(tmp_path / "failed")]) == 2
+    assert "failed" in capsys.readouterr().err
+    assert cli.main(["runs", runs("b"), str(tmp_path / "nothing")]) == 2
+    assert cli.main(["runs", runs("c")]) == 2
+
+
+def test_sets_of_seeds_agree_and_a_shifted_set_disagrees(runs):
+    a = [runs(f"a{k}", theta=20.0 + 0.8 * (k - 1), seed=k) for k in range(3)]
+    b = [runs(f"b{k}", theta=20.5 + 0.8 * (k - 1), seed=10 + k) for k in range(3)]
+    c = [runs(f"c{k}", theta=27.0 + 0.8 * (k - 1), seed=20 + k) for k in range(3)]
+    assert cli.main(["runs", "--a", *a, "--b", *b]) == 0
+    assert cli.main(["runs", "--a", *a, "--b", *c]) == 1
+    cmp = comparison.compare_paths(a, b)
+    theta = next(r for r in cmp.rows if r.name == "heap_angle")
+    # seed mean 20 ± se from the spread 0.8: s/√3
+    assert theta.a == pytest.approx(20.0, abs=0.1)
+    assert theta.a_se == pytest.approx(0.8 / math.sqrt(3), rel=0.15)
+
+
+def test_wall_force_difference_is_caught(runs):
+    c = comparison.compare_paths([runs("a")], [runs("b", fx=400.0)])
+    bad = {r.name for r in c.rows if not r.ok}
+    assert bad == {"F_left_x", "F_right_x"}
+
+
+def test_scene_and_model_differences_are_classified(runs):
+    a = comparison.load_runs([runs("a")])[0]
+    b = comparison.load_runs([runs("b", meta={"law": "hertz-mindlin", "engine": "yade"})])[0]
+    kinds = dict((t.split()[0], k) for k, t in comparison.differences(a.meta, b.meta))
+    assert kinds == {"law": "model", "engine": "engine"}
+
+
+def test_different_disc_numbers_are_bad_input(runs, tmp_path):
+    scene = load_scene("asym-shear", {"box.n": 10})
+    rec = Recorder(tmp_path / "small", {"engine": "s", "law": "lee1993", "options": scene["options"],
+                                        "integrator": {"name": "leapfrog"}, "scene": scene, "seed": 1, "steps": 100,
+                                        "dt": 5e-5}, np.full(10, 0.05))
+    rec.start()
+    for step in (0, 100):
+        rec.sample(step, step * 5e-5, math.nan, tilted_layer(10)[:10], np.zeros((3, 2)) + [[0, 0], [3, 0], [0, 0]],
+                   np.zeros((3, 2)), 5, 0.0)
+    rec.snapshot(0, tilted_layer(10)[:10], np.zeros((10, 2)))
+    rec.finish(100)
+    assert cli.main(["runs", runs("a"), str(tmp_path / "small")]) == 2
+
+
+def test_trajectory_comparison(runs, tmp_path):
+    a = comparison.load_runs([runs("a", noise=0.0)])[0]
+    same = comparison.load_runs([runs("b", noise=0.0)])[0]
+    c = comparison.compare_trajectories(a, same)
+    assert c.agree and c.rows[0].a == 0.0
+    moved = comparison.load_runs([runs("c", noise=0.0, theta=20.05)])[0]  # tilted by 0.05°: up to 1.3e-3 cm
+    moved.series["snap_pos"][0] = a.series["snap_pos"][0]  # same start
+    assert comparison.compare_trajectories(a, moved).agree  # snapshots every 2000 steps: none but 0 in 1000
+    c = comparison.compare_trajectories(a, moved, horizon=20000)
+    assert not c.rows[0].ok and c.rows[0].a == pytest.approx(1.5 * (math.tan(math.radians(20.05))
+                                                                   - math.tan(math.radians(20.0))), rel=0.05)
+    other = comparison.load_runs([runs("d", noise=0.0, theta=30.0)])[0]
+    with pytest.raises(comparison.BadInput, match="same packing"):
+        comparison.compare_trajectories(a, other)
+
+
+def test_tolerance_rule():
+    t = tol.HEAP_ANGLE
+    assert t.allowed(0.1) == 2.0            # floor
+    assert t.allowed(1.0) == 3.0            # 3 se
+    assert t.allowed(5.0) == 6.0            # cap
+    assert t.underpowered(5.0) and not t.underpowered(1.0)
+    assert t.allowed(math.nan) == 2.0
+    assert tol.WALL_FORCE.allowed(0.0, weight=1000.0) == pytest.approx(20.0)
+    with pytest.raises(ValueError):
+        tol.WALL_FORCE.allowed(1.0)
+    se_c, allowed, ok = tol.statistical_verdict(2.5, 0.3, 0.4, t)
+    assert se_c == pytest.approx(0.5) and allowed == 2.0 and not ok
+
+
+def test_trajectory_tolerances_sit_between_engine_and_parameter_signals():
+    assert tol.geometric_tolerance(tol.SIGNAL_POSITION) < tol.POSITION < tol.SIGNAL_POSITION / 10
+    assert tol.geometric_tolerance(tol.SIGNAL_FORCE) < tol.TRAJECTORY_FORCE < tol.SIGNAL_FORCE / 10
