@@ -57,22 +57,27 @@ def insert_random(scene: dict, rng: np.random.Generator, max_tries: int = 2000) 
     return radius[order], pos[order]
 
 
-# Settling uses the truncated shear spring whatever the scene's option: with the total-ds rule the Coulomb force
-# at the cap depends on displacement only, so tangential motion is never dissipated (γ_s = 0) and the kinetic
-# energy per disc stays near 3e-4 erg for 4e5 steps (asym-shear, seed 1) instead of decaying.
+# Settling is a preparation, not a result, and departs from the driven phase in two recorded ways:
+# * the truncated shear spring, whatever the scene's option: with the total-ds rule the Coulomb force at the
+#   cap depends on displacement only, so tangential motion is never dissipated (γ_s = 0) and the kinetic
+#   energy per disc stays near 3e-4 erg for 4e5 steps (asym-shear, seed 1) instead of decaying;
+# * leapfrog: Gear's corrector is unstable for the stiff sidewall springs of Fig. 2 (k_s = 1e6, see the time
+#   step bound in scenes.schema), where the kinetic energy per disc stalled at 2.6e-5 erg (and reached 1 erg
+#   with a tangential dashpot) while leapfrog settles below 1e-6 erg within 5e4 steps.
 SETTLE_SHEAR_HISTORY = "truncated"
+SETTLE_INTEGRATOR = "leapfrog"
 
 
 def settle(scene: dict, radius, pos, progress=None) -> tuple[np.ndarray, np.ndarray, int, float]:
     """Let the discs fall and settle with fixed walls until kinetic energy per disc < threshold.
 
     Uses the scene's parameters and ``normal`` option with ``lee1993``, the truncated shear spring
-    (:data:`SETTLE_SHEAR_HISTORY`) and the Gear integrator. Returns pos, vel, steps, ke.
+    (:data:`SETTLE_SHEAR_HISTORY`) and :data:`SETTLE_INTEGRATOR`. Returns pos, vel, steps, ke.
     """
     fixed = {**scene, "walls": {name: {**w, "motion": "fixed"} for name, w in scene["walls"].items()},
              "options": {**scene["options"], "shear_history": SETTLE_SHEAR_HISTORY}}
     cfg = scene["packing"]
-    sim = Simulation(fixed, radius, pos, np.zeros_like(pos))
+    sim = Simulation(fixed, radius, pos, np.zeros_like(pos), integrator=SETTLE_INTEGRATOR)
     ke = np.inf
     while sim.step_count < cfg["max_steps"]:
         sim.advance(cfg["check_every"])
@@ -93,7 +98,8 @@ def make_packing(scene: dict, seed: int, progress=None) -> dict:
     pos, vel, steps, ke = settle(scene, radius, pos, progress)
     return {"radius": radius, "pos": pos, "vel": vel, "seed": seed, "scene_hash": scene_hash(scene),
             "scene_name": scene["name"], "settle_steps": steps, "ke_per_particle": ke,
-            "ke_threshold": scene["packing"]["ke_per_particle"], "settle_shear_history": SETTLE_SHEAR_HISTORY}
+            "ke_threshold": scene["packing"]["ke_per_particle"], "settle_shear_history": SETTLE_SHEAR_HISTORY,
+            "settle_integrator": SETTLE_INTEGRATOR}
 
 
 def explicit_packing(scene: dict) -> dict:

@@ -192,11 +192,13 @@ def check_scene(scene: dict) -> None:
 
 # Time-step bound. ω_max is the fastest contact frequency: the linear shear springs sqrt(k_s/m_e), the Hertz
 # tangent stiffness 1.5 k_n sqrt(δ)/m_e at an overlap of HERTZ_REFERENCE_OVERLAP × the smallest radius, and
-# the dashpots γ_n, γ_s, all for the lightest disc. Leapfrog is unstable beyond ω dt = 2, Gear's corrector
-# earlier; we refuse ω dt > 1 (fewer than 2π steps per period) and warn beyond 0.5. The paper's sidewall
-# k_s = 1e6 of Fig. 2 gives ω dt ≈ 0.8 for the smallest discs: the limit the paper itself mentions.
+# the dashpots γ_n, γ_s, all for the lightest disc. Leapfrog is unstable beyond ω dt = 2; the Gear corrector
+# much earlier: on an undamped spring its energy grows by ×1.14 over 200 periods at ω dt = 0.4, ×38 at 0.6
+# and ×3e10 at 0.8 (measured, c0 = 3/16). We refuse ω dt > 1 and warn beyond 0.35. The paper's sidewall
+# k_s = 1e6 of Fig. 2 gives ω dt ≈ 0.8 for the smallest discs (0.4 for the mean one): the limit the paper
+# itself mentions; there only the Coulomb cap and sliding keep the tangential springs bounded.
 HERTZ_REFERENCE_OVERLAP = 0.02
-TIME_STEP_REFUSE, TIME_STEP_WARN = 1.0, 0.5
+TIME_STEP_REFUSE, TIME_STEP_WARN = 1.0, 0.35
 
 
 def smallest_radius(particles: dict) -> float:
