@@ -5,6 +5,7 @@ Exit status: 0 on success, 1 when a run fails (e.g. blow-up), 2 on bad input (no
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -61,6 +62,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", type=Path, metavar="DIR", help="continue the killed or failed run in DIR from "
                      "its last checkpoint (scene, law, integrator and packing are read from DIR/meta.json)")
     run.add_argument("--quiet", action="store_true", help="no progress output")
+    batch = sub.add_parser("batch", help="run several systems (seeds, sweep points) together in one vectorised "
+                           "step, from a JSON spec; finished members are skipped, a killed batch resumes")
+    batch.add_argument("spec", type=Path, help='JSON: {"law": ..., "integrator": ..., "checkpoint": FILE, '
+                       '"members": [{"scene": S, "overrides": {...}, "seed": K, "packing": FILE, "out": DIR}]}')
+    batch.add_argument("--quiet", action="store_true", help="no progress output")
     pack = sub.add_parser("pack", help="make a settled packing file")
     pack.add_argument("scene")
     pack.add_argument("--seed", type=int, default=1)
@@ -141,7 +147,58 @@ def summary_line(label: str, meta: dict, out: Path) -> str:
             f"{series['heap_angle'][-1]:.1f} deg -> {out}")
 
 
-COMMANDS = {"list": command_list, "run": command_run, "pack": command_pack}
+def command_batch(args) -> int:
+    try:
+        spec = json.loads(args.spec.read_text())
+        law, integrator = spec.get("law", "lee1993"), spec.get("integrator", "gear5")
+        entries = spec["members"]
+    except (OSError, json.JSONDecodeError, KeyError, AttributeError) as err:
+        raise SceneError(f"{args.spec}: not a batch spec ({err})") from None
+    members = [batch_member(entry, k) for k, entry in enumerate(entries) if not is_complete(Path(entry["out"]))]
+    if not members:
+        print(f"{args.spec}: all {len(entries)} members already complete")
+        return EXIT_OK
+    checkpoint = spec.get("checkpoint")
+    label = f"batch of {len(members)} reference/{law}+{integrator}"
+    bar = Progress(members[0].scene["run"]["steps"], label, enabled=not args.quiet)
+    try:
+        metas = engine.run_batch(members, law, integrator, bar.update, checkpoint and Path(checkpoint),
+                                 resume=True)
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+    finally:
+        bar.close()
+    rate = sum(m["particle_steps_per_s"] for m in metas[:1]) * len(metas)
+    print(f"{label}: {metas[0]['steps_done']} steps in {metas[0]['wall_clock_s']:.1f} s "
+          f"({rate:.0f} particle-steps/s in all)")
+    return EXIT_OK
+
+
+def is_complete(run_dir: Path) -> bool:
+    try:
+        return read_meta(run_dir).get("status") == "complete"
+    except RunIncomplete:
+        return False
+
+
+def batch_member(entry: dict, index: int) -> engine.Member:
+    """One member of a batch spec: its scene, its packing (made and saved when the file is missing)."""
+    for key in ("scene", "seed", "packing", "out"):
+        if key not in entry:
+            raise SceneError(f"batch member {index} lacks '{key}'")
+    scene = load_scene(entry["scene"], entry.get("overrides", {}))
+    path = Path(entry["packing"])
+    if path.exists():
+        start = packing.load_packing(path, scene)
+    else:
+        start = packing.make_packing(scene, int(entry["seed"]))
+        start["hash"] = packing.save_packing(path, start)
+        start["file"] = str(path.resolve())
+    return engine.Member(scene, start["radius"], start["pos"], start["vel"], Path(entry["out"]), int(entry["seed"]),
+                         packing.packing_info(start))
+
+
+COMMANDS = {"list": command_list, "run": command_run, "pack": command_pack, "batch": command_batch}
 
 
 def main(argv=None) -> int:

@@ -163,12 +163,15 @@ def drive(sim, recorders, slices, total, every, progress, checkpoint) -> None:
         sim.field.evaluate(sim.integrator.pos, sim.integrator.vel, sim.field.wall_positions(0.0),
                            sim.field.wall_velocities(0.0))
         record(sim, recorders, slices)
+    last_checkpoint = sim.step_count
     while sim.step_count < total:
         sim.advance(min(every, total - sim.step_count))
         sim.check()
         record(sim, recorders, slices)
-        if checkpoint is not None and sim.step_count % cfg["checkpoint_every"] == 0 and sim.step_count < total:
+        if checkpoint is not None and sim.step_count - last_checkpoint >= cfg["checkpoint_every"] \
+                and sim.step_count < total:
             save_checkpoint(sim, recorders, checkpoint)
+            last_checkpoint = sim.step_count
         if progress:
             progress(sim.step_count, total)
 

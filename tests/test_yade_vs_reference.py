@@ -23,7 +23,7 @@ def yade():
     return module
 
 
-def sheared_pile(options=None, steps=600):
+def sheared_pile(options=None, steps=600, gs=0.0):
     """12 discs: a bottom row (radii 0.09-0.11) with a column of smaller discs (0.08-0.085) on each, all
     overlapping by 0.5 %, between walls moving at -/+ 2 cm/s; the columns topple."""
     rng = np.random.default_rng(3)
@@ -37,7 +37,7 @@ def sheared_pile(options=None, steps=600):
     vel = rng.normal(0.0, 2.0, (12, 2))
     walls = {"left": {"motion": "velocity", "velocity": [0.0, -2.0]},
              "right": {"motion": "velocity", "velocity": [0.0, 2.0]}}
-    contact = {"side": {"mu": 5.0, "ks": 3e4}, "particle": {"mu": 0.3}}
+    contact = {"side": {"mu": 5.0, "ks": 3e4, "gs": gs}, "particle": {"mu": 0.3, "gs": gs}}
     return explicit_scene(pos, np.concatenate([low, high]), vel, width=width, gravity=980.0, dt=5e-5,
                           steps=steps, sample_every=20, snapshot_every=20, walls=walls, contact=contact,
                           options=options or {})
@@ -59,9 +59,10 @@ def compare(yade, scene, law, tmp_path):
     return ys, rs
 
 
-@pytest.mark.parametrize("normal, history", [("literal", "total"), ("clamped", "truncated")])
-def test_lee1993_hook_equals_reference_leapfrog(yade, tmp_path, normal, history):
-    scene = sheared_pile({"normal": normal, "shear_history": history})
+@pytest.mark.parametrize("normal, history, gs", [("literal", "total", 0.0), ("clamped", "truncated", 0.0),
+                                                 ("literal", "truncated", 300.0)])
+def test_lee1993_hook_equals_reference_leapfrog(yade, tmp_path, normal, history, gs):
+    scene = sheared_pile({"normal": normal, "shear_history": history}, gs=gs)
     ys, _ = compare(yade, scene, "lee1993", tmp_path)
     assert ys["n_contacts"].min() != ys["n_contacts"].max()     # contacts open and close in the horizon
 

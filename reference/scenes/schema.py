@@ -107,7 +107,7 @@ SCHEMA: dict = {
         "sample_every": Field(int, 100, "steps between samples of the series", positive),
         "snapshot_every": Field(int, 2000, "steps between snapshots of positions and velocities", positive),
         "skin": Field(float, 0.02, "neighbour-list skin in cm (reference engine)", positive),
-        "checkpoint_every": Field(int, 20000, "steps between checkpoints (a killed run resumes from the last)",
+        "checkpoint_every": Field(int, 20000, "steps between checkpoints, taken at the next sample (reference engine)",
                                   positive),
     },
     "packing": {
@@ -185,8 +185,6 @@ def check_scene(scene: dict) -> None:
     run = scene["run"]
     if run["snapshot_every"] % run["sample_every"]:
         raise SceneError("'run.snapshot_every' must be a multiple of 'run.sample_every'")
-    if run["checkpoint_every"] % run["sample_every"]:
-        raise SceneError("'run.checkpoint_every' must be a multiple of 'run.sample_every'")
     check_time_step(scene)
 
 

@@ -1,0 +1,119 @@
+"""Command line of the comparison harness: ``/usr/bin/python3 -m compare {runs,xval,demo}``.
+
+* ``runs A B`` or ``runs --a DIR... --b DIR...``: compare two runs or two sets of runs (seeds) and print the table.
+* ``xval SCENE [--law L] [--seeds K] [--quick] [--steps N] [--out DIR]``: make packings, run the scene in the
+  reference and in YADE from them, compare, print the tables and write a report with figures.
+* ``demo``: a quick cross-validation of the asymmetric-shear scene (a minute or two) and its table.
+
+Exit status: 0 all observables agree, 1 any disagrees (or a run failed), 2 bad or incomplete input.
+Progress goes to stderr, tables to stdout.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+from compare import comparison
+from reference.outputs import RunIncomplete
+from reference.packing import PackingError
+from reference.scenes import SceneError, parse_override
+
+EXIT_OK, EXIT_DISAGREE, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python3 -m compare", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("runs", help="compare two runs, or two sets of runs (--a ... --b ...)")
+    r.add_argument("pair", nargs="*", metavar="RUN", help="two run directories A B")
+    r.add_argument("--a", nargs="+", default=[], metavar="DIR", help="run directories of set A (seeds)")
+    r.add_argument("--b", nargs="+", default=[], metavar="DIR", help="run directories of set B (seeds)")
+    r.add_argument("--transient", type=int, help="steps excluded from averages (default: scene's transient_steps)")
+    r.add_argument("--trajectory", action="store_true",
+                   help="tier-1 trajectory comparison of two runs from the same packing instead of statistics")
+    x = sub.add_parser("xval", help="run a scene in both engines from the same packings and compare")
+    x.add_argument("scene", help="preset name or .toml scene file")
+    x.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="lee1993",
+                   help="YADE's law (the reference also runs it with leapfrog); default lee1993")
+    x.add_argument("--seeds", type=int, help="number of seeds (1..K)")
+    x.add_argument("--quick", action="store_true", help="small, stationary settings (see compare/xval.py)")
+    x.add_argument("--steps", type=int, help="driven steps per run")
+    x.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="scene override for both engines (repeatable)")
+    x.add_argument("--out", type=Path, help="output directory (default: xval-SCENE-LAW)")
+    d = sub.add_parser("demo", help="quick cross-validation of asym-shear and its table")
+    d.add_argument("--out", type=Path, help="output directory (default: a new temporary directory)")
+    d.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="lee1993")
+    return p
+
+
+def command_runs(args) -> int:
+    if args.pair and (args.a or args.b):
+        raise comparison.BadInput("give either two runs A B or --a ... --b ..., not both")
+    if args.pair:
+        if len(args.pair) != 2:
+            raise comparison.BadInput(f"'runs' needs exactly two run directories (got {len(args.pair)})")
+        a_paths, b_paths = [args.pair[0]], [args.pair[1]]
+    else:
+        if not args.a or not args.b:
+            raise comparison.BadInput("give two runs A B, or sets with --a DIR... --b DIR...")
+        a_paths, b_paths = args.a, args.b
+    a, b = comparison.load_runs(a_paths), comparison.load_runs(b_paths)
+    if args.trajectory:
+        if len(a) != 1 or len(b) != 1:
+            raise comparison.BadInput("--trajectory compares one run with one run")
+        c = comparison.compare_trajectories(a[0], b[0])
+    else:
+        c = comparison.compare_sets(a, b, args.transient)
+    print(comparison.format_table(c))
+    return EXIT_OK if c.agree else EXIT_DISAGREE
+
+
+def print_xval(result: dict) -> None:
+    print("== engine (code-to-code) ==")
+    print(comparison.format_table(result["engine"]))
+    print("\n== tier 2 (reference lee1993+gear5 vs YADE) ==")
+    print(comparison.format_table(result["tier2"]))
+    if result.get("trajectory") is not None:
+        print("\n== trajectories of the first seed (reported, not checked) ==")
+        print(comparison.format_table(result["trajectory"]))
+    print(f"\nreport: {result['report']}")
+
+
+def command_xval(args) -> int:
+    from compare import xval
+    overrides = dict(parse_override(t) for t in args.overrides)
+    out = args.out or Path(f"xval-{Path(args.scene).stem}-{args.law}")
+    result = xval.cross_validate(args.scene, out, args.law, args.seeds, args.quick, args.steps, overrides)
+    print_xval(result)
+    return EXIT_OK if result["engine"].agree and result["tier2"].agree else EXIT_DISAGREE
+
+
+def command_demo(args) -> int:
+    from compare import xval
+    out = args.out or Path(tempfile.mkdtemp(prefix="compare-demo-"))
+    print(f"demo: asym-shear (quick, v_s = 10, 2 seeds) in the reference and in YADE ({args.law}) -> {out}",
+          file=sys.stderr)
+    result = xval.cross_validate("asym-shear", out, args.law, seeds=2, quick=True, steps=10000)
+    print_xval(result)
+    return EXIT_OK if result["engine"].agree and result["tier2"].agree else EXIT_DISAGREE
+
+
+COMMANDS = {"runs": command_runs, "xval": command_xval, "demo": command_demo}
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except (RunIncomplete, comparison.BadInput, SceneError, PackingError, FileExistsError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as err:  # a failed subprocess of xval
+        from compare.xval import JobFailed
+        if isinstance(err, JobFailed):
+            print(f"error: {err}", file=sys.stderr)
+            return EXIT_BAD_INPUT if err.rc == 2 else EXIT_DISAGREE
+        raise

@@ -1,0 +1,394 @@
+"""Comparison of runs and sets of runs: observables per run, seed means, tables with tolerances and verdicts.
+
+Data flow: run directories → :func:`load_runs` (complete runs only, :class:`reference.outputs.RunIncomplete`
+otherwise) → :func:`observe_run` (per run: ⟨θ⟩ after the transient with its block error, mean coordination, mean
+wall forces, and for vibrated scenes c(φ), f_s(φ) and their cycle summaries; all from :mod:`compare.observables`)
+→ :func:`observe_set` (seed means, error from the seed spread) → :func:`compare_sets` (one :class:`Row` per
+observable with the tolerance of :mod:`compare.tolerances`) → :func:`format_table`.
+
+Trajectories (tier 1): :func:`compare_trajectories` for two runs from the same packing.
+
+Windows: every time average starts at the scene's ``observables.transient_steps`` (or ``transient`` given here)
+and runs to the end of the run; the window in steps is printed with the table. Phase averages use the complete
+cycles after the transient.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from compare import tolerances as tol
+from compare.observables import phase, stats
+from reference.outputs import RunIncomplete, load_run
+from reference.particles import disc_masses
+from reference.walls import drive_frequency
+
+WALL_COMPONENTS = (("F_left_x", 0, 0), ("F_left_y", 0, 1), ("F_right_x", 1, 0), ("F_right_y", 1, 1),
+                   ("F_bottom_y", 2, 1))
+
+
+class BadInput(ValueError):
+    """Runs that cannot be compared (different discs, packings, sampling); exit status 2."""
+
+
+@dataclass
+class Run:
+    """One complete run: its directory, meta.json and series arrays."""
+
+    path: Path
+    meta: dict
+    series: dict
+
+    @property
+    def scene(self) -> dict:
+        return self.meta["scene"]
+
+    @property
+    def label(self) -> str:
+        return run_label(self.meta)
+
+
+@dataclass
+class Value:
+    """An observable of a run or a set: mean ± se (n samples: blocks, cycles or seeds), its unit and window.
+
+    profile: for phase profiles, (centres (B,), mean (B,), se (B,)); mean/se are then those of the worst bin.
+    """
+
+    mean: float
+    se: float
+    n: int
+    unit: str
+    window: str = ""
+    reliable: bool = True
+    profile: tuple | None = None
+    per_run: list = field(default_factory=list)
+
+
+@dataclass
+class Row:
+    """One line of a comparison table."""
+
+    name: str
+    a: float
+    a_se: float
+    b: float
+    b_se: float
+    difference: float
+    se_combined: float
+    allowed: float
+    ok: bool
+    unit: str
+    note: str = ""
+
+
+@dataclass
+class Comparison:
+    """A table of rows for two runs or sets, with their labels and what differs between them."""
+
+    label_a: str
+    label_b: str
+    rows: list
+    window: str
+    differences: list  # (kind, text): kind 'model' | 'engine' | 'scene'
+    values_a: dict = field(default_factory=dict)
+    values_b: dict = field(default_factory=dict)
+
+    @property
+    def agree(self) -> bool:
+        return all(r.ok for r in self.rows)
+
+
+def run_label(meta: dict) -> str:
+    integ = meta.get("integrator", {})
+    name = integ.get("name", "?") if isinstance(integ, dict) else str(integ)
+    return f"{meta.get('engine', '?')}/{meta.get('law', '?')}+{name.split()[0]}"
+
+
+def load_runs(paths) -> list[Run]:
+    """Load complete runs; raises RunIncomplete (with the directory named) for any that is not."""
+    runs = []
+    for p in paths:
+        p = Path(p)
+        if not p.is_dir():
+            raise RunIncomplete(f"{p}: not a run directory")
+        meta, series = load_run(p)
+        runs.append(Run(p, meta, series))
+    if not runs:
+        raise BadInput("no runs given")
+    return runs
+
+
+def total_weight(run: Run) -> float:
+    """Σ m g of the discs in dyn (masses per the run's ``options.mass``)."""
+    sc = run.scene
+    m = disc_masses(np.asarray(run.series["radius"], float), sc["particles"]["density"], sc["options"]["mass"])
+    return float(m.sum() * sc["gravity"])
+
+
+def transient_of(run: Run, transient: int | None) -> int:
+    return int(run.scene["observables"]["transient_steps"] if transient is None else transient)
+
+
+def observe_run(run: Run, transient: int | None = None) -> dict[str, Value]:
+    """The observables of one run, keyed by name (see the module docstring)."""
+    s, start = run.series, transient_of(run, transient)
+    steps = s["step"]
+    if start >= steps[-1]:
+        raise BadInput(f"{run.path}: transient of {start} steps leaves nothing of a {int(steps[-1])}-step run")
+    window = f"steps {start}-{int(steps[-1])}"
+    out = {}
+    theta = stats.heap_angle_average(s, start)
+    out["heap_angle"] = Value(theta.mean, theta.se, theta.n, "deg", window, theta.reliable)
+    z = stats.time_average(steps, s["coordination"], start)
+    out["coordination"] = Value(z.mean, z.se, z.n, "contacts/particle", window, z.reliable)
+    for name, w, c in WALL_COMPONENTS:
+        e = stats.time_average(steps, s["wall_force"][:, w, c], start)
+        out[name] = Value(e.mean, e.se, e.n, "dyn", window, e.reliable)
+    f = drive_frequency(run.scene)
+    if f is not None:
+        first = math.ceil(start * run.scene["run"]["dt"] * f - 1e-9)
+        try:
+            summary = phase.vibration_summary(s, f, n_last=None, first=first)
+            profiles = {"c(phi)": phase.coordination_profile(s, f, None, first),
+                        "f_s(phi)": phase.shear_force_profile(s, f, None, first)}
+        except ValueError as err:
+            raise BadInput(f"{run.path}: {err}") from None
+        cwin = f"cycles {int(profiles['c(phi)'].cycles[0])}-{int(profiles['c(phi)'].cycles[-1])}"
+        for key, unit in (("c_down_minus_up", "contacts/particle"), ("fs_net", "dyn"), ("fs_cos", "dyn")):
+            e = summary[key]
+            out[key] = Value(e.mean, e.se, e.n, unit, cwin, e.reliable)
+        for key, prof in profiles.items():
+            unit = "contacts/particle" if key == "c(phi)" else "dyn"
+            out[key] = Value(float(np.mean(prof.mean)), math.nan, len(prof.cycles), unit, cwin,
+                             len(prof.cycles) > 1, (prof.centres, prof.mean, prof.se))
+    return out
+
+
+def combine(values: list[Value]) -> Value:
+    """Seed mean of one observable over runs: mean over seeds, se from the seed spread (stats.seed_mean).
+
+    With one run its own (block or cycle) error is kept. With K >= 2 runs the error is the seed spread s/√K
+    but never less than the runs' own errors combined, sqrt(Σ se_i²)/K: with 2–3 seeds the spread alone can
+    come out accidentally small (it has K − 1 degrees of freedom).
+    """
+    first = values[0]
+    if first.profile is not None:
+        centres = first.profile[0]
+        means = np.array([v.profile[1] for v in values])
+        ses = np.array([v.profile[2] for v in values])
+        k = len(values)
+        if k == 1:
+            mean, se = means[0], ses[0]
+        else:
+            mean = means.mean(axis=0)
+            spread = means.std(axis=0, ddof=1) / math.sqrt(k)
+            own = np.sqrt(np.nansum(ses ** 2, axis=0)) / k
+            se = np.fmax(spread, own)
+        return Value(float(mean.mean()), math.nan, sum(v.n for v in values), first.unit, first.window,
+                     all(v.reliable for v in values), (centres, mean, se), [v.mean for v in values])
+    if len(values) == 1:
+        return Value(first.mean, first.se, first.n, first.unit, first.window, first.reliable, None, [first.mean])
+    est = stats.seed_mean([v.mean for v in values])
+    own = math.sqrt(sum(v.se ** 2 for v in values if math.isfinite(v.se))) / len(values)
+    return Value(est.mean, max(est.se, own), est.n, first.unit, first.window + f", {len(values)} seeds",
+                 est.reliable, None, [v.mean for v in values])
+
+
+def observe_set(runs: list[Run], transient: int | None = None) -> dict[str, Value]:
+    """Seed means of every observable over a set of runs (all must hold the same observables)."""
+    per_run = [observe_run(r, transient) for r in runs]
+    names = [k for k in per_run[0] if all(k in p for p in per_run)]
+    return {k: combine([p[k] for p in per_run]) for k in names}
+
+
+def tolerance_for(name: str) -> tol.Tolerance:
+    if name == "heap_angle":
+        return tol.HEAP_ANGLE
+    if name == "coordination":
+        return tol.COORDINATION
+    if name.startswith("F_"):
+        return tol.WALL_FORCE
+    if name == "c_down_minus_up":
+        return tol.CONTRAST
+    if name in ("fs_net", "fs_cos"):
+        return tol.SHEAR_SUMMARY
+    if name == "c(phi)":
+        return tol.COORDINATION_PROFILE
+    if name == "f_s(phi)":
+        return tol.SHEAR_FORCE_PROFILE
+    raise KeyError(name)
+
+
+def compare_values(name: str, a: Value, b: Value, weight: float) -> Row:
+    """One row; for a profile the row shows the bin with the largest |difference|/allowed."""
+    t = tolerance_for(name)
+    if a.profile is not None:
+        da, db = a.profile[1], b.profile[1]
+        if len(da) != len(db):
+            raise BadInput(f"{name}: profiles have {len(da)} and {len(db)} bins")
+        rows = [compare_scalar(name, float(da[k]), float(a.profile[2][k]), float(db[k]), float(b.profile[2][k]),
+                               t, weight, a.unit) for k in range(len(da))]
+        ratio = [abs(r.difference) / r.allowed if r.allowed > 0 else math.inf for r in rows]
+        k = int(np.nanargmax(ratio))
+        worst = rows[k]
+        worst.note = f"worst of {len(rows)} bins: phi = {a.profile[0][k]:.3f}; " + worst.note
+        worst.ok = all(r.ok for r in rows)
+        return worst
+    row = compare_scalar(name, a.mean, a.se, b.mean, b.se, t, weight, a.unit)
+    if not (a.reliable and b.reliable):
+        row.note += "se unreliable (short window); "
+    return row
+
+
+def compare_scalar(name, a, a_se, b, b_se, t: tol.Tolerance, weight, unit) -> Row:
+    diff = a - b
+    se_c, allowed, ok = tol.statistical_verdict(diff, a_se, b_se, t, weight)
+    note = "underpowered (k*se > cap); " if t.underpowered(se_c, weight) else ""
+    return Row(name, a, a_se, b, b_se, diff, se_c, allowed, ok, unit, note)
+
+
+def flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+IGNORED_SCENE_KEYS = ("name", "description", "run.checkpoint_every", "run.skin")  # no effect on the physics
+
+
+def differences(meta_a: dict, meta_b: dict) -> list[tuple[str, str]]:
+    """What differs between two runs' set-ups, classified (DESIGN §3, §5, §8):
+
+    * 'model': the contact law (native ``hertz-mindlin`` is a different model than Eq. (1): radius-dependent
+      kno, damping ∝ δ^¼, kso·sqrt(δ), truncated incremental shear, F_n clipped) or a law option;
+    * 'engine': the engine (YADE vs reference: summation order, first-order shear rotation) and the
+      integrator (Gear vs leapfrog: O(dt²) vs O(dt⁴)-class truncation errors);
+    * 'scene': any other scene parameter (these runs are then not of the same system).
+    """
+    out = []
+    if meta_a.get("law") != meta_b.get("law"):
+        out.append(("model", f"law {meta_a.get('law')} vs {meta_b.get('law')}"
+                             + (" (native Hertz-Mindlin is a different model than Eq. 1, DESIGN §3/§5)"
+                                if "hertz-mindlin" in (meta_a.get("law"), meta_b.get("law")) else "")))
+    fa, fb = flatten(meta_a.get("scene", {})), flatten(meta_b.get("scene", {}))
+    for key in sorted(set(fa) | set(fb)):
+        if key in IGNORED_SCENE_KEYS or fa.get(key) == fb.get(key):
+            continue
+        if key not in fa or key not in fb:
+            out.append(("scene", f"{key} present on one side only (scene schema versions differ)"))
+            continue
+        kind = "model" if key.startswith("options.") else "scene"
+        out.append((kind, f"{key}: {fa.get(key)!r} vs {fb.get(key)!r}"))
+    if meta_a.get("engine") != meta_b.get("engine"):
+        out.append(("engine", f"engine {meta_a.get('engine')} vs {meta_b.get('engine')}"))
+    ia, ib = (str((m.get("integrator") or {}).get("name", "?")).split()[0] for m in (meta_a, meta_b))
+    if ia != ib:
+        out.append(("engine", f"integrator {ia} vs {ib}"))
+    return out
+
+
+def check_comparable(a: list[Run], b: list[Run]) -> None:
+    n = {len(r.series["radius"]) for r in a + b}
+    if len(n) != 1:
+        raise BadInput(f"runs hold different numbers of discs: {sorted(n)}")
+    vib = {drive_frequency(r.scene) is not None for r in a + b}
+    if len(vib) != 1:
+        raise BadInput("some runs are vibrated and some are not")
+
+
+def compare_sets(a: list[Run], b: list[Run], transient: int | None = None, only: list[str] | None = None) -> Comparison:
+    """Compare two sets of runs (one or more seeds each) observable by observable."""
+    check_comparable(a, b)
+    va, vb = observe_set(a, transient), observe_set(b, transient)
+    weight = total_weight(a[0])
+    names = [k for k in va if k in vb and (only is None or k in only)]
+    rows = [compare_values(k, va[k], vb[k], weight) for k in names]
+    window = "; ".join(sorted({va["heap_angle"].window.split(",")[0]} | {vb["heap_angle"].window.split(",")[0]}))
+    if "c(phi)" in va:
+        window += f"; phase averages over {va['c(phi)'].window}"
+    return Comparison(set_label(a), set_label(b), rows, window, differences(a[0].meta, b[0].meta), va, vb)
+
+
+def set_label(runs: list[Run]) -> str:
+    seeds = [r.meta.get("seed") for r in runs]
+    return f"{runs[0].label} ({len(runs)} run{'s' if len(runs) > 1 else ''}, seeds {','.join(map(str, seeds))})"
+
+
+def compare_paths(a_paths, b_paths, transient: int | None = None) -> Comparison:
+    return compare_sets(load_runs(a_paths), load_runs(b_paths), transient)
+
+
+# -- tier 1: trajectories -----------------------------------------------------------------------------------
+def compare_trajectories(a: Run, b: Run, horizon: int = tol.TRAJECTORY_HORIZON,
+                         position_tol: float = tol.POSITION, force_tol: float = tol.TRAJECTORY_FORCE) -> Comparison:
+    """Max position difference (cm) and max wall-force difference (in units of the weight W) over the first
+    ``horizon`` steps of two runs from the same initial state; also reports the whole run (not checked)."""
+    sa, sb = a.series, b.series
+    if not np.array_equal(sa["radius"], sb["radius"]) or not np.allclose(sa["snap_pos"][0], sb["snap_pos"][0],
+                                                                          rtol=0, atol=1e-12):
+        raise BadInput(f"{a.path} and {b.path} do not start from the same packing")
+    if not (np.array_equal(sa["step"][:2], sb["step"][:2]) and np.array_equal(sa["snap_step"][:2], sb["snap_step"][:2])):
+        raise BadInput("runs are sampled at different steps")
+    n_s = min(len(sa["snap_step"]), len(sb["snap_step"]))
+    n_t = min(len(sa["step"]), len(sb["step"]))
+    snap_in = sa["snap_step"][:n_s] <= horizon
+    samp_in = sa["step"][:n_t] <= horizon
+    weight = total_weight(a)
+    dx = np.abs(sa["snap_pos"][:n_s] - sb["snap_pos"][:n_s]).max(axis=(1, 2))
+    df = np.abs(sa["wall_force"][:n_t] - sb["wall_force"][:n_t]).max(axis=(1, 2)) / weight
+    rows = [
+        Row(f"max|dx| (<= step {horizon})", float(dx[snap_in].max()), math.nan, 0.0, math.nan,
+            float(dx[snap_in].max()), math.nan, position_tol, bool(dx[snap_in].max() <= position_tol), "cm",
+            f"whole run ({int(sa['snap_step'][n_s - 1])} steps): {dx.max():.2e} cm (not checked)"),
+        Row(f"max|dF|/W (<= step {horizon})", float(df[samp_in].max()), math.nan, 0.0, math.nan,
+            float(df[samp_in].max()), math.nan, force_tol, bool(df[samp_in].max() <= force_tol), "W",
+            f"W = {weight:.1f} dyn; whole run: {df.max():.2e} W (not checked)"),
+    ]
+    contacts = sa["n_contacts"][:n_t][samp_in]
+    note = (f"contacts in the horizon: {int(contacts.min())}..{int(contacts.max())}"
+            if len(contacts) else "no samples in the horizon")
+    return Comparison(a.label, b.label, rows, f"steps 0-{horizon}; {note}", differences(a.meta, b.meta))
+
+
+# -- output ---------------------------------------------------------------------------------------------------
+def fmt(x: float, width: int = 10) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-".rjust(width)
+    ax = abs(x)
+    text = f"{x:.3g}" if (ax >= 1e-2 and ax < 1e4) or ax == 0 else f"{x:.2e}"
+    return text.rjust(width)
+
+
+def format_table(c: Comparison) -> str:
+    """The comparison as aligned text: one row per observable, then the verdict and what differs."""
+    head = (f"A = {c.label_a}\nB = {c.label_b}\nwindow: {c.window}\n"
+            f"{'observable':<24}{'A':>10} {'± se':>9}{'B':>11} {'± se':>9}{'A-B':>11}{'se_c':>10}{'allowed':>10}  verdict")
+    lines = [head, "-" * len(head.splitlines()[-1])]
+    for r in c.rows:
+        lines.append(f"{r.name:<24}{fmt(r.a)} {fmt(r.a_se, 9)}{fmt(r.b, 11)} {fmt(r.b_se, 9)}{fmt(r.difference, 11)}"
+                     f"{fmt(r.se_combined)}{fmt(r.allowed)}  {'agree' if r.ok else 'DISAGREE'}  [{r.unit}] {r.note}".rstrip())
+    lines.append(f"overall: {'all agree' if c.agree else 'DISAGREE in ' + ', '.join(r.name for r in c.rows if not r.ok)}")
+    if c.differences:
+        lines.append("set-ups differ in:")
+        lines += [f"  [{kind}] {text}" for kind, text in c.differences]
+    else:
+        lines.append("set-ups identical (same engine, law, integrator and scene)")
+    return "\n".join(lines)
+
+
+def rows_as_dicts(c: Comparison) -> list[dict]:
+    return [r.__dict__.copy() for r in c.rows]
+
+
+def existing(paths) -> list[str]:
+    return [str(p) for p in paths if os.path.exists(p)]

@@ -1,0 +1,119 @@
+"""Tier 1 (DESIGN §8): the same law in both engines, from the same packing, trajectory by trajectory.
+
+The tier-1 box: 30 discs in a 1.2 cm wide box; the right wall moves up at 2 cm/s (sliding friction μ_pw = 5 at
+a moving sidewall), the bottom plate vibrates with A = 0.1 cm at 20 Hz (Γ = 1.6: the discs leave the plate, so
+contacts open and close); 2000 steps. Reference (leapfrog, law L) vs YADE (law L) for L = hertz-mindlin and
+lee1993: positions and wall forces agree within the tolerances of :mod:`compare.tolerances` over the horizon
+(1000 steps); and the same check fails when one of k_n, k_s, γ_n, μ_pw or the plate amplitude is changed by 1 %
+in one engine (the reference). With ``hertz-mindlin`` k_s is not a parameter of the model (YADE's kso comes
+from E and ν = 0.5, reference.mapping), so that case is skipped with the reason.
+"""
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from compare import comparison
+from compare import tolerances as tol
+from reference import engine, packing
+from reference.scenes import load_scene
+
+pytestmark = pytest.mark.yade
+ROOT = Path(__file__).resolve().parents[1]
+YADE_PY = Path("/usr/lib/x86_64-linux-gnu/yade-double/py")
+LAWS = ("hertz-mindlin", "lee1993")
+STEPS = 2000
+BOX = """
+name = "tier1-box"
+description = "tier-1 box: 30 discs, right wall up at 2 cm/s, bottom plate A = 0.1 cm at 20 Hz"
+[box]
+width = 1.2
+n = 30
+[walls.right]
+motion = "velocity"
+velocity = [0.0, 2.0]
+[walls.bottom]
+motion = "sine"
+amplitude = [0.0, 0.1]
+frequency = 20.0
+[run]
+steps = 2000
+sample_every = 10
+snapshot_every = 100
+"""
+PERTURBED = {  # 1 % changes, as scene overrides
+    "k_n": {"contact.particle.kn": 1.01e6},
+    "k_s": {"contact.particle.ks": 1.01e4},
+    "gamma_n": {"contact.particle.gn": 1.01e3},
+    "mu_pw": {"contact.side.mu": 5.05},
+    "amplitude": {"walls.bottom.amplitude": [0.0, 0.101]},
+}
+
+
+def yade_missing():
+    return not YADE_PY.is_dir() or not (ROOT / "yade_scenes" / "__main__.py").exists()
+
+
+@pytest.fixture(scope="module")
+def tier1(tmp_path_factory):
+    if yade_missing():
+        pytest.skip("Debian's YADE (or yade_scenes) is not installed")
+    base = tmp_path_factory.mktemp("tier1")
+    scene_file = base / "box.toml"
+    scene_file.write_text(BOX)
+    scene = load_scene(str(scene_file))
+    pack_file = base / "packing.npz"
+    packing.save_packing(pack_file, packing.make_packing(scene, seed=3))
+    procs = {law: subprocess.Popen([sys.executable, "-m", "yade_scenes", "run", str(scene_file), "--law", law,
+                                    "--packing", str(pack_file), "--quiet", "--out", str(base / f"yade-{law}")],
+                                   cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+             for law in LAWS}
+    start = packing.load_packing(pack_file)
+
+    def reference(law, overrides=None, tag="base"):
+        out = base / f"ref-{law}-{tag}"
+        if not (out / "meta.json").exists():
+            sc = load_scene(str(scene_file), overrides or {})
+            engine.run(sc, start["radius"], start["pos"], start["vel"], out, law, "leapfrog", 3,
+                       packing.packing_info(start))
+        return comparison.load_runs([out])[0]
+
+    yade = {}
+    for law, proc in procs.items():
+        out, _ = proc.communicate(timeout=300)
+        assert proc.returncode == 0, out
+        yade[law] = comparison.load_runs([base / f"yade-{law}"])[0]
+    return {"yade": yade, "reference": reference}
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_engines_agree_on_trajectories(tier1, law):
+    ref, yade = tier1["reference"](law), tier1["yade"][law]
+    assert int(yade.series["step"][-1]) >= STEPS and yade.meta["engine"] == "yade"
+    n_c = ref.series["n_contacts"][ref.series["step"] <= tol.TRAJECTORY_HORIZON]
+    assert n_c.max() - n_c.min() >= 10, "contacts must open and close within the horizon"
+    c = comparison.compare_trajectories(ref, yade)
+    assert c.agree, comparison.format_table(c)
+    assert [k for k, _ in c.differences] == ["engine"]
+
+
+@pytest.mark.parametrize("law", LAWS)
+@pytest.mark.parametrize("parameter", sorted(PERTURBED))
+def test_one_percent_change_in_one_engine_is_caught(tier1, law, parameter):
+    if law == "hertz-mindlin" and parameter == "k_s":
+        pytest.skip("k_s is not a parameter of the native Hertz-Mindlin model (kso from E and nu = 0.5)")
+    ref = tier1["reference"](law, PERTURBED[parameter], parameter)
+    c = comparison.compare_trajectories(ref, tier1["yade"][law])
+    position, force = c.rows
+    assert not position.ok, comparison.format_table(c)
+    assert not force.ok, comparison.format_table(c)
+    # and by a margin: the 1 % signal is well above the tolerance
+    assert position.difference > 3 * tol.POSITION and force.difference > 3 * tol.TRAJECTORY_FORCE
+
+
+def test_unperturbed_reference_is_deterministic(tier1):
+    a = tier1["reference"]("lee1993")
+    b = tier1["reference"]("lee1993", {}, "again")
+    assert np.array_equal(a.series["snap_pos"], b.series["snap_pos"])

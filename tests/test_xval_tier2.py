@@ -1,0 +1,116 @@
+"""Tier 2 (DESIGN §8): scene statistics, reference Eq. (1) + Gear vs YADE (both laws), several seeds.
+
+CI-sized (``compare.xval.QUICK``): the asymmetric shear at v_s = 10 cm/s (stationary; DESIGN §8), 3 seeds of
+12 000 steps with a 4 000-step transient: ⟨θ⟩ of reference lee1993+gear5 vs YADE lee1993 and vs YADE
+hertz-mindlin; and a small vibrated bottom (4 cm, 240 discs, 6 cycles, 2 seeds): c(φ) and f_s(φ) of reference
+lee1993+gear5 vs YADE lee1993. Each check is shown able to fail (the same comparison with B's θ shifted beyond the
+cap, or its profile shifted, disagrees). Full-size versions (paper's v_s = 0.2 and 80 000 steps; the 10 cm box of
+800 discs over 20 cycles) are marked ``full``.
+"""
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from compare import comparison, xval
+from compare import tolerances as tol
+
+pytestmark = [pytest.mark.yade, pytest.mark.slow]
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def require_yade():
+    if not Path("/usr/lib/x86_64-linux-gnu/yade-double/py").is_dir() or not (ROOT / "yade_scenes" / "__main__.py").exists():
+        pytest.skip("Debian's YADE (or yade_scenes) is not installed")
+
+
+def row(c, name):
+    return next(r for r in c.rows if r.name == name)
+
+
+def shifted(runs, key, delta, index=None):
+    """Copies of loaded runs with series[key] (or series[key][index]) shifted by delta."""
+    out = []
+    for r in runs:
+        s = {k: np.array(v, copy=True) for k, v in r.series.items()}
+        if index is None:
+            s[key] = s[key] + delta
+        else:
+            s[key][index] += delta
+        out.append(comparison.Run(r.path, r.meta, s))
+    return out
+
+
+@pytest.fixture(scope="module")
+def shear(tmp_path_factory):
+    require_yade()
+    base = tmp_path_factory.mktemp("tier2-shear")
+    lee = xval.cross_validate("asym-shear", base / "lee1993", "lee1993", quick=True)
+    shutil.copytree(base / "lee1993" / "packings", base / "hertz-mindlin" / "packings")
+    hm = xval.cross_validate("asym-shear", base / "hertz-mindlin", "hertz-mindlin", quick=True)
+    return {"lee1993": lee, "hertz-mindlin": hm}
+
+
+@pytest.mark.parametrize("law", ("lee1993", "hertz-mindlin"))
+def test_heap_angle_agrees_with_reference_gear(shear, law):
+    c = shear[law]["tier2"]
+    theta = row(c, "heap_angle")
+    assert len(shear[law]["settings"]["seeds"]) >= 3
+    assert theta.a > 10.0, "the stationary heap must have formed (θ > 10°)"
+    assert theta.ok, comparison.format_table(c)
+
+
+@pytest.mark.parametrize("law", ("lee1993", "hertz-mindlin"))
+def test_heap_angle_check_can_fail(shear, law):
+    runs = shear[law]["runs"]
+    bad = comparison.compare_sets(runs["ref-tier2"], shifted(runs["yade"], "heap_angle", tol.HEAP_ANGLE.cap + 1.0))
+    assert not row(bad, "heap_angle").ok
+
+
+def test_code_to_code_engine_table_agrees(shear):
+    c = shear["lee1993"]["engine"]
+    assert row(c, "heap_angle").ok and row(c, "coordination").ok, comparison.format_table(c)
+
+
+@pytest.fixture(scope="module")
+def vibrated(tmp_path_factory):
+    require_yade()
+    return xval.cross_validate("vibrated-bottom", tmp_path_factory.mktemp("tier2-vib") / "x", "lee1993", quick=True)
+
+
+def test_phase_profiles_agree(vibrated):
+    c = vibrated["tier2"]
+    for name in ("c(phi)", "f_s(phi)", "c_down_minus_up", "fs_net"):
+        assert row(c, name).ok, comparison.format_table(c)
+    assert (Path(vibrated["report"]).parent / "figures" / "phase_profiles.png").exists()
+
+
+def test_phase_profile_check_can_fail(vibrated):
+    runs = vibrated["runs"]
+    weight = comparison.total_weight(runs["yade"][0])
+    bad = comparison.compare_sets(runs["ref-tier2"],
+                                  shifted(runs["yade"], "wall_force", 1.2 * tol.SHEAR_FORCE_PROFILE.cap * weight,
+                                          (slice(None), 1, 1)))
+    assert not row(bad, "f_s(phi)").ok
+    bad = comparison.compare_sets(runs["ref-tier2"], shifted(runs["yade"], "coordination", 1.0))
+    assert not row(bad, "c(phi)").ok
+
+
+@pytest.mark.full
+def test_full_asym_shear_paper_speed(tmp_path):
+    """The paper's v_s = 0.2, 80 000 steps (short window after a 40 000-step transient), 4 seeds."""
+    require_yade()
+    r = xval.cross_validate("asym-shear", tmp_path / "x", "lee1993", seeds=4,
+                            overrides={"observables.transient_steps": 40000})
+    assert row(r["tier2"], "heap_angle").ok, comparison.format_table(r["tier2"])
+
+
+@pytest.mark.full
+def test_full_vibrated_bottom(tmp_path):
+    """Fig. 2's box (10 cm, 800 discs), 20 cycles after 2 transient cycles, 4 seeds, YADE lee1993."""
+    require_yade()
+    r = xval.cross_validate("vibrated-bottom", tmp_path / "x", "lee1993", seeds=4, steps=22000,
+                            overrides={"observables.transient_steps": 2000})
+    for name in ("c(phi)", "f_s(phi)"):
+        assert row(r["tier2"], name).ok, comparison.format_table(r["tier2"])

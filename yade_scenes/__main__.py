@@ -1,0 +1,101 @@
+"""Command line: ``/usr/bin/python3 -m yade_scenes {run,list,batch-table,batch} ...`` (see ``--help``)."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+EXIT_BAD_INPUT = 2
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python3 -m yade_scenes",
+                                description="Lee (1993) heap-formation scenes in YADE 2023.02a (module mode: "
+                                            "no launcher, no network servers).")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a preset or scene file in YADE and write a run directory")
+    run.add_argument("scene", help="preset name (see 'list') or a .toml scene file")
+    run.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="hertz-mindlin",
+                     help="hertz-mindlin: YADE's native law with the documented mapping; lee1993: exact Eq. (1) "
+                          "through per-step Python overrides (about 30x slower)")
+    run.add_argument("--steps", type=int, help="driven steps (default: the scene's run.steps)")
+    run.add_argument("--seed", type=int, default=1, help="packing seed when no --packing is given (default 1)")
+    run.add_argument("--set", action="append", metavar="KEY=VALUE",
+                     help="override a scene key, e.g. --set contact.side.mu=3.0 (repeatable)")
+    run.add_argument("--packing", help="start from this packing file (.npz) instead of settling a new one")
+    run.add_argument("--threads", type=int, default=1, help="OpenMP threads for YADE (default 1)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--out", required=True, help="run directory to write")
+
+    sub.add_parser("list", help="list the preset scenes and sweeps")
+
+    table = sub.add_parser("batch-table", help="write a yade-batch table for a sweep")
+    table.add_argument("sweep", help="sweep name (reference/scenes/sweeps) or .toml file")
+    table.add_argument("--out", required=True, help="table file to write")
+    table.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="hertz-mindlin")
+    table.add_argument("--steps", type=int, default=0, help="driven steps per job (default: the sweep's)")
+    table.add_argument("--out-root", default="runs/yade", help="root of the jobs' run directories")
+    table.add_argument("--seeds", type=int, nargs="*", help="keep only these seeds")
+    table.add_argument("--points", type=int, nargs="*", help="keep only these point indices")
+
+    batch = sub.add_parser("batch", help="run yade-batch on a table inside a private network namespace")
+    batch.add_argument("table", help="table file (see batch-table)")
+    batch.add_argument("-j", "--jobs", type=int, default=2, help="simultaneous jobs (default 2)")
+    batch.add_argument("--log-dir", help="job logs (default: runs/yade/batch-logs/<table name>)")
+    batch.add_argument("--allow-network", action="store_true",
+                       help="run yade-batch even where 'unshare -rn' is refused (it then listens on 0.0.0.0)")
+    return p
+
+
+def list_command() -> int:
+    from reference.scenes import list_presets, list_sweeps
+    print("presets:")
+    for name, text in list_presets().items():
+        print(f"  {name:18s} {text}")
+    print("sweeps:")
+    for name, text in list_sweeps().items():
+        print(f"  {name:18s} {text}")
+    return 0
+
+
+def table_command(args) -> int:
+    from reference.scenes import SceneError
+    from .batch.tables import write_table
+    try:
+        n = write_table(args.sweep, args.out, args.law, args.steps, args.out_root, args.seeds, args.points)
+    except (SceneError, ValueError, IndexError) as err:
+        sys.stderr.write(f"error: {err}\n")
+        return EXIT_BAD_INPUT
+    print(f"{args.out}: {n} jobs")
+    return 0
+
+
+def batch_command(args) -> int:
+    from .batch.launch import BatchUnavailable, REPO, run_batch
+    table = Path(args.table)
+    if not table.is_file():
+        sys.stderr.write(f"error: table {table} not found\n")
+        return EXIT_BAD_INPUT
+    log_dir = args.log_dir or REPO / "runs" / "yade" / "batch-logs" / table.stem
+    try:
+        return run_batch(table, args.jobs, log_dir, args.allow_network)
+    except BatchUnavailable as err:
+        sys.stderr.write(f"error: {err}\n")
+        return EXIT_BAD_INPUT
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    if args.command == "run":
+        from .runner import run_command
+        return run_command(args)
+    if args.command == "list":
+        return list_command()
+    if args.command == "batch-table":
+        return table_command(args)
+    return batch_command(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
