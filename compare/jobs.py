@@ -1,0 +1,237 @@
+"""Jobs: one run of one scene point in one engine, with a deterministic run directory, executed in parallel.
+
+A :class:`Job` names the engine, law, scene, overrides and seed. Its run directory and its packing file
+follow from that spec alone, so a sweep or a reproduction that is interrupted and started again finds the
+runs it already finished (``status: complete``) and skips them. Both engines start from the same packing
+file for the same (scene parameters, seed). Reference jobs that can share a vectorised step are batched.
+
+Execution: :func:`execute` makes the missing packings, then runs reference batches (``python3 -m reference
+batch``) and YADE runs (``python3 -m yade_scenes run``) as subprocesses, ``workers`` at a time; a failed job is
+retried once, and failures are reported without losing the other jobs.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from reference.outputs import RunIncomplete, read_meta
+from reference.scenes import load_scene
+
+PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable
+ROOT = Path(__file__).resolve().parents[1]
+MAX_BATCH_PARTICLES = 6000
+# Scene parts that shape the settled packing (walls are fixed while settling; run length does not matter).
+PACKING_KEYS = ("box", "particles", "contact", "gravity", "packing")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run: ``engine`` is 'reference' or 'yade'; ``overrides`` a sorted tuple of (dotted key, JSON value)."""
+
+    engine: str
+    law: str
+    scene: str
+    seed: int
+    overrides: tuple = ()
+    integrator: str = "gear5"
+    label: str = "base"
+
+    @staticmethod
+    def make(engine, law, scene, seed, overrides=None, integrator="gear5", label="base") -> "Job":
+        items = tuple(sorted((k, json.dumps(v)) for k, v in (overrides or {}).items()))
+        if engine == "yade":
+            integrator = "leapfrog"
+        return Job(engine, law, scene, int(seed), items, integrator, label)
+
+    @property
+    def override_dict(self) -> dict:
+        return {k: json.loads(v) for k, v in self.overrides}
+
+    def resolved(self) -> dict:
+        return load_scene(self.scene, self.override_dict)
+
+    def key(self) -> str:
+        spec = json.dumps([self.engine, self.law, self.integrator, self.scene, self.seed, self.overrides])
+        return hashlib.sha256(spec.encode()).hexdigest()[:10]
+
+    def run_dir(self, root: Path) -> Path:
+        engine = f"{self.engine}-{self.law}" + (f"-{self.integrator}" if self.engine == "reference" else "")
+        safe = "".join(c if c.isalnum() or c in "-_.=," else "_" for c in self.label)
+        return Path(root) / "runs" / Path(self.scene).stem / engine / f"{safe}-s{self.seed}-{self.key()}"
+
+    def packing_file(self, root: Path) -> Path:
+        scene = self.resolved()
+        part = json.dumps({k: scene[k] for k in PACKING_KEYS}, sort_keys=True)
+        digest = hashlib.sha256(part.encode()).hexdigest()[:10]
+        return Path(root) / "packings" / Path(self.scene).stem / f"{digest}-s{self.seed}.npz"
+
+    def done(self, root: Path) -> bool:
+        try:
+            return read_meta(self.run_dir(root)).get("status") == "complete"
+        except RunIncomplete:
+            return False
+
+
+@dataclass
+class Outcome:
+    job: Job
+    ok: bool
+    attempts: int = 0
+    message: str = ""
+    seconds: float = 0.0
+
+
+@dataclass
+class Report:
+    outcomes: list = field(default_factory=list)
+
+    @property
+    def failed(self) -> list:
+        return [o for o in self.outcomes if not o.ok]
+
+
+def batch_signature(job: Job) -> tuple:
+    """Reference jobs with equal signatures can share one vectorised step."""
+    scene = job.resolved()
+    run = scene["run"]
+    return (job.law, job.integrator, run["dt"], run["steps"], run["sample_every"], run["snapshot_every"],
+            run["checkpoint_every"], scene["options"]["normal"], scene["options"]["shear_history"],
+            scene["gravity"])
+
+
+def reference_batches(jobs: list[Job]) -> list[list[Job]]:
+    """Group reference jobs into batches of equal signature, at most MAX_BATCH_PARTICLES discs each."""
+    groups: dict = {}
+    for job in jobs:
+        groups.setdefault(batch_signature(job), []).append(job)
+    batches = []
+    for members in groups.values():
+        current, size = [], 0
+        for job in members:
+            n = job.resolved()["box"]["n"]
+            if current and size + n > MAX_BATCH_PARTICLES:
+                batches.append(current)
+                current, size = [], 0
+            current.append(job)
+            size += n
+        batches.append(current)
+    return batches
+
+
+def batch_command(batch: list[Job], root: Path) -> list[str]:
+    """Write the batch's JSON spec and return the command that runs it."""
+    first = batch[0]
+    digest = hashlib.sha256("".join(j.key() for j in batch).encode()).hexdigest()[:12]
+    spec_dir = Path(root) / "batches"
+    spec_dir.mkdir(parents=True, exist_ok=True)
+    spec = {"law": first.law, "integrator": first.integrator, "checkpoint": str(spec_dir / f"{digest}.ckpt.npz"),
+            "members": [{"scene": j.scene, "overrides": j.override_dict, "seed": j.seed,
+                         "packing": str(j.packing_file(root)), "out": str(j.run_dir(root))} for j in batch]}
+    path = spec_dir / f"{digest}.json"
+    path.write_text(json.dumps(spec, indent=1))
+    return [PYTHON, "-m", "reference", "batch", str(path), "--quiet"]
+
+
+def yade_command(job: Job, root: Path) -> list[str]:
+    cmd = [PYTHON, "-m", "yade_scenes", "run", job.scene, "--law", job.law, "--seed", str(job.seed),
+           "--packing", str(job.packing_file(root)), "--out", str(job.run_dir(root)), "--quiet"]
+    for key, value in job.override_dict.items():
+        cmd += ["--set", f"{key}={toml_value(value)}"]
+    return cmd
+
+
+def toml_value(value) -> str:
+    """A value as TOML text for ``--set`` (lists, numbers, quoted strings)."""
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def run_task(jobs: list[Job], command: list[str], root: Path, log_dir: Path) -> list[Outcome]:
+    """Run one subprocess task (a reference batch or one YADE job), retried once if any job is left undone."""
+    started, message = time.perf_counter(), ""
+    for attempt in (1, 2):
+        if attempt == 2:
+            clear_failed(jobs, root)
+        log = log_dir / f"{jobs[0].key()}.log"
+        with open(log, "w") as fh:
+            rc = subprocess.run(command, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT).returncode
+        if all(j.done(root) for j in jobs):
+            return [Outcome(j, True, attempt, "", time.perf_counter() - started) for j in jobs]
+        message = f"exit {rc}; log {log}: " + tail(log)
+    return [Outcome(j, j.done(root), 2, "" if j.done(root) else message, time.perf_counter() - started) for j in jobs]
+
+
+def clear_failed(jobs: list[Job], root: Path) -> None:
+    """Before a retry: a YADE run marked failed must go (the runner refuses to overwrite a run directory)."""
+    import shutil
+    for j in jobs:
+        d = j.run_dir(root)
+        if j.engine == "yade" and d.exists() and not j.done(root):
+            shutil.rmtree(d)
+
+
+def tail(path: Path, lines: int = 5) -> str:
+    try:
+        return " | ".join(Path(path).read_text().strip().splitlines()[-lines:])
+    except OSError:
+        return ""
+
+
+def execute(jobs: list[Job], root: Path, workers: int = 2, progress=None) -> Report:
+    """Run every job that is not done yet; returns a :class:`Report` (finished jobs count as ok)."""
+    root = Path(root)
+    todo = [j for j in dict.fromkeys(jobs) if not j.done(root)]
+    report = Report([Outcome(j, True, 0, "already complete") for j in dict.fromkeys(jobs) if j.done(root)])
+    if not todo:
+        return report
+    log_dir = root / "logs"
+    log_dir.mkdir(parents=True, exist_ok=True)
+    packing_jobs = list({j.packing_file(root): j for j in todo}.values())
+    with ThreadPoolExecutor(workers) as pool:
+        for path in pool.map(lambda j: pack_in_subprocess(j, root, log_dir), packing_jobs):
+            if progress:
+                progress(f"packing ready: {path}")
+    tasks = [(batch, batch_command(batch, root)) for batch in reference_batches(
+        [j for j in todo if j.engine == "reference"])]
+    tasks += [([j], yade_command(j, root)) for j in todo if j.engine == "yade"]
+    tasks.sort(key=lambda t: -task_cost(t[0]))  # longest first keeps both cores busy to the end
+    with ThreadPoolExecutor(workers) as pool:
+        futures = [pool.submit(run_task, batch, cmd, root, log_dir) for batch, cmd in tasks]
+        for k, future in enumerate(as_completed(futures), 1):
+            outcomes = future.result()
+            report.outcomes += outcomes
+            if progress:
+                bad = sum(not o.ok for o in outcomes)
+                progress(f"[{k}/{len(tasks)}] {outcomes[0].job.engine} {outcomes[0].job.scene} "
+                         f"{len(outcomes)} run(s) in {outcomes[0].seconds:.0f} s" + (f", {bad} FAILED" if bad else ""))
+    return report
+
+
+def task_cost(jobs: list[Job]) -> float:
+    """Rough relative cost of a task, for scheduling (YADE's exact-Eq. 1 hook is ~30x slower than native)."""
+    scene = jobs[0].resolved()
+    slow = 30.0 if jobs[0].engine == "yade" and jobs[0].law == "lee1993" else 1.0
+    return slow * scene["run"]["steps"] * sum(j.resolved()["box"]["n"] for j in jobs) ** 0.5
+
+
+def pack_in_subprocess(job: Job, root: Path, log_dir: Path) -> Path:
+    """Settle a packing in a child process (keeps both cores busy; the parent only waits)."""
+    path = job.packing_file(root)
+    if path.exists():
+        return path
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [PYTHON, "-m", "reference", "pack", job.scene, "--seed", str(job.seed), "--out", str(path)]
+    for key, value in job.override_dict.items():
+        cmd += ["--set", f"{key}={toml_value(value)}"]
+    with open(log_dir / f"pack-{path.stem}.log", "w") as fh:
+        subprocess.run(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, check=False)
+    return path
