@@ -27,7 +27,7 @@ PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.execut
 ROOT = Path(__file__).resolve().parents[1]
 MAX_BATCH_PARTICLES = 6000
 # Scene parts that shape the settled packing (walls are fixed while settling; run length does not matter).
-PACKING_KEYS = ("box", "particles", "contact", "gravity", "packing")
+PACKING_KEYS = ("box", "particles", "contact", "gravity", "packing", "options")
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,9 @@ Per observable (numbers below):
 * phase profiles c(φ) per bin (:data:`COORDINATION_PROFILE`): 20 bins compared at once, so k = 3.5 (per bin
   two-sided p = 4.7e-4, family-wise 1 % for 20 bins, Bonferroni); floor 0.15, cap 0.6 (a bin holds 1/20 of a
   cycle, so its error is ~sqrt(20)× that of the mean).
-* f_s(φ) per bin (:data:`SHEAR_FORCE_PROFILE`): k = 3.5, floor 0.02 W, cap 0.10 W, as the wall forces.
+* f_s(φ) per bin (:data:`SHEAR_FORCE_PROFILE`): k = 3.5, floor 0.02 W, cap 0.30 W: the right-wall force is a
+  train of impacts, so one bin (1/20 cycle) of a few cycles fluctuates by ~0.2 W (measured: 240 discs, 5 cycles,
+  2 seeds: per-bin se 0.16–0.24 W); 0.3 W is still well below the paper's f_s swing.
 * cycle summaries c_down − c_up, f_s net and its cosine coefficient: k = 3, floors/caps as the means above.
 
 **Trajectories (tier 1).** Same packing, same law, both engines leapfrog. Over a short horizon (H = 1000 steps
@@ -108,7 +110,7 @@ HEAP_ANGLE = Tolerance("heap angle", "deg", K_SIGMA, 2.0, 6.0)
 COORDINATION = Tolerance("coordination", "contacts/particle", K_SIGMA, 0.1, 0.4)
 WALL_FORCE = Tolerance("wall force", "dyn", K_SIGMA, 0.02, 0.10, "weight")
 COORDINATION_PROFILE = Tolerance("c(phi) per bin", "contacts/particle", K_SIGMA_PROFILE, 0.15, 0.6)
-SHEAR_FORCE_PROFILE = Tolerance("f_s(phi) per bin", "dyn", K_SIGMA_PROFILE, 0.02, 0.10, "weight")
+SHEAR_FORCE_PROFILE = Tolerance("f_s(phi) per bin", "dyn", K_SIGMA_PROFILE, 0.02, 0.30, "weight")
 CONTRAST = Tolerance("c_down - c_up", "contacts/particle", K_SIGMA, 0.1, 0.4)
 SHEAR_SUMMARY = Tolerance("f_s summary", "dyn", K_SIGMA, 0.02, 0.10, "weight")
 

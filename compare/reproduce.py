@@ -1,0 +1,96 @@
+"""Reproduce the paper: every study's runs in both engines, then one report with its figures.
+
+``python3 -m compare reproduce --out DIR [--quick] [--report-dir DIR] [--workers 2]`` runs the jobs of every
+study in :mod:`compare.studies` (finished runs in DIR are reused, so an interrupted reproduction restarts where
+it stopped), then writes ``REPRODUCTION.md`` and ``figures/`` into the report directory (default: DIR).
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from compare.jobs import execute
+from compare.studies import STUDIES
+from compare.studies.common import Context
+
+EXIT_OK, EXIT_FAILED = 0, 1
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, required=True, help="directory for the runs (reused on restart)")
+    parser.add_argument("--quick", action="store_true", help="one seed, short runs, fewer points (minutes)")
+    parser.add_argument("--report-dir", type=Path, help="where REPRODUCTION.md and figures/ go (default: --out)")
+    parser.add_argument("--workers", type=int, default=2, help="parallel tasks (default 2: both cores)")
+    parser.add_argument("--only", nargs="+", metavar="STUDY", help="run only these studies (module names)")
+
+
+def log(message: str) -> None:
+    print(f"[reproduce {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
+
+
+def selected(only: list[str] | None) -> list:
+    if not only:
+        return STUDIES
+    names = {s.__name__.rsplit(".", 1)[-1]: s for s in STUDIES}
+    unknown = sorted(set(only) - set(names))
+    if unknown:
+        raise ValueError(f"unknown study {unknown[0]!r} (choose from {', '.join(names)})")
+    return [names[n] for n in only]
+
+
+def main(args) -> int:
+    studies = selected(args.only)
+    started = time.perf_counter()
+    jobs = [j for study in studies for j in study.jobs(args.quick)]
+    log(f"{len(studies)} studies, {len(set(jobs))} runs ({'quick' if args.quick else 'full'}) in {args.out}")
+    report = execute(jobs, args.out, args.workers, log)
+    run_seconds = time.perf_counter() - started
+    for outcome in report.failed:
+        log(f"FAILED {outcome.job.engine}/{outcome.job.law} {outcome.job.scene} {outcome.job.label} "
+            f"seed {outcome.job.seed}: {outcome.message}")
+    report_dir = args.report_dir or args.out
+    figures = report_dir / "figures"
+    if figures.exists():
+        shutil.rmtree(figures)
+    ctx = Context(Path(args.out), report_dir, figures, args.quick)
+    sections = []
+    for study in studies:
+        log(f"analysing {study.TITLE}")
+        sections.append(f"## {study.TITLE}\n\n{study.analyse(ctx)}")
+    text = header(args, len(set(jobs)), run_seconds, time.perf_counter() - started, report.failed) + "\n\n".join(sections)
+    report_dir.mkdir(parents=True, exist_ok=True)
+    (report_dir / "REPRODUCTION.md").write_text(text + "\n")
+    log(f"report: {report_dir / 'REPRODUCTION.md'} ({time.perf_counter() - started:.0f} s in all)")
+    return EXIT_FAILED if report.failed else EXIT_OK
+
+
+def header(args, n_runs: int, run_seconds: float, total_seconds: float, failed: list) -> str:
+    mode = "quick (one seed, short runs, fewer points)" if args.quick else "full"
+    lines = [
+        "# Reproduction of Lee (1993), *Heap formation in granular media*",
+        "",
+        f"Produced by `/usr/bin/python3 -m compare reproduce --out {args.out}{' --quick' if args.quick else ''}` "
+        f"({mode}) on {platform.node() or 'this machine'}: {n_runs} runs, {run_seconds / 60:.1f} min of runs, "
+        f"{total_seconds / 60:.1f} min in all, {args.workers} parallel tasks.",
+        "",
+        "Engines: the reference solver of Eq. (1) with the paper's Gear predictor–corrector; YADE 2023.02a with "
+        "its native Hertz–Mindlin law (parameters mapped from Eq. (1), a different model: radius-dependent "
+        "stiffness, δ^1/4 damping, truncated incremental shear spring, F_n ≥ 0); YADE with the exact Eq. (1) "
+        "through per-step overrides (30× slower, so one seed and the single-configuration figures only). "
+        "Options (DESIGN §3) are the defaults unless a section says otherwise: disc mass, literal F_n, total ds.",
+        "Values are mean ± standard error over seeds (n = number of seeds); 'agrees' means the sign the paper "
+        "states holds at two standard errors (for a claimed zero: |value| ≤ max(2 SE, 2°)).",
+    ]
+    if failed:
+        lines += ["", f"**{len(failed)} runs failed** (see the log); their sections show '—'."]
+    return "\n".join(lines) + "\n\n"
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(prog="python3 -m compare.reproduce", description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    sys.exit(main(parser.parse_args()))

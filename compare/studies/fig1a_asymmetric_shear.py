@@ -1,0 +1,43 @@
+"""Fig. 1a: the configuration after 80 000 steps of asymmetric shear (v_s = 0.2); the paper: ⟨θ⟩ > 0."""
+from __future__ import annotations
+
+from .common import (Context, fmt, job, label_of, load, over_seeds, sign_verdict, table, theta_windows)
+from .plots import configurations, theta_series
+
+TITLE = "Fig. 1a — asymmetric shear, configuration after 80 000 steps"
+SCENE = "asym-shear"
+ENGINES = ("reference", "yade-hm", "yade-lee")
+
+
+def settings(quick: bool) -> tuple[tuple[int, ...], dict, dict]:
+    """Seeds, overrides of every engine, overrides of the slow exact-Eq. (1) YADE hook (one seed)."""
+    if quick:
+        return (1,), {"run.steps": 20000}, {"run.steps": 5000}
+    return (1, 2, 3), {}, {}
+
+
+def jobs(quick: bool) -> list:
+    seeds, common, slow = settings(quick)
+    out = [job(e, SCENE, s, common) for e in ("reference", "yade-hm") for s in seeds]
+    return out + [job("yade-lee", SCENE, seeds[0], slow)]
+
+
+def analyse(ctx: Context) -> str:
+    seeds, common, slow = settings(ctx.quick)
+    runs = {e: [r for r in (load(ctx, job(e, SCENE, s, slow if e == "yade-lee" else common))
+                            for s in (seeds[:1] if e == "yade-lee" else seeds)) if r] for e in ENGINES}
+    rows = []
+    for e in ENGINES:
+        finals = over_seeds([float(s["heap_angle"][-1]) for _, s in runs[e]])
+        paper = over_seeds([theta_windows(s, m["scene"])["paper"] for m, s in runs[e]])
+        steps = int(runs[e][0][1]["step"][-1]) if runs[e] else 0
+        rows.append([label_of(e), str(steps), fmt(finals, unit="°"), fmt(paper, unit="°"), sign_verdict(paper, ">0")])
+    fig1 = ctx.figure("fig1a_configurations.png")
+    configurations([(label_of(e), runs[e][0][1]) for e in ENGINES if runs[e]], fig1)
+    fig2 = ctx.figure("fig1a_theta.png")
+    theta_series({label_of(e): [s for _, s in runs[e]] for e in ENGINES if runs[e]}, fig2)
+    return "\n\n".join([
+        "Paper: after 80 000 steps the surface slope has grown and fluctuates around a non-zero value (θ > 0, "
+        "rising towards the upward-moving right wall).",
+        table(["engine", "steps", "θ at the end", "⟨θ⟩ last 5000 steps", "θ > 0?"], rows),
+        f"![configurations]({ctx.link(fig1)})", f"![theta]({ctx.link(fig2)})"])

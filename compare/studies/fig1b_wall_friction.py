@@ -1,0 +1,36 @@
+"""Fig. 1b: ⟨θ⟩ against the sidewall friction μ_pw (μ_pp = 0.2, v_s = 0.2, bottom μ = 0)."""
+from __future__ import annotations
+
+from .common import Context, fmt, label_of, sign_verdict, table
+from .plots import estimates_against
+from .sweeps import estimates, sweep_jobs
+
+TITLE = "Fig. 1b — ⟨θ⟩ against the sidewall friction μ_pw"
+SWEEP, ENGINES, QUICK_POINTS = "sweep-mu-pw", ("reference", "yade-hm"), ("mu_pw=0.5", "mu_pw=5.0")
+
+
+def jobs(quick: bool) -> list:
+    return sweep_jobs(SWEEP, ENGINES, quick, QUICK_POINTS)
+
+
+def analyse(ctx: Context) -> str:
+    est = estimates(ctx, SWEEP, ENGINES, QUICK_POINTS)
+    rows, lines = [], {}
+    for e in ENGINES:
+        items = sorted(est[e].items(), key=lambda kv: kv[1]["overrides"]["contact.side.mu"])
+        for window in ("long", "paper"):
+            lines[f"{label_of(e)}, {window} window"] = ([v["overrides"]["contact.side.mu"] for _, v in items],
+                                                       [v[window] for _, v in items])
+        for label, v in items:
+            mu = v["overrides"]["contact.side.mu"]
+            expected = "=0" if mu <= 1.0 else ">0"
+            rows.append([label_of(e), f"{mu:g}", fmt(v["paper"], unit="°"), fmt(v["long"], unit="°"),
+                         ("θ = 0" if expected == "=0" else "θ > 0") + ": " + sign_verdict(v["long"], expected)])
+    path = ctx.figure("fig1b_theta_vs_mu_pw.png")
+    estimates_against("sidewall friction μ_pw", lines, path)
+    return "\n\n".join([
+        "Paper: for μ_pw = 0.5 and 1.0 the particles hardly move and ⟨θ⟩ = 0; above a threshold μ_pw^c the "
+        "angle is finite. Windows: *paper* = the last 5000 steps (the paper's ≈5000 points), *long* = all steps "
+        "after the transient; errors from the seed-to-seed spread.",
+        table(["engine", "μ_pw", "⟨θ⟩ paper window", "⟨θ⟩ long window", "claim"], rows),
+        f"![theta vs mu_pw]({ctx.link(path)})"])

@@ -1,0 +1,60 @@
+"""⟨θ⟩ against the particle friction μ_pp at v_s = 1.0, for both readings of the printed μ_pw (0.2, 5.0)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from compare.observables.stats import Estimate
+
+from .common import Context, fmt, label_of, sign_verdict, table
+from .plots import estimates_against
+from .sweeps import estimates, sweep_jobs
+
+TITLE = "⟨θ⟩ against the particle friction μ_pp (both readings of μ_pw)"
+SWEEP, ENGINES = "sweep-mu-pp", ("reference", "yade-hm")
+QUICK_POINTS = ("mu_pw=5.0,mu_pp=0.1", "mu_pw=5.0,mu_pp=0.5")
+
+
+def jobs(quick: bool) -> list:
+    return sweep_jobs(SWEEP, ENGINES, quick, QUICK_POINTS)
+
+
+def slope(xs, ests) -> Estimate | None:
+    """Weighted least-squares slope d⟨θ⟩/dμ_pp with its standard error (errors from the seed spread)."""
+    pts = [(x, e) for x, e in zip(xs, ests) if e is not None]
+    if len(pts) < 2:
+        return None
+    x = np.array([p[0] for p in pts])
+    y = np.array([p[1].mean for p in pts])
+    se = np.array([p[1].se if math.isfinite(p[1].se) and p[1].se > 0 else 1.0 for p in pts])
+    w = 1 / se ** 2
+    xm = np.sum(w * x) / np.sum(w)
+    b = np.sum(w * (x - xm) * y) / np.sum(w * (x - xm) ** 2)
+    return Estimate(float(b), float(math.sqrt(1 / np.sum(w * (x - xm) ** 2))), len(pts))
+
+
+def analyse(ctx: Context) -> str:
+    est = estimates(ctx, SWEEP, ENGINES, QUICK_POINTS)
+    rows, lines, trend = [], {}, []
+    for e in ENGINES:
+        for mu_pw in (0.2, 5.0):
+            items = sorted(((v["overrides"]["contact.particle.mu"], v) for v in est[e].values()
+                            if v["overrides"]["contact.side.mu"] == mu_pw), key=lambda t: t[0])
+            if not items:
+                continue
+            xs, ests = [x for x, _ in items], [v["long"] for _, v in items]
+            lines[f"{label_of(e)}, μ_pw = {mu_pw:g}"] = (xs, ests)
+            rows += [[label_of(e), f"{mu_pw:g}", f"{x:g}", fmt(v["paper"], unit="°"), fmt(v["long"], unit="°")]
+                     for x, v in items]
+            b = slope(xs, ests)
+            trend.append([label_of(e), f"{mu_pw:g}", fmt(b, 1, "°"), sign_verdict(b, ">0")])
+    path = ctx.figure("theta_vs_mu_pp.png")
+    estimates_against("particle friction μ_pp", lines, path)
+    return "\n\n".join([
+        "Paper: with μ_pw = 0.2 (printed) and v_s = 1.0, ⟨θ⟩ grows with μ_pp (averages over ≈1000 points). "
+        "μ_pw = 0.2 is below the Fig. 1b threshold, so we also run the likely intended μ_pw = 5.0.",
+        table(["engine", "μ_pw", "μ_pp", "⟨θ⟩ paper window", "⟨θ⟩ long window"], rows),
+        "Trend (slope of ⟨θ⟩ in the long window against μ_pp):",
+        table(["engine", "μ_pw", "d⟨θ⟩/dμ_pp", "grows?"], trend),
+        f"![theta vs mu_pp]({ctx.link(path)})"])

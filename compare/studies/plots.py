@@ -1,0 +1,90 @@
+"""Figures shared by the studies (matplotlib, Agg): configurations side by side, θ(t), ⟨θ⟩ against a parameter."""
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from compare.figures import COLOURS, draw_configuration  # noqa: E402
+
+from .common import final_snapshot  # noqa: E402
+
+
+def configurations(panels: list[tuple[str, dict]], path, arrows: list | None = None) -> None:
+    """Final configurations drawn to scale, one panel per (title, series); optional displacement arrows
+    per panel: (start (N, 2), displacement (N, 2)) or None."""
+    width = max(float(s["wall_pos"][0, 1, 0] - s["wall_pos"][0, 0, 0]) for _, s in panels)
+    fig, axes = plt.subplots(1, len(panels), figsize=(min(4.5, 1.3 * width + 1.2) * len(panels), 3.6),
+                             squeeze=False)
+    for k, (ax, (title, s)) in enumerate(zip(axes[0], panels)):
+        pos, wall_pos, theta = final_snapshot(s)
+        draw_configuration(ax, pos, s["radius"], wall_pos, f"{title}\nstep {int(s['snap_step'][-1])}, θ = {theta:.1f}°")
+        if arrows and arrows[k] is not None:
+            start, d = arrows[k]
+            ax.quiver(start[:, 0], start[:, 1], d[:, 0], d[:, 1], angles="xy", scale_units="xy", scale=1,
+                      color="tab:red", width=0.003, headwidth=3)
+    axes[0][0].set_ylabel("y (cm)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def theta_series(curves: dict[str, list[dict]], path, transient: int = 0) -> None:
+    """θ(step) of every run, one colour per engine (seeds as separate thin lines)."""
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    for colour, (label, runs) in zip(COLOURS, curves.items()):
+        for k, s in enumerate(runs):
+            ax.plot(s["step"], s["heap_angle"], color=colour, lw=0.7, alpha=0.8, label=label if k == 0 else None)
+    if transient:
+        ax.axvline(transient, color="0.5", ls=":", lw=1)
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel("step")
+    ax.set_ylabel("heap angle θ (deg)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def estimates_against(x_label: str, lines: dict[str, tuple[list, list]], path, paper: dict | None = None) -> None:
+    """⟨θ⟩ ± SE against a parameter: lines maps a label to (x values, Estimates or None)."""
+    fig, ax = plt.subplots(figsize=(5.5, 3.5))
+    for k, (colour, (label, (xs, ests))) in enumerate(zip(COLOURS, lines.items())):
+        pts = [(x, e) for x, e in zip(xs, ests) if e is not None]
+        if not pts:
+            continue
+        x = np.array([p[0] for p in pts]) * (1 + 0.012 * (k - 1))  # small offsets keep error bars apart
+        y = np.array([p[1].mean for p in pts])
+        err = np.array([p[1].se if np.isfinite(p[1].se) else 0.0 for p in pts])
+        ax.errorbar(x, y, yerr=err, marker="o", ms=4, capsize=3, color=colour, label=label)
+    if paper:
+        ax.plot(list(paper), list(paper.values()), "k*", ms=10, label="paper (quoted)")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel(x_label)
+    ax.set_ylabel("⟨θ⟩ (deg)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def phase_panels(curves: dict[str, dict], path) -> None:
+    """c(φ) and f_s(φ) with error bars; curves maps a label to {"c": PhaseProfile, "fs": PhaseProfile}."""
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
+    for i, (colour, (label, profiles)) in enumerate(zip(COLOURS, curves.items())):
+        for ax, key in zip(axes, ("c", "fs")):
+            p = profiles[key]
+            shift = (i - 0.5 * (len(curves) - 1)) * 0.006
+            ax.errorbar(p.centres + shift, p.mean, yerr=np.nan_to_num(p.se), fmt="o-", ms=3, lw=1, capsize=2,
+                        color=colour, label=label)
+    for ax, ylabel in zip(axes, ("c(φ): contacts per particle", "f_s(φ): right wall, vertical (dyn)")):
+        ax.axvspan(0.25, 0.75, color="0.92", zorder=0)
+        ax.set_xlabel("phase φ (y_b = A sin 2πφ; shaded: plate moving down)")
+        ax.set_ylabel(ylabel)
+    axes[1].axhline(0, color="k", lw=0.5)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,31 @@
+"""⟨θ⟩ against the shear velocity v_s (μ_pw = 5, μ_pp = 0.2): the paper finds it insensitive."""
+from __future__ import annotations
+
+from .common import Context, fmt, label_of, table
+from .plots import estimates_against
+from .sweeps import estimates, sweep_jobs
+
+TITLE = "⟨θ⟩ against the shear velocity v_s"
+SWEEP, ENGINES, QUICK_POINTS = "sweep-v-s", ("reference", "yade-hm"), ("v_s=0.2", "v_s=10.0")
+PAPER = {0.1: 25.8, 10.0: 23.6}
+
+
+def jobs(quick: bool) -> list:
+    return sweep_jobs(SWEEP, ENGINES, quick, QUICK_POINTS)
+
+
+def analyse(ctx: Context) -> str:
+    est = estimates(ctx, SWEEP, ENGINES, QUICK_POINTS)
+    rows, lines = [], {}
+    for e in ENGINES:
+        items = sorted(((v["overrides"]["walls.right.velocity"][1], v) for v in est[e].values()),
+                       key=lambda t: t[0])
+        lines[label_of(e)] = ([x for x, _ in items], [v["long"] for _, v in items])
+        rows += [[label_of(e), f"{x:g}", f"{PAPER[x]:.1f}°" if x in PAPER else "", fmt(v["paper"], unit="°"),
+                  fmt(v["long"], unit="°")] for x, v in items]
+    path = ctx.figure("theta_vs_v_s.png")
+    estimates_against("shear velocity v_s (cm/s)", lines, path, PAPER)
+    return "\n\n".join([
+        "Paper: ⟨θ⟩ is quite insensitive to v_s: 25.8 at v_s = 0.1 and 23.6 at v_s = 10.",
+        table(["engine", "v_s", "paper", "⟨θ⟩ paper window", "⟨θ⟩ long window"], rows),
+        f"![theta vs v_s]({ctx.link(path)})"])
