@@ -112,14 +112,9 @@ def config_from(args) -> dict:
 
 
 # -- packings -------------------------------------------------------------------------------------------------
-def lattice_packing(scene: dict, seed: int, settle_steps: int) -> dict:
-    """Discs drawn as the scene's, placed in rows across the box with small random gaps (no overlap), then
-    settled for ``settle_steps`` leapfrog steps with fixed walls (lee1993, truncated shear spring; not to rest)."""
-    from reference.engine import Simulation
-    from reference.packing import SETTLE_INTEGRATOR, SETTLE_SHEAR_HISTORY
+def lattice_positions(scene: dict, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Discs drawn as the scene's, placed in rows across the box with small random gaps and heights (no overlap)."""
     from reference.particles import draw_radii
-    from reference.scenes import scene_hash
-    rng = np.random.default_rng(seed)
     n, width = scene["box"]["n"], scene["box"]["width"]
     radius = draw_radii(scene["particles"], n, rng)
     rmax, pos = float(radius.max()), np.empty((n, 2))
@@ -130,24 +125,41 @@ def lattice_packing(scene: dict, seed: int, settle_steps: int) -> dict:
             x, row = 0.0, row + 1
         pos[k] = (x + gap + a, rmax + 0.005 + row * (2 * rmax + 0.01) + rng.uniform(0.0, 0.005))
         x += gap + 2 * a
-    fixed = {**scene, "walls": {name: {**w, "motion": "fixed"} for name, w in scene["walls"].items()},
-             "options": {**scene["options"], "shear_history": SETTLE_SHEAR_HISTORY}}
-    sim = Simulation(fixed, radius, pos, np.zeros_like(pos), integrator=SETTLE_INTEGRATOR)
-    sim.advance(settle_steps)
-    sim.check()
-    ke = float(sim.kinetic_energy()[0]) / n
-    return {"radius": radius, "pos": sim.integrator.pos.copy(), "vel": sim.integrator.vel.copy(), "seed": seed,
-            "scene_hash": scene_hash(scene), "scene_name": scene["name"], "settle_steps": settle_steps,
-            "ke_per_particle": ke, "ke_threshold": float("nan"), "lattice": True}
+    return radius, pos
 
 
-def packing_file(cache: Path, scene: dict, tag: str, seed: int, mode: str, settle_steps: int, log) -> Path:
+def lattice_packing(scene: dict, seed: int, settle_steps: int | None = None) -> dict:
+    """:func:`lattice_positions`, then settled with the reference's settling (fixed walls, lee1993 with the
+    truncated shear spring, leapfrog): to the scene's kinetic-energy threshold (``settle_steps`` None, as
+    :func:`reference.packing.settle`) or for exactly ``settle_steps`` steps (not to rest; the scaling runs)."""
+    from reference.engine import Simulation
+    from reference.packing import SETTLE_INTEGRATOR, SETTLE_SHEAR_HISTORY, settle
+    from reference.scenes import scene_hash
+    radius, pos = lattice_positions(scene, np.random.default_rng(seed))
+    n = len(radius)
+    if settle_steps is None:
+        pos, vel, steps, ke = settle(scene, radius, pos)
+    else:
+        fixed = {**scene, "walls": {name: {**w, "motion": "fixed"} for name, w in scene["walls"].items()},
+                 "options": {**scene["options"], "shear_history": SETTLE_SHEAR_HISTORY}}
+        sim = Simulation(fixed, radius, pos, np.zeros_like(pos), integrator=SETTLE_INTEGRATOR)
+        sim.advance(settle_steps)
+        sim.check()
+        pos, vel, steps = sim.integrator.pos.copy(), sim.integrator.vel.copy(), settle_steps
+        ke = float(sim.kinetic_energy()[0]) / n
+    return {"radius": radius, "pos": pos, "vel": vel, "seed": seed, "scene_hash": scene_hash(scene),
+            "scene_name": scene["name"], "settle_steps": steps, "ke_per_particle": ke,
+            "ke_threshold": scene["packing"]["ke_per_particle"] if settle_steps is None else float("nan"),
+            "initial": "lattice rows with jitter"}
+
+
+def packing_file(cache: Path, scene: dict, tag: str, seed: int, mode: str, log) -> Path:
     """A packing file for (scene, seed) in the cache, made when missing."""
     from reference.packing import make_packing, save_packing
     path = cache / f"{tag}-{mode}-s{seed}.npz"
     if not path.exists():
         t0 = time.perf_counter()
-        made = make_packing(scene, seed) if mode == "settled" else lattice_packing(scene, seed, settle_steps)
+        made = make_packing(scene, seed) if mode == "settled" else lattice_packing(scene, seed)
         save_packing(path, made)
         log(f"packing {path.name}: {made['settle_steps']} settling steps in {time.perf_counter() - t0:.1f} s")
     return path
@@ -249,7 +261,7 @@ class Bench:
     def scene_packing(self, name: str) -> tuple[dict, Path, dict]:
         from reference.packing import load_packing
         scene = self.scene(name)
-        path = packing_file(self.cache, scene, name, 1, self.cfg["packing_mode"], self.cfg["scaling_settle"], self.log)
+        path = packing_file(self.cache, scene, name, 1, self.cfg["packing_mode"], self.log)
         return scene, path, load_packing(path, scene)
 
     def sweep_packings(self, count: int) -> list[tuple[dict, dict, Path]]:
@@ -262,7 +274,7 @@ class Bench:
             if m["seed"] not in files:
                 first = self.scene(m["base"], sweep_members(1)[0]["overrides"])
                 files[m["seed"]] = packing_file(self.cache, first, SWEEP, m["seed"], self.cfg["packing_mode"],
-                                                self.cfg["scaling_settle"], self.log)
+                                                self.log)
             out.append((m, scene, files[m["seed"]]))
         return out
 
@@ -389,7 +401,7 @@ class Bench:
         rows = []
         for n in self.cfg["scaling_N"]:
             width = 3.0 if n <= 150 else n / 80.0
-            steps = max(50, int(self.cfg["scaling_particle_steps"] / n))
+            steps = max(300, int(self.cfg["scaling_particle_steps"] / n))
             spec = {"n": n, "width": width, "steps": steps, "settle": self.cfg["scaling_settle"], "seed": 1}
             code = ("import json, sys; from compare.bench import scaling_worker; "
                     "print('@@' + json.dumps(scaling_worker(json.loads(sys.argv[1]))))")
@@ -449,7 +461,7 @@ def scaling_worker(spec: dict) -> dict:
     settle_s = time.perf_counter() - t0
     sim = Simulation(scene, pk["radius"], pk["pos"], pk["vel"], "lee1993", "gear5")
     sim.advance(10)
-    chunk = max(10, steps // 3)
+    chunk = steps
     times = []
     for _ in range(3):
         t1 = time.perf_counter()

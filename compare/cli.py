@@ -11,6 +11,7 @@ Progress goes to stderr, tables to stdout.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 import tempfile
 from pathlib import Path
@@ -43,6 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="scene override for both engines (repeatable)")
     x.add_argument("--out", type=Path, help="output directory (default: xval-SCENE-LAW)")
+    for name, (module, text) in MODULE_COMMANDS.items():
+        importlib.import_module(module).add_arguments(sub.add_parser(name, help=text))
     d = sub.add_parser("demo", help="quick cross-validation of asym-shear and its table")
     d.add_argument("--out", type=Path, help="output directory (default: a new temporary directory)")
     d.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="lee1993")
@@ -102,11 +105,17 @@ def command_demo(args) -> int:
 
 
 COMMANDS = {"runs": command_runs, "xval": command_xval, "demo": command_demo}
+# Subcommands that live in their own module, each with add_arguments(parser) and main(args) -> exit status.
+MODULE_COMMANDS = {
+    "reproduce": ("compare.reproduce", "run every study of the paper in both engines and write the report"),
+}
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if args.command in MODULE_COMMANDS:
+            return importlib.import_module(MODULE_COMMANDS[args.command][0]).main(args)
         return COMMANDS[args.command](args)
     except (RunIncomplete, comparison.BadInput, SceneError, PackingError, FileExistsError) as err:
         print(f"error: {err}", file=sys.stderr)

@@ -69,7 +69,7 @@ class Job:
         scene = self.resolved()
         part = json.dumps({k: scene[k] for k in PACKING_KEYS}, sort_keys=True)
         digest = hashlib.sha256(part.encode()).hexdigest()[:10]
-        return Path(root) / "packings" / Path(self.scene).stem / f"{digest}-s{self.seed}.npz"
+        return Path(root) / "packings" / f"{digest}-s{self.seed}.npz"  # shared by scenes that settle alike
 
     def done(self, root: Path) -> bool:
         try:
@@ -156,26 +156,37 @@ def toml_value(value) -> str:
 
 
 def run_task(jobs: list[Job], command: list[str], root: Path, log_dir: Path) -> list[Outcome]:
-    """Run one subprocess task (a reference batch or one YADE job), retried once if any job is left undone."""
-    started, message = time.perf_counter(), ""
-    for attempt in (1, 2):
-        if attempt == 2:
-            clear_failed(jobs, root)
-        log = log_dir / f"{jobs[0].key()}.log"
-        with open(log, "w") as fh:
-            rc = subprocess.run(command, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT).returncode
-        if all(j.done(root) for j in jobs):
-            return [Outcome(j, True, attempt, "", time.perf_counter() - started) for j in jobs]
-        message = f"exit {rc}; log {log}: " + tail(log)
-    return [Outcome(j, j.done(root), 2, "" if j.done(root) else message, time.perf_counter() - started) for j in jobs]
+    """Run one subprocess task (a reference batch or one YADE job). Jobs left undone are retried once; the
+    members of a failed batch are retried one by one, so that one diverging system cannot sink the others."""
+    started = time.perf_counter()
+    rc, log = run_logged(command, log_dir / f"{jobs[0].key()}.log")
+    messages = {}
+    undone = [j for j in jobs if not j.done(root)]
+    for j in undone:
+        messages[j] = f"exit {rc}; log {log}: {tail(log)}"
+    clear_failed(undone, root)
+    for j in undone:
+        retry = batch_command([j], root) if j.engine == "reference" else command
+        rc, log = run_logged(retry, log_dir / f"{j.key()}.retry.log")
+        if not j.done(root):
+            messages[j] = f"exit {rc}; log {log}: {tail(log)}"
+    elapsed = time.perf_counter() - started
+    return [Outcome(j, j.done(root), 2 if j in messages else 1, "" if j.done(root) else messages[j], elapsed)
+            for j in jobs]
+
+
+def run_logged(command: list[str], log: Path) -> tuple[int, Path]:
+    with open(log, "w") as fh:
+        return subprocess.run(command, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT).returncode, log
 
 
 def clear_failed(jobs: list[Job], root: Path) -> None:
-    """Before a retry: a YADE run marked failed must go (the runner refuses to overwrite a run directory)."""
+    """Before a retry: remove the incomplete run directories of these jobs (the YADE runner refuses to
+    overwrite a run directory)."""
     import shutil
     for j in jobs:
         d = j.run_dir(root)
-        if j.engine == "yade" and d.exists() and not j.done(root):
+        if d.exists() and not j.done(root):
             shutil.rmtree(d)
 
 

@@ -3,6 +3,8 @@
 ``python3 -m compare reproduce --out DIR [--quick] [--report-dir DIR] [--workers 2]`` runs the jobs of every
 study in :mod:`compare.studies` (finished runs in DIR are reused, so an interrupted reproduction restarts where
 it stopped), then writes ``REPRODUCTION.md`` and ``figures/`` into the report directory (default: DIR).
+Runs that fail (e.g. a blow-up of a variant beyond the integrator's stability) are listed in the report; the
+exit status is 0 once the report is written, 2 on bad input.
 """
 from __future__ import annotations
 
@@ -17,7 +19,7 @@ from compare.jobs import execute
 from compare.studies import STUDIES
 from compare.studies.common import Context
 
-EXIT_OK, EXIT_FAILED = 0, 1
+EXIT_OK = 0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -64,8 +66,9 @@ def main(args) -> int:
     text = header(args, len(set(jobs)), run_seconds, time.perf_counter() - started, report.failed) + "\n\n".join(sections)
     report_dir.mkdir(parents=True, exist_ok=True)
     (report_dir / "REPRODUCTION.md").write_text(text + "\n")
-    log(f"report: {report_dir / 'REPRODUCTION.md'} ({time.perf_counter() - started:.0f} s in all)")
-    return EXIT_FAILED if report.failed else EXIT_OK
+    log(f"report: {report_dir / 'REPRODUCTION.md'} ({time.perf_counter() - started:.0f} s in all, "
+        f"{len(report.failed)} runs failed: listed in the report)")
+    return EXIT_OK
 
 
 def header(args, n_runs: int, run_seconds: float, total_seconds: float, failed: list) -> str:
@@ -86,7 +89,9 @@ def header(args, n_runs: int, run_seconds: float, total_seconds: float, failed: 
         "states holds at two standard errors (for a claimed zero: |value| ≤ max(2 SE, 2°)).",
     ]
     if failed:
-        lines += ["", f"**{len(failed)} runs failed** (see the log); their sections show '—'."]
+        lines += ["", f"**{len(failed)} run(s) failed**; their table cells show '—':"]
+        lines += [f"- {o.job.engine}/{o.job.law} {o.job.scene} `{o.job.label}` seed {o.job.seed}: "
+                  f"{o.message.split(': ', 2)[-1]}" for o in failed]
     return "\n".join(lines) + "\n\n"
 
 

@@ -17,7 +17,10 @@ from .integrators import INTEGRATORS
 from .outputs import Recorder
 
 ENGINE = "reference"
-MAX_OVERLAP_RATIO = 0.5  # an overlap beyond half the smaller radius means the run has blown up
+# An overlap beyond 0.9 of the smaller radius means the run has blown up (a disc is about to pass through a
+# wall or another disc). Deep but stable overlaps occur: up to 0.6 radii with the native Hertz–Mindlin mapping
+# at v_s >= 2, μ_pw = 5, where the sidewalls drag discs into the bottom corners (YADE shows the same).
+MAX_OVERLAP_RATIO = 0.9
 
 
 class BlowUp(RuntimeError):
@@ -44,6 +47,7 @@ class Simulation:
         self.integrator = INTEGRATORS[integrator](self.field, np.asarray(pos, float), np.asarray(vel, float),
                                                   self.scene["gravity"])
         self.step_count = 0
+        self.max_overlap_ratio = 0.0  # largest overlap / smaller radius seen at the samples
 
     @property
     def t(self) -> float:
@@ -129,7 +133,7 @@ def run_batch(members: list[Member], law="lee1993", integrator="gear5", progress
                      np.concatenate([m.pos for m in members]), np.concatenate([m.vel for m in members]),
                      law, integrator, np.repeat(np.arange(len(members)), counts))
     recorders = [Recorder(m.out_dir, member_meta(m, sim, law, len(members)), m.radius) for m in members]
-    if resume and checkpoint is not None and Path(checkpoint).exists():
+    if resume and checkpoint is not None and Path(checkpoint).exists() and checkpoint_fits(checkpoint, counts):
         restore_checkpoint(sim, recorders, checkpoint)
         for r in recorders:
             r.start(resumed_from=sim.step_count)
@@ -142,7 +146,8 @@ def run_batch(members: list[Member], law="lee1993", integrator="gear5", progress
         for r in recorders:
             r.fail(f"{type(err).__name__}: {err}")
         raise
-    metas = [r.finish(sim.step_count, {"neighbour_builds": sim.field.neighbours.builds}) for r in recorders]
+    extra = {"neighbour_builds": sim.field.neighbours.builds, "max_overlap_ratio": sim.max_overlap_ratio}
+    metas = [r.finish(sim.step_count, extra) for r in recorders]
     if checkpoint is not None:
         Path(checkpoint).unlink(missing_ok=True)
     return metas
@@ -167,6 +172,7 @@ def drive(sim, recorders, slices, total, every, progress, checkpoint) -> None:
     while sim.step_count < total:
         sim.advance(min(every, total - sim.step_count))
         sim.check()
+        sim.max_overlap_ratio = max(sim.max_overlap_ratio, sim.field.latest.max_overlap_ratio)
         record(sim, recorders, slices)
         if checkpoint is not None and sim.step_count - last_checkpoint >= cfg["checkpoint_every"] \
                 and sim.step_count < total:
@@ -181,11 +187,18 @@ def save_checkpoint(sim: Simulation, recorders: list[Recorder], path: Path) -> N
     state = {**{f"int_{k}": v for k, v in sim.integrator.state().items()},
              **{f"ff_{k}": v for k, v in sim.field.state().items()},
              **{f"m{b}_{k}": v for b, r in enumerate(recorders) for k, v in r.state().items()},
-             "step_count": np.array(sim.step_count)}
+             "step_count": np.array(sim.step_count),
+             "member_counts": np.bincount(sim.field.system, minlength=sim.field.n_systems)}
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
     np.savez(tmp, **state)
     os.replace(tmp, path)
+
+
+def checkpoint_fits(path: Path, counts: np.ndarray) -> bool:
+    """True when a checkpoint holds exactly these members (their disc counts, in order)."""
+    with np.load(path) as data:
+        return "member_counts" in data.files and np.array_equal(data["member_counts"], counts)
 
 
 def restore_checkpoint(sim: Simulation, recorders: list[Recorder], path: Path) -> None:

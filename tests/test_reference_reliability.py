@@ -30,7 +30,7 @@ def test_time_step_beyond_the_contact_bound_is_refused_and_near_it_warned():
 
 def test_blow_up_stops_the_run_and_marks_it_failed(tmp_path, make_scene):
     # two discs launched into each other far too fast for the contact: overlap beyond half a radius
-    scene = make_scene([[1.0, 1.0], [1.21, 1.0]], [0.1, 0.1], [[3000.0, 0.0], [-3000.0, 0.0]],
+    scene = make_scene([[1.0, 1.0], [1.21, 1.0]], [0.1, 0.1], [[6000.0, 0.0], [-6000.0, 0.0]],
                        **{"gravity": 0.0, "run.steps": 200, "run.sample_every": 10})
     with pytest.raises(BlowUp, match="overlap"):
         run(scene, np.array([0.1, 0.1]), np.array(scene["particles"]["pos"]), np.array(scene["particles"]["vel"]),

@@ -72,13 +72,13 @@ def theta_windows(series: dict, scene: dict) -> dict[str, Estimate]:
 
 def over_seeds(values: list) -> Estimate | None:
     """Mean over seeds with the seed-to-seed standard error (None without values)."""
-    values = [v for v in values if v is not None and math.isfinite(getattr(v, "mean", v))]
-    if not values:
+    means = [float(v.mean if isinstance(v, Estimate) else v) for v in values if v is not None]
+    means = [m for m in means if math.isfinite(m)]
+    if not means:
         return None
-    if len(values) == 1:
-        v = values[0]
-        return Estimate(float(getattr(v, "mean", v)), math.nan, 1)
-    return seed_mean(values)
+    if len(means) == 1:
+        return Estimate(means[0], math.nan, 1)
+    return seed_mean(means)
 
 
 def fmt(est: Estimate | None, digits: int = 1, unit: str = "") -> str:

@@ -23,14 +23,17 @@ def analyse(ctx: Context) -> str:
                                                        [v[window] for _, v in items])
         for label, v in items:
             mu = v["overrides"]["contact.side.mu"]
-            expected = "=0" if mu <= 1.0 else ">0"
-            rows.append([label_of(e), f"{mu:g}", fmt(v["paper"], unit="°"), fmt(v["long"], unit="°"),
-                         ("θ = 0" if expected == "=0" else "θ > 0") + ": " + sign_verdict(v["long"], expected)])
+            # "the particles do not move significantly ... a zero angle": no heap builds on the settled surface
+            claim = ("no heap builds: ⟨θ⟩ − θ_start ≈ 0", v["built"], "=0") if mu <= 1.0 else \
+                ("θ > 0", v["long"], ">0")
+            rows.append([label_of(e), f"{mu:g}", fmt(v["start"], unit="°"), fmt(v["paper"], unit="°"),
+                         fmt(v["long"], unit="°"),
+                         f"{claim[0]}: {sign_verdict(claim[1], claim[2])}"])
     path = ctx.figure("fig1b_theta_vs_mu_pw.png")
     estimates_against("sidewall friction μ_pw", lines, path)
     return "\n\n".join([
         "Paper: for μ_pw = 0.5 and 1.0 the particles hardly move and ⟨θ⟩ = 0; above a threshold μ_pw^c the "
         "angle is finite. Windows: *paper* = the last 5000 steps (the paper's ≈5000 points), *long* = all steps "
         "after the transient; errors from the seed-to-seed spread.",
-        table(["engine", "μ_pw", "⟨θ⟩ paper window", "⟨θ⟩ long window", "claim"], rows),
+        table(["engine", "μ_pw", "θ at the start", "⟨θ⟩ paper window", "⟨θ⟩ long window", "claim"], rows),
         f"![theta vs mu_pw]({ctx.link(path)})"])

@@ -48,7 +48,8 @@ def theta_series(curves: dict[str, list[dict]], path, transient: int = 0) -> Non
     plt.close(fig)
 
 
-def estimates_against(x_label: str, lines: dict[str, tuple[list, list]], path, paper: dict | None = None) -> None:
+def estimates_against(x_label: str, lines: dict[str, tuple[list, list]], path, paper: dict | None = None,
+                      log_x: bool = False) -> None:
     """⟨θ⟩ ± SE against a parameter: lines maps a label to (x values, Estimates or None)."""
     fig, ax = plt.subplots(figsize=(5.5, 3.5))
     for k, (colour, (label, (xs, ests))) in enumerate(zip(COLOURS, lines.items())):
@@ -62,6 +63,8 @@ def estimates_against(x_label: str, lines: dict[str, tuple[list, list]], path, p
     if paper:
         ax.plot(list(paper), list(paper.values()), "k*", ms=10, label="paper (quoted)")
     ax.axhline(0, color="k", lw=0.5)
+    if log_x:
+        ax.set_xscale("log")
     ax.set_xlabel(x_label)
     ax.set_ylabel("⟨θ⟩ (deg)")
     ax.legend(fontsize=7)

@@ -25,17 +25,22 @@ def sweep_jobs(sweep_name: str, engines: tuple[str, ...], quick: bool, quick_lab
 
 
 def estimates(ctx: Context, sweep_name: str, engines: tuple[str, ...], quick_labels: tuple[str, ...]) -> dict:
-    """{engine: {label: {"paper": Estimate over seeds, "long": Estimate over seeds, "overrides": {...}}}}."""
+    """{engine: {label: {"paper", "long": ⟨θ⟩ over seeds; "start": θ of the settled packing; "built": ⟨θ⟩ − θ_start; "overrides"}}}."""
     out = {}
     for e in engines:
         per_label: dict = {}
         for r in points(sweep_name, ctx.quick, quick_labels):
-            entry = per_label.setdefault(r["label"], {"paper": [], "long": [], "overrides": r["overrides"]})
+            entry = per_label.setdefault(r["label"], {"paper": [], "long": [], "start": [],
+                                                      "overrides": r["overrides"]})
             loaded = load(ctx, job(e, r["scene"], r["seed"], r["overrides"], r["label"]))
             if loaded:
                 windows = theta_windows(loaded[1], loaded[0]["scene"])
                 entry["paper"].append(windows["paper"])
                 entry["long"].append(windows["long"])
+                entry["start"].append(float(loaded[1]["heap_angle"][0]))
         out[e] = {label: {"paper": over_seeds(v["paper"]), "long": over_seeds(v["long"]),
-                          "overrides": v["overrides"]} for label, v in per_label.items()}
+                          "start": over_seeds(v["start"]),
+                          "built": over_seeds([w.mean - s0 for w, s0 in zip(v["long"], v["start"])]),
+                          "overrides": v["overrides"]}
+                  for label, v in per_label.items()}
     return out

@@ -24,7 +24,7 @@ def analyse(ctx: Context) -> str:
         rows += [[label_of(e), f"{x:g}", f"{PAPER[x]:.1f}°" if x in PAPER else "", fmt(v["paper"], unit="°"),
                   fmt(v["long"], unit="°")] for x, v in items]
     path = ctx.figure("theta_vs_v_s.png")
-    estimates_against("shear velocity v_s (cm/s)", lines, path, PAPER)
+    estimates_against("shear velocity v_s (cm/s)", lines, path, PAPER, log_x=True)
     return "\n\n".join([
         "Paper: ⟨θ⟩ is quite insensitive to v_s: 25.8 at v_s = 0.1 and 23.6 at v_s = 10.",
         table(["engine", "v_s", "paper", "⟨θ⟩ paper window", "⟨θ⟩ long window"], rows),
