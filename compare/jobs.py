@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import subprocess
 import sys
 import time
@@ -175,9 +176,16 @@ def run_task(jobs: list[Job], command: list[str], root: Path, log_dir: Path) -> 
             for j in jobs]
 
 
+def child_env() -> dict:
+    """Environment of the job subprocesses: one thread each (the pool runs ``workers`` of them), unbuffered."""
+    env = dict(os.environ, PYTHONUNBUFFERED="1", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
 def run_logged(command: list[str], log: Path) -> tuple[int, Path]:
     with open(log, "w") as fh:
-        return subprocess.run(command, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT).returncode, log
+        return subprocess.run(command, cwd=ROOT, env=child_env(), stdout=fh, stderr=subprocess.STDOUT).returncode, log
 
 
 def clear_failed(jobs: list[Job], root: Path) -> None:
@@ -243,6 +251,5 @@ def pack_in_subprocess(job: Job, root: Path, log_dir: Path) -> Path:
     cmd = [PYTHON, "-m", "reference", "pack", job.scene, "--seed", str(job.seed), "--out", str(path)]
     for key, value in job.override_dict.items():
         cmd += ["--set", f"{key}={toml_value(value)}"]
-    with open(log_dir / f"pack-{path.stem}.log", "w") as fh:
-        subprocess.run(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, check=False)
+    run_logged(cmd, log_dir / f"pack-{path.stem}.log")
     return path

@@ -255,10 +255,17 @@ def pack_command(job: Job, root: Path) -> list[str]:
     return cmd
 
 
-def tasks_of(todo: list[Job], root: Path) -> list[tuple[list[Job], list[str]]]:
+def reference_batches(todo: list[Job], batch_size: int | None = None) -> list[list[Job]]:
+    """:func:`compare.jobs.reference_batches`, each batch then cut into pieces of at most ``batch_size`` runs."""
+    batches = jobmod.reference_batches([j for j in todo if j.engine == "reference"])
+    if batch_size:
+        batches = [b[k:k + batch_size] for b in batches for k in range(0, len(b), batch_size)]
+    return batches
+
+
+def tasks_of(todo: list[Job], root: Path, batch_size: int | None = None) -> list[tuple[list[Job], list[str]]]:
     """The subprocess tasks of :func:`compare.jobs.execute` for ``todo``: (jobs, command), longest first."""
-    tasks = [(batch, jobmod.batch_command(batch, root)) for batch in jobmod.reference_batches(
-        [j for j in todo if j.engine == "reference"])]
+    tasks = [(batch, jobmod.batch_command(batch, root)) for batch in reference_batches(todo, batch_size)]
     tasks += [([j], jobmod.yade_command(j, root)) for j in todo if j.engine == "yade"]
     tasks.sort(key=lambda t: -jobmod.task_cost(t[0]))
     return tasks
@@ -279,13 +286,30 @@ def split_done(jobs: list[Job], root: Path) -> tuple[list[Job], Report]:
     return todo, Report([Outcome(j, True, 0, "already complete") for j in unique if j not in todo])
 
 
-def execute_local(jobs: list[Job], root: Path, workers: int = 2) -> Execution:
-    """:func:`compare.jobs.execute` (thread pool of subprocesses, reference jobs batched)."""
-    todo, _ = split_done(jobs, root)
-    n_tasks = len(tasks_of(todo, root)) if todo else 0
-    report = jobmod.execute(jobs, root, workers, progress=say)
+def execute_local(jobs: list[Job], root: Path, workers: int = 2, batch_size: int | None = None) -> Execution:
+    """:func:`compare.jobs.execute` (thread pool of subprocesses, reference jobs batched); with ``batch_size``
+    the same pool with reference batches of at most that many runs (a run that blows up fails its whole
+    batch, so small batches confine a failure to its own point)."""
+    todo, report = split_done(jobs, root)
+    tasks = tasks_of(todo, root, batch_size) if todo else []
+    if batch_size is None:
+        report = jobmod.execute(jobs, root, workers, progress=say)
+    elif tasks:
+        from concurrent.futures import ThreadPoolExecutor, as_completed
+        log_dir = Path(root) / "logs"
+        log_dir.mkdir(parents=True, exist_ok=True)
+        with ThreadPoolExecutor(workers) as pool:
+            list(pool.map(lambda j: jobmod.pack_in_subprocess(j, root, log_dir),
+                          {j.packing_file(root): j for j in todo}.values()))
+            futures = [pool.submit(jobmod.run_task, batch, cmd, root, log_dir) for batch, cmd in tasks]
+            for k, future in enumerate(as_completed(futures), 1):
+                outcomes = future.result()
+                report.outcomes += outcomes
+                bad = sum(not o.ok for o in outcomes)
+                say(f"[{k}/{len(tasks)}] {outcomes[0].job.engine} {outcomes[0].job.label} s{outcomes[0].job.seed} "
+                    f"{len(outcomes)} run(s) in {outcomes[0].seconds:.0f} s" + (f", {bad} FAILED" if bad else ""))
     retries = sum(1 for o in report.outcomes if o.attempts == 2)
-    return Execution(report, n_tasks + retries)
+    return Execution(report, len(tasks) + retries)
 
 
 def dask_client(address, workers: int):
@@ -304,7 +328,8 @@ def dask_client(address, workers: int):
     return Client(cluster), cluster
 
 
-def execute_dask(jobs: list[Job], root: Path, workers: int = 2, address=None) -> Execution:
+def execute_dask(jobs: list[Job], root: Path, workers: int = 2, address=None,
+                 batch_size: int | None = None) -> Execution:
     """Run the jobs not done as dask tasks (packings first, then reference batches and YADE runs).
 
     ``address``: a scheduler address, an existing ``distributed.Client`` (left open), or None for a new
@@ -335,7 +360,7 @@ def execute_dask(jobs: list[Job], root: Path, workers: int = 2, address=None) ->
         if packs:
             say(f"{sum(p.exists() for p in packs)}/{len(packs)} packing(s) ready")
         pending = {}
-        for batch, cmd in tasks_of(todo, root):
+        for batch, cmd in tasks_of(todo, root, batch_size):
             log = str(log_dir / f"{batch[0].key()}.log")
             pending[client.submit(run_command, cmd, str(jobmod.ROOT), log, pure=False)] = (batch, cmd, log, 1)
         total, finished = len(pending), 0
@@ -418,7 +443,7 @@ def execute_yade_batch(sweep: Sweep, root: Path, workers: int = 2, allow_network
 
 
 def run_sweep(sweep: Sweep, root, executor: str = "local", workers: int = 2, address=None,
-              allow_network: bool = False) -> Execution:
+              allow_network: bool = False, batch_size: int | None = None) -> Execution:
     """Run the sweep's jobs that are not done with ``executor`` (local | yade-batch | dask)."""
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
@@ -427,9 +452,9 @@ def run_sweep(sweep: Sweep, root, executor: str = "local", workers: int = 2, add
         f"complete, {len(todo)} to run ({executor}, engine {sweep.engine})")
     started = time.perf_counter()
     if executor == "local":
-        result = execute_local(sweep.jobs, root, workers)
+        result = execute_local(sweep.jobs, root, workers, batch_size)
     elif executor == "dask":
-        result = execute_dask(sweep.jobs, root, workers, address)
+        result = execute_dask(sweep.jobs, root, workers, address, batch_size)
     elif executor == "yade-batch":
         result = execute_yade_batch(sweep, root, workers, allow_network)
     else:
@@ -656,6 +681,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=2, help="parallel tasks / LocalCluster workers (default 2)")
     parser.add_argument("--out", type=Path, required=True,
                         help="sweep directory: runs/, packings/, logs/, tables/ and the results")
+    parser.add_argument("--batch-size", type=int, metavar="K",
+                        help="reference: at most K runs per vectorised batch (default: as many as fit 6000 discs); "
+                             "a run that blows up fails its whole batch, so K = 1 confines failures to their point")
     parser.add_argument("--steps", type=int, default=0, help="driven steps per run (sweep TOML only; 0 = its own)")
     parser.add_argument("--seeds", type=int, nargs="+", help="run only these seeds")
     parser.add_argument("--points", type=int, nargs="+", help="run only these point indices")
@@ -683,11 +711,14 @@ def main(args) -> int:
                              "local|dask for the reference")
         if args.workers < 1:
             raise SweepError("--workers must be >= 1")
+        if args.batch_size is not None and args.batch_size < 1:
+            raise SweepError("--batch-size must be >= 1")
         sweep = build_sweep(args.sources, args.engine, args.law, args.out, args.steps, args.seeds, args.points)
         if args.collect_only:
             execution = Execution(Report())
         else:
-            execution = run_sweep(sweep, args.out, executor, args.workers, address, args.allow_network)
+            execution = run_sweep(sweep, args.out, executor, args.workers, address, args.allow_network,
+                                  args.batch_size)
     except (SweepError, SceneError) as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -1,11 +1,10 @@
 """Run one scene in both engines from the same packings and compare them (DESIGN §8, tiers 1–2).
 
 Steps of :func:`cross_validate`:
-1. one packing per seed with :mod:`reference.packing` (``python3 -m reference pack``), in ``OUT/packings/``;
-2. from each packing, three runs: the reference with ``lee1993`` + ``gear5`` (the paper's model and integrator:
-   the tier-2 target), the reference with the chosen law + ``leapfrog`` (YADE's scheme: code-to-code), and YADE
-   with the chosen law (``python3 -m yade_scenes run``), each a subprocess; two at a time (this machine has two
-   cores), the slow YADE jobs first;
+1. one packing per seed, in ``OUT/packings/``; 2. from each packing, three runs: the reference with ``lee1993``
+   + ``gear5`` (the paper's model and integrator: the tier-2 target), the reference with the chosen law +
+   ``leapfrog`` (YADE's scheme: code-to-code), and YADE with the chosen law — all through :mod:`compare.jobs`
+   (deterministic run directories under ``OUT/runs/``, reference seeds batched, two tasks at a time);
 3. two comparisons with :func:`compare.comparison.compare_sets`: *engine* (reference law+leapfrog vs YADE law:
    only engine differences) and *tier 2* (reference lee1993+gear5 vs YADE law: integrator, and for
    ``hertz-mindlin`` the model); plus the trajectories of the first seed (engine pair; reported, not checked,
@@ -21,19 +20,14 @@ Quick settings (:data:`QUICK`), chosen to finish in a few minutes on 2 cores and
 """
 from __future__ import annotations
 
-import json
-import os
-import subprocess
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 from compare import comparison
+from compare.jobs import Job, execute
 from reference.scenes import load_scene
 
-PY = "/usr/bin/python3"
-REPO = Path(__file__).resolve().parents[1]
 TIER2_LAW, TIER2_INTEGRATOR = "lee1993", "gear5"
 
 SHEAR_QUICK = {"overrides": {"walls.left.velocity": [0.0, -10.0], "walls.right.velocity": [0.0, 10.0],
@@ -55,58 +49,8 @@ class JobFailed(RuntimeError):
         self.rc = rc
 
 
-@dataclass
-class Job:
-    label: str
-    cmd: list
-    out: Path
-    log: Path
-    cost: float = 1.0  # relative expected run time, for ordering
-
-
 def log(msg: str) -> None:
     print(f"[xval {time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
-
-
-def child_env() -> dict:
-    env = dict(os.environ, PYTHONUNBUFFERED="1", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    env["PYTHONPATH"] = str(REPO) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    return env
-
-
-def run_jobs(jobs: list[Job], parallel: int = 2) -> None:
-    """Run jobs as subprocesses, ``parallel`` at a time, most expensive first; raise JobFailed on any failure."""
-    pending = sorted(jobs, key=lambda j: -j.cost)
-    running: list[tuple[Job, subprocess.Popen, float, object]] = []
-    failed = None
-    done = 0
-    while pending or running:
-        while pending and len(running) < parallel and failed is None:
-            job = pending.pop(0)
-            job.log.parent.mkdir(parents=True, exist_ok=True)
-            fh = open(job.log, "w")
-            proc = subprocess.Popen(job.cmd, cwd=REPO, env=child_env(), stdout=fh, stderr=subprocess.STDOUT)
-            running.append((job, proc, time.perf_counter(), fh))
-        if failed is not None and not running:
-            break
-        time.sleep(0.2)
-        for item in list(running):
-            job, proc, t0, fh = item
-            rc = proc.poll()
-            if rc is None:
-                continue
-            fh.close()
-            running.remove(item)
-            done += 1
-            if rc != 0 and failed is None:
-                tail = job.log.read_text().strip().splitlines()[-5:]
-                failed = JobFailed(f"{job.label} failed (exit {rc}); log {job.log}:\n  " + "\n  ".join(tail), rc)
-            log(f"{job.label}: {'done' if rc == 0 else f'FAILED rc={rc}'} in {time.perf_counter() - t0:.1f} s "
-                f"({done}/{len(jobs)})")
-        if failed is not None:
-            pending.clear()
-    if failed is not None:
-        raise failed
 
 
 def settings(scene_name: str, quick: bool, seeds: int | None, steps: int | None, overrides: dict) -> dict:
@@ -127,10 +71,6 @@ def settings(scene_name: str, quick: bool, seeds: int | None, steps: int | None,
             "transient": transient, "n": scene["box"]["n"]}
 
 
-def set_args(overrides: dict) -> list[str]:
-    return [arg for k, v in overrides.items() for arg in ("--set", f"{k}={json.dumps(v)}")]
-
-
 def run_sets(law: str) -> dict:
     """Names of the run sets: key -> (engine, law, integrator)."""
     return {"ref-tier2": ("reference", TIER2_LAW, TIER2_INTEGRATOR),
@@ -146,37 +86,19 @@ def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int 
     out = Path(out)
     if (out / "report.md").exists():
         raise FileExistsError(f"{out} already holds a cross-validation; choose another --out")
-    sargs = set_args(cfg["overrides"])
     log(f"{scene_name}: {cfg['n']} discs, {cfg['steps']} steps, seeds {cfg['seeds']}, transient {cfg['transient']}"
         f", law {law}; output {out}")
     t_start = time.perf_counter()
-    packs = {s: out / "packings" / f"seed{s}.npz" for s in cfg["seeds"]}
-    jobs = [Job(f"packing seed {s}", [PY, "-m", "reference", "pack", scene_name, "--seed", str(s), *sargs,
-                                      "--out", str(p)], p, out / "logs" / f"pack-seed{s}.log")
-            for s, p in packs.items() if not p.exists()]
-    run_jobs(jobs, parallel)
-    t_pack = time.perf_counter() - t_start
-    dirs: dict[str, list[Path]] = {}
-    jobs = []
-    yade_cost = 30.0 if law == "lee1993" else 1.5
-    for key, (engine, run_law, integ) in run_sets(law).items():
-        dirs[key] = []
-        for s in cfg["seeds"]:
-            d = out / "runs" / f"{key}-{run_law}" / f"seed{s}"
-            dirs[key].append(d)
-            if (d / "meta.json").exists():
-                continue
-            common = [scene_name, "--law", run_law, "--steps", str(cfg["steps"]), "--seed", str(s), *sargs,
-                      "--packing", str(packs[s]), "--quiet", "--out", str(d)]
-            if engine == "reference":
-                cmd = [PY, "-m", "reference", "run", *common, "--integrator", integ]
-                cost = 2.0 if integ == "gear5" else 1.0
-            else:
-                cmd = [PY, "-m", "yade_scenes", "run", *common]
-                cost = yade_cost
-            jobs.append(Job(f"{key} {run_law} seed {s}", cmd, d, out / "logs" / f"{key}-seed{s}.log", cost))
-    run_jobs(jobs, parallel)
-    t_runs = time.perf_counter() - t_start - t_pack
+    over = {**cfg["overrides"], "run.steps": cfg["steps"]}
+    sets = {key: [Job.make(engine, run_law, scene_name, s, over, integ or "leapfrog", key) for s in cfg["seeds"]]
+            for key, (engine, run_law, integ) in run_sets(law).items()}
+    outcome = execute([j for js in sets.values() for j in js], out, parallel, log)
+    if outcome.failed:
+        first = outcome.failed[0]
+        raise JobFailed(f"{len(outcome.failed)} run(s) failed; first: {first.job.engine} {first.job.law} seed "
+                        f"{first.job.seed}: {first.message}", 1)
+    t_runs = time.perf_counter() - t_start
+    dirs = {key: [j.run_dir(out) for j in js] for key, js in sets.items()}
     loaded = {k: comparison.load_runs(v) for k, v in dirs.items()}
     engine_cmp = comparison.compare_sets(loaded["ref-c2c"], loaded["yade"])
     tier2_cmp = comparison.compare_sets(loaded["ref-tier2"], loaded["yade"])
@@ -187,7 +109,7 @@ def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int 
         log(f"trajectory comparison skipped: {err}")
     result = {"scene": scene_name, "law": law, "settings": cfg, "dirs": dirs, "runs": loaded, "engine": engine_cmp,
               "tier2": tier2_cmp, "trajectory": traj, "quick": quick,
-              "timing": {"packings_s": t_pack, "runs_s": t_runs}}
+              "timing": {"runs_s": t_runs}}
     from compare import report  # late import: matplotlib only when a report is written
     result["report"] = report.write_report(result, out)
     result["timing"]["total_s"] = time.perf_counter() - t_start

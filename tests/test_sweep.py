@@ -290,3 +290,11 @@ def test_yade_local_sweep(files, local):
     results = sw.collect(sweep, root)
     assert [r.status for r in results] == ["complete"] * 2
     assert all(r.engine == "yade" and np.isfinite(r.theta.mean) for r in results)
+
+
+def test_batch_size_splits_reference_batches():
+    """--batch-size K cuts the vectorised batches (a blow-up fails its whole batch) into pieces of <= K runs."""
+    jobs = sw.build_sweep(["windows-vibrated-bottom"], "reference").jobs
+    assert [len(b) for b in sw.reference_batches(jobs)] == [7, 7, 2]  # 6000 discs at most, 800 each
+    assert [len(b) for b in sw.reference_batches(jobs, 3)] == [3, 3, 1, 3, 3, 1, 2]
+    assert len(sw.reference_batches(jobs, 1)) == 16
