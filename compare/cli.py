@@ -108,6 +108,7 @@ COMMANDS = {"runs": command_runs, "xval": command_xval, "demo": command_demo}
 # Subcommands that live in their own module, each with add_arguments(parser) and main(args) -> exit status.
 MODULE_COMMANDS = {
     "reproduce": ("compare.reproduce", "run every study of the paper in both engines and write the report"),
+    "bench": ("compare.bench", "time both engines (and LAMMPS when installed) side by side"),
 }
 
 

@@ -164,7 +164,7 @@ def command_batch(args) -> int:
     try:
         metas = engine.run_batch(members, law, integrator, bar.update, checkpoint and Path(checkpoint),
                                  resume=True)
-    except ValueError as err:
+    except engine.BatchMismatch as err:
         raise SceneError(str(err)) from None
     finally:
         bar.close()

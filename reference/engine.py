@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from . import walls
-from .forces import ForceField
+from .forces import BatchMismatch, BlowUp, ForceField
 from .integrators import INTEGRATORS
 from .outputs import Recorder
 
@@ -21,10 +21,6 @@ ENGINE = "reference"
 # wall or another disc). Deep but stable overlaps occur: up to 0.6 radii with the native Hertz–Mindlin mapping
 # at v_s >= 2, μ_pw = 5, where the sidewalls drag discs into the bottom corners (YADE shows the same).
 MAX_OVERLAP_RATIO = 0.9
-
-
-class BlowUp(RuntimeError):
-    """The state became non-finite or discs overlap beyond MAX_OVERLAP_RATIO."""
 
 
 def engine_version() -> str:
@@ -124,7 +120,7 @@ def run_batch(members: list[Member], law="lee1993", integrator="gear5", progress
     """
     for key in ("steps", "sample_every", "snapshot_every", "checkpoint_every"):
         if len({m.scene["run"][key] for m in members}) > 1:
-            raise ValueError(f"members of one batch must share run.{key}")
+            raise BatchMismatch(f"members of one batch must share run.{key}")
     cfg = members[0].scene["run"]
     counts = np.array([len(m.radius) for m in members])
     starts = np.concatenate(([0], np.cumsum(counts)))

@@ -25,7 +25,16 @@ from .particles import disc_masses
 PARAMETER_SETS = ("particle", "side", "bottom")  # contact kinds 0, 1, 2
 WALL_KIND = np.array([1, 1, 2])                    # left, right -> side set; bottom -> bottom set
 LEE_PARAMETERS = ("kn", "ks", "gn", "gs", "mu")
+MAX_COORDINATE = 1e6  # cm: a disc this far away has been shot out by a diverging integration
 SHARED_KEYS = (("run", "dt"), ("options", "normal"), ("options", "shear_history"), ("gravity",))
+
+
+class BlowUp(RuntimeError):
+    """The state became non-finite or discs overlap beyond the engine's bound."""
+
+
+class BatchMismatch(ValueError):
+    """Systems that cannot share one vectorised step (different time step, law options, gravity, ...)."""
 
 
 @dataclass
@@ -56,7 +65,7 @@ def shared_value(scenes: list[dict], path: tuple) -> object:
             node = node[key]
         values.append(node)
     if any(v != values[0] for v in values):
-        raise ValueError(f"systems of one ensemble must share {'.'.join(path)}; got {values}")
+        raise BatchMismatch(f"systems of one ensemble must share {'.'.join(path)}; got {values}")
     return values[0]
 
 
@@ -151,6 +160,8 @@ class ForceField:
         """Contact forces for positions and velocities (N, 2); wall_pos and wall_vel (B, 3, 2)."""
         search = pos if self.x_offset is None else np.column_stack((pos[:, 0] + self.x_offset, pos[:, 1]))
         if self.neighbours.update(search):
+            if not np.all(np.abs(search) < MAX_COORDINATE):  # also catches NaN
+                raise BlowUp(f"positions beyond {MAX_COORDINATE:g} cm (or non-finite) at a neighbour-list rebuild")
             self.pair_history = self.neighbours.carry(self.pair_keys, self.pair_history)
             self.adopt_neighbours()
         ci, cj, f_pp, ratio_pp, pair_history = self.pair_forces(pos, vel)
