@@ -164,14 +164,14 @@ class ForceField:
                 raise BlowUp(f"positions beyond {MAX_COORDINATE:g} cm (or non-finite) at a neighbour-list rebuild")
             self.pair_history = self.neighbours.carry(self.pair_keys, self.pair_history)
             self.adopt_neighbours()
-        ci, cj, f_pp, ratio_pp, pair_history = self.pair_forces(pos, vel)
-        cw, wall, f_w, ratio_w, wall_history = self.wall_forces(pos, vel, wall_pos, wall_vel)
+        ci, cj, (px, py), ratio_pp, pair_history = self.pair_forces(pos, vel)
+        cw, wall, (wx, wy), ratio_w, wall_history = self.wall_forces(pos, vel, wall_pos, wall_vel)
         # one scatter for every contact: +f on i, -f on j, +f on the disc at a wall
         on = np.concatenate((ci, cj, cw))
-        f = np.concatenate((f_pp, -f_pp, f_w))
-        force = np.column_stack((np.bincount(on, f[:, 0], self.n), np.bincount(on, f[:, 1], self.n)))
+        force = np.column_stack((np.bincount(on, np.concatenate((px, -px, wx)), self.n),
+                                 np.bincount(on, np.concatenate((py, -py, wy)), self.n)))
         slot, bins = self.system[cw] * 3 + wall, 3 * self.n_systems
-        wall_force = np.column_stack((np.bincount(slot, f_w[:, 0], bins), np.bincount(slot, f_w[:, 1], bins)))
+        wall_force = np.column_stack((np.bincount(slot, wx, bins), np.bincount(slot, wy, bins)))
         n_contacts = np.bincount(self.system[ci], minlength=self.n_systems)
         self.latest = Evaluation(force, wall_force.reshape(self.n_systems, 3, 2), n_contacts,
                                  max(ratio_pp, ratio_w), pair_history, wall_history)
@@ -220,7 +220,7 @@ class ForceField:
         self.wall_history = self.latest.wall_history
 
     def pair_forces(self, pos, vel):
-        """Particle–particle contacts: (i, j, force on i (C, 2), overlap ratio, history (M,)).
+        """Particle–particle contacts: (i, j, (fx, fy) on i, each (C,), overlap ratio, history (M,)).
 
         Real arithmetic only: numpy's SIMD kernels for complex abs/division differ from its scalar ones in the
         last bit, which would make runs depend on memory alignment.
@@ -241,10 +241,10 @@ class ForceField:
         history = np.zeros(len(i))
         history[touching] = new
         ratio = float((ov / self.radius_min[touching]).max()) if len(ov) else 0.0
-        return ci, cj, np.column_stack((fn * nx + fs * ny, fn * ny - fs * nx)), ratio, history
+        return ci, cj, (fn * nx + fs * ny, fn * ny - fs * nx), ratio, history
 
     def wall_forces(self, pos, vel, wall_pos, wall_vel):
-        """Disc–wall contacts: (disc, wall, force on the disc (C, 2), overlap ratio, history (N, 3))."""
+        """Disc–wall contacts: (disc, wall, (fx, fy) on the disc, each (C,), overlap ratio, history (N, 3))."""
         near, near_wall = self.wall_candidates
         axis, sign = walls.AXIS[near_wall], walls.NORMALS[near_wall, walls.AXIS[near_wall]]
         system = self.system[near]
@@ -254,10 +254,11 @@ class ForceField:
         disc, wall, ov = near[touching], near_wall[touching], overlap[touching]
         n, s = walls.NORMALS[wall], walls.TANGENTS[wall]
         v = vel[disc] - wall_vel[system[touching], wall]
-        params = {k: p[disc, wall] for k, p in self.wall_params.items()}
+        flat = disc * 3 + wall  # one flat index instead of 2-D fancy indexing (N, 3) arrays
+        params = {k: p.ravel()[flat] for k, p in self.wall_params.items()}
         fn, fs, new = self.law(ov, dot(v, n), dot(v, s), self.mass[disc],
-                               self.wall_history[disc, wall], params, self.dt, **self.law_options)
+                               self.wall_history.ravel()[flat], params, self.dt, **self.law_options)
         history = np.zeros((self.n, 3))
-        history[disc, wall] = new
+        history.ravel()[flat] = new
         ratio = float((ov / self.radius[disc]).max()) if len(ov) else 0.0
-        return disc, wall, fn[:, None] * n + fs[:, None] * s, ratio, history
+        return disc, wall, (fn * n[:, 0] + fs * s[:, 0], fn * n[:, 1] + fs * s[:, 1]), ratio, history
