@@ -61,6 +61,22 @@ def load(ctx: Context, j: Job):
         return None
 
 
+def runs_by_engine(ctx: Context, scene: str, engines, seeds, common: dict, slow: dict) -> dict:
+    """{engine: [(meta, series), ...]} of a single-scene study; the slow exact-Eq. (1) YADE hook ran only the
+    first seed, with the ``slow`` overrides."""
+    out = {}
+    for e in engines:
+        wanted = [(seeds[0], slow)] if e == "yade-lee" else [(s, common) for s in seeds]
+        out[e] = [r for r in (load(ctx, job(e, scene, s, o)) for s, o in wanted) if r]
+    return out
+
+
+def single_scene_jobs(scene: str, engines, seeds, common: dict, slow: dict) -> list:
+    """The jobs that :func:`runs_by_engine` reads."""
+    return [job(e, scene, s, slow if e == "yade-lee" else common)
+            for e in engines for s in (seeds[:1] if e == "yade-lee" else seeds)]
+
+
 def theta_windows(series: dict, scene: dict) -> dict[str, Estimate]:
     """⟨θ⟩ of one run over the paper's short window (the last 5000 steps) and over everything after the
     scene's transient (the long window); block-averaged errors, degrees."""

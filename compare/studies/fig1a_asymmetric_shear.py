@@ -1,7 +1,8 @@
 """Fig. 1a: the configuration after 80 000 steps of asymmetric shear (v_s = 0.2); the paper: ⟨θ⟩ > 0."""
 from __future__ import annotations
 
-from .common import (Context, fmt, job, label_of, load, over_seeds, sign_verdict, table, theta_windows)
+from .common import (Context, fmt, label_of, over_seeds, runs_by_engine, sign_verdict, single_scene_jobs, table,
+                     theta_windows)
 from .plots import configurations, theta_series
 
 TITLE = "Fig. 1a — asymmetric shear, configuration after 80 000 steps"
@@ -17,15 +18,11 @@ def settings(quick: bool) -> tuple[tuple[int, ...], dict, dict]:
 
 
 def jobs(quick: bool) -> list:
-    seeds, common, slow = settings(quick)
-    out = [job(e, SCENE, s, common) for e in ("reference", "yade-hm") for s in seeds]
-    return out + [job("yade-lee", SCENE, seeds[0], slow)]
+    return single_scene_jobs(SCENE, ENGINES, *settings(quick))
 
 
 def analyse(ctx: Context) -> str:
-    seeds, common, slow = settings(ctx.quick)
-    runs = {e: [r for r in (load(ctx, job(e, SCENE, s, slow if e == "yade-lee" else common))
-                            for s in (seeds[:1] if e == "yade-lee" else seeds)) if r] for e in ENGINES}
+    runs = runs_by_engine(ctx, SCENE, ENGINES, *settings(ctx.quick))
     rows = []
     for e in ENGINES:
         finals = over_seeds([float(s["heap_angle"][-1]) for _, s in runs[e]])

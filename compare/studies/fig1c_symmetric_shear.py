@@ -1,7 +1,8 @@
 """Fig. 1c: both sidewalls move down at 1.0 cm/s; after 50 000 steps a heap peaked in the middle."""
 from __future__ import annotations
 
-from .common import Context, fmt, job, label_of, load, over_seeds, sign_verdict, table, theta_windows
+from .common import (Context, fmt, label_of, over_seeds, runs_by_engine, sign_verdict, single_scene_jobs, table,
+                     theta_windows)
 from .plots import configurations, theta_series
 
 TITLE = "Fig. 1c — symmetric shear, configuration after 50 000 steps"
@@ -13,14 +14,11 @@ def settings(quick: bool):
 
 
 def jobs(quick: bool) -> list:
-    seeds, common, slow = settings(quick)
-    return [job(e, SCENE, s, common) for e in ENGINES[:2] for s in seeds] + [job("yade-lee", SCENE, seeds[0], slow)]
+    return single_scene_jobs(SCENE, ENGINES, *settings(quick))
 
 
 def analyse(ctx: Context) -> str:
-    seeds, common, slow = settings(ctx.quick)
-    runs = {e: [r for r in (load(ctx, job(e, SCENE, s, slow if e == "yade-lee" else common))
-                            for s in (seeds[:1] if e == "yade-lee" else seeds)) if r] for e in ENGINES}
+    runs = runs_by_engine(ctx, SCENE, ENGINES, *settings(ctx.quick))
     rows = []
     for e in ENGINES:
         final = over_seeds([float(s["heap_angle"][-1]) for _, s in runs[e]])

@@ -7,7 +7,7 @@ from compare.observables import phase
 from compare.observables.flow import snapshot_flow
 from compare.observables.stats import Estimate
 
-from .common import Context, fmt, job, label_of, load, over_seeds, sign_verdict, table
+from .common import Context, fmt, label_of, over_seeds, runs_by_engine, sign_verdict, single_scene_jobs, table
 from .plots import configurations, phase_panels
 
 CONFIG_CYCLES, FLOW_CYCLES, PHASE_CYCLES = 16, 15, 20
@@ -21,9 +21,7 @@ def settings(quick: bool) -> tuple[tuple[int, ...], dict, dict]:
 
 
 def vibration_jobs(scene: str, engines: tuple[str, ...], quick: bool) -> list:
-    seeds, common, slow = settings(quick)
-    out = [job(e, scene, s, common) for e in engines if e != "yade-lee" for s in seeds]
-    return out + ([job("yade-lee", scene, seeds[0], slow)] if "yade-lee" in engines else [])
+    return single_scene_jobs(scene, engines, *settings(quick))
 
 
 def per_run(meta: dict, series: dict) -> dict:
@@ -48,11 +46,10 @@ def flow_estimate(flows) -> Estimate | None:
 
 
 def analyse_vibration(ctx: Context, scene: str, engines: tuple[str, ...], expect_heap: bool, name: str) -> str:
-    seeds, common, slow = settings(ctx.quick)
+    runs = runs_by_engine(ctx, scene, engines, *settings(ctx.quick))
     results, panels, arrows, curves = {}, [], [], {}
     for e in engines:
-        todo = [(s, slow if e == "yade-lee" else common) for s in (seeds[:1] if e == "yade-lee" else seeds)]
-        loaded = [r for r in (load(ctx, job(e, scene, s, o)) for s, o in todo) if r]
+        loaded = runs[e]
         results[e] = [per_run(m, s) for m, s in loaded]
         if loaded:
             meta, series = loaded[0]
