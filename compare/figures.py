@@ -51,14 +51,18 @@ def configurations(runs: list, labels: list[str], path: Path) -> Path:
 
 
 def heap_angle_series(sets: dict, path: Path, transient: int | None = None) -> Path:
-    """θ(t) of every run of every set (one colour per set; seeds as thin lines), with the transient marked."""
+    """θ(t) of every run of every set (one colour per set; seeds as thin lines), with the transient marked.
+
+    sets: label -> list of series dicts (``step``, ``heap_angle``) or of objects with a ``series`` attribute.
+    """
     fig, ax = plt.subplots(figsize=(7, 3.5))
     for colour, (label, runs) in zip(COLOURS, sets.items()):
         for k, run in enumerate(runs):
-            s = run.series
+            s = getattr(run, "series", run)
             ax.plot(s["step"], s["heap_angle"], color=colour, lw=0.8, alpha=0.8, label=label if k == 0 else None)
     if transient:
         ax.axvline(transient, color="k", ls=":", lw=1, label="end of transient")
+    ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel("step")
     ax.set_ylabel("heap angle θ (deg)")
     ax.legend(fontsize=7)

@@ -3,7 +3,9 @@ from __future__ import annotations
 
 from .common import (Context, fmt, label_of, over_seeds, runs_by_engine, sign_verdict, single_scene_jobs, table,
                      theta_windows)
-from .plots import configurations, theta_series
+from compare.figures import heap_angle_series
+
+from .plots import configurations
 
 TITLE = "Fig. 1a — asymmetric shear, configuration after 80 000 steps"
 SCENE = "asym-shear"
@@ -32,7 +34,7 @@ def analyse(ctx: Context) -> str:
     fig1 = ctx.figure("fig1a_configurations.png")
     configurations([(label_of(e), runs[e][0][1]) for e in ENGINES if runs[e]], fig1)
     fig2 = ctx.figure("fig1a_theta.png")
-    theta_series({label_of(e): [s for _, s in runs[e]] for e in ENGINES if runs[e]}, fig2)
+    heap_angle_series({label_of(e): [s for _, s in runs[e]] for e in ENGINES if runs[e]}, fig2)
     return "\n\n".join([
         "Paper: after 80 000 steps the surface slope has grown and fluctuates around a non-zero value (θ > 0, "
         "rising towards the upward-moving right wall).",

@@ -3,7 +3,9 @@ from __future__ import annotations
 
 from .common import (Context, fmt, label_of, over_seeds, runs_by_engine, sign_verdict, single_scene_jobs, table,
                      theta_windows)
-from .plots import configurations, theta_series
+from compare.figures import heap_angle_series
+
+from .plots import configurations
 
 TITLE = "Fig. 1c — symmetric shear, configuration after 50 000 steps"
 SCENE, ENGINES = "sym-shear", ("reference", "yade-hm", "yade-lee")
@@ -26,7 +28,7 @@ def analyse(ctx: Context) -> str:
         rows.append([label_of(e), fmt(final, unit="°"), fmt(recent, unit="°"), sign_verdict(recent, ">0")])
     fig1, fig2 = ctx.figure("fig1c_configurations.png"), ctx.figure("fig1c_theta.png")
     configurations([(label_of(e), runs[e][0][1]) for e in ENGINES if runs[e]], fig1)
-    theta_series({label_of(e): [s for _, s in runs[e]] for e in ENGINES if runs[e]}, fig2)
+    heap_angle_series({label_of(e): [s for _, s in runs[e]] for e in ENGINES if runs[e]}, fig2)
     return "\n\n".join([
         "Paper: the downward flow along both walls merges in the centre and rises to the top: a heap peaked in "
         "the middle. θ here is the peaked-pile angle (atan s_left − atan s_right)/2, > 0 for a heap.",

@@ -31,23 +31,6 @@ def configurations(panels: list[tuple[str, dict]], path, arrows: list | None = N
     plt.close(fig)
 
 
-def theta_series(curves: dict[str, list[dict]], path, transient: int = 0) -> None:
-    """θ(step) of every run, one colour per engine (seeds as separate thin lines)."""
-    fig, ax = plt.subplots(figsize=(7, 3.2))
-    for colour, (label, runs) in zip(COLOURS, curves.items()):
-        for k, s in enumerate(runs):
-            ax.plot(s["step"], s["heap_angle"], color=colour, lw=0.7, alpha=0.8, label=label if k == 0 else None)
-    if transient:
-        ax.axvline(transient, color="0.5", ls=":", lw=1)
-    ax.axhline(0, color="k", lw=0.5)
-    ax.set_xlabel("step")
-    ax.set_ylabel("heap angle θ (deg)")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
 def estimates_against(x_label: str, lines: dict[str, tuple[list, list]], path, paper: dict | None = None,
                       log_x: bool = False) -> None:
     """⟨θ⟩ ± SE against a parameter: lines maps a label to (x values, Estimates or None)."""
