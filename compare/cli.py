@@ -109,6 +109,7 @@ COMMANDS = {"runs": command_runs, "xval": command_xval, "demo": command_demo}
 MODULE_COMMANDS = {
     "reproduce": ("compare.reproduce", "run every study of the paper in both engines and write the report"),
     "bench": ("compare.bench", "time both engines (and LAMMPS when installed) side by side"),
+    "sweep": ("compare.sweep", "run a sweep table with local|yade-batch|dask executors and collect <theta>"),
 }
 
 

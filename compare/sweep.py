@@ -48,7 +48,6 @@ import csv
 import math
 import os
 import shutil
-import signal
 import socket
 import subprocess
 import sys
@@ -513,6 +512,7 @@ class PointResult:
     n_seeds: int
     n_done: int
     theta: object            # stats.Estimate over seeds
+    theta_seeds: list        # each complete seed's own ⟨θ⟩, deg
     theta_block_se: float    # within-run blocked errors combined, sqrt(sum se_i^2) / n
     window: tuple | None     # (first, last) step of the θ average
     c_dmu: object | None
@@ -554,7 +554,8 @@ def collect(sweep: Sweep, root, report: Report | None = None) -> list[PointResul
         else:
             status = f"incomplete ({n}/{len(point_jobs)})"
         results.append(PointResult(Path(name).stem, index, label, label_params(label), sweep.engine,
-                                   point_jobs[0].law, len(point_jobs), n, theta, block,
+                                   point_jobs[0].law, len(point_jobs), n, theta,
+                                   [v["theta"].mean for v in values], block,
                                    windows.pop() if len(windows) == 1 else None, over_seeds("c_dmu"),
                                    over_seeds("fs_net"), status, dirs))
     return results
@@ -573,6 +574,7 @@ def result_columns(results: list[PointResult]) -> dict:
         "n_seeds": [r.n_seeds for r in results], "n_done": [r.n_done for r in results],
         "theta_mean_deg": [r.theta.mean for r in results], "theta_se_deg": [r.theta.se for r in results],
         "theta_block_se_deg": [r.theta_block_se for r in results],
+        "theta_seeds_deg": [";".join(f"{t:.4g}" for t in r.theta_seeds) for r in results],
         "window_first_step": [r.window[0] if r.window else math.nan for r in results],
         "window_last_step": [r.window[1] if r.window else math.nan for r in results],
         "c_down_minus_up": [est(r.c_dmu, "mean") for r in results],
@@ -627,20 +629,24 @@ def plot_results(results: list[PointResult], path, x: str | None = None, title: 
         for k, r in enumerate(rows):
             key = tuple((o, r.params.get(o)) for o in others)
             groups.setdefault(key, []).append((r.params.get(xname, k) if xname else k, r))
-        for key, members in groups.items():
+        for colour, (key, members) in enumerate(groups.items()):
             members.sort(key=lambda m: m[0])
             xs = np.array([m[0] for m in members], float)
             ys = np.array([m[1].theta.mean for m in members], float)
             se = np.array([m[1].theta.se if np.isfinite(m[1].theta.se) else m[1].theta_block_se for m in members])
             text = ", ".join(f"{o} = {v:g}" for o, v in key) or name
-            ax.errorbar(xs, ys, yerr=se, marker="o", capsize=3, label=text)
+            c = f"C{colour % 10}"
+            ax.errorbar(xs, ys, yerr=se, marker="o", capsize=3, color=c, label=text)
+            partial = np.array([m[1].n_done < m[1].n_seeds for m in members])
+            if partial.any():  # seeds missing: open markers (error bar: within-run blocked SE if one seed)
+                ax.plot(xs[partial], ys[partial], "o", mfc="white", mec=c, zorder=3)
         ax.axhline(0.0, color="0.6", lw=0.8)
         ax.set_xlabel(xname or "point")
         ax.set_title(name, fontsize=10)
         ax.legend(fontsize=8)
-    axes[0][0].set_ylabel("⟨θ⟩ (deg)")
+    axes[0][0].set_ylabel("⟨θ⟩ (deg), seed mean ± SE")
     if title:
-        fig.suptitle(title, fontsize=10)
+        fig.suptitle(title + "   (open marker: seeds missing)", fontsize=10)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
