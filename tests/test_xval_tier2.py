@@ -50,7 +50,7 @@ def shear(tmp_path_factory):
     shutil.copytree(base / "lee1993" / "packings", base / "hertz-mindlin" / "packings")
     try:
         hm = xval.cross_validate("asym-shear", base / "hertz-mindlin", "hertz-mindlin", quick=True)
-    except xval.JobFailed as err:  # known: the reference's hertz-mindlin blows up (overlap > 0.5 a) at v_s >= 2
+    except xval.JobFailed as err:  # reported as an expected failure rather than an error of the fixture
         hm = err
     return {"lee1993": lee, "hertz-mindlin": hm}
 
@@ -74,8 +74,10 @@ def test_heap_angle_agrees_with_reference_gear(shear, law):
 
 @pytest.mark.parametrize("law", ("lee1993", "hertz-mindlin"))
 def test_heap_angle_check_can_fail(shear, law):
-    runs = result(shear, law)["runs"]
-    bad = comparison.compare_sets(runs["ref-tier2"], shifted(runs["yade"], "heap_angle", tol.HEAP_ANGLE.cap + 1.0))
+    r = result(shear, law)
+    runs, theta = r["runs"], row(r["tier2"], "heap_angle")
+    away = 1.0 if theta.b >= theta.a else -1.0  # shift B away from A, beyond the cap
+    bad = comparison.compare_sets(runs["ref-tier2"], shifted(runs["yade"], "heap_angle", away * (tol.HEAP_ANGLE.cap + 1.0)))
     assert not row(bad, "heap_angle").ok
 
 
