@@ -41,6 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.jobs import child_env
+
 REPO = Path(__file__).resolve().parents[1]
 PY = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable
 SCENES = ("asym-shear", "vibrated-bottom")
@@ -211,10 +213,6 @@ def reference_batch(members: list, work: Path) -> float:
     dt = time.perf_counter() - t0
     shutil.rmtree(out, ignore_errors=True)
     return dt
-
-
-def child_env() -> dict:
-    return {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
 
 
 def yade_run(scene_name: str, sets: list[str], law: str, pk_file: Path, steps: int, work: Path) -> float:

@@ -386,9 +386,5 @@ def format_table(c: Comparison) -> str:
     return "\n".join(lines)
 
 
-def rows_as_dicts(c: Comparison) -> list[dict]:
-    return [r.__dict__.copy() for r in c.rows]
-
-
 def existing(paths) -> list[str]:
     return [str(p) for p in paths if os.path.exists(p)]
