@@ -4,7 +4,7 @@
 :func:`add_arguments`, :func:`main`) writes ``DIR/bench.json`` (one entry per case: scene, engine, law, N, B,
 steps, wall_clock_s, particle_steps_per_s) and ``DIR/bench.md`` (tables, ratios, targets, scaling, profile).
 
-Cases (DESIGN §10):
+Cases:
 
 * ``ref-single``: the reference, lee1993 + gear5, one system, on asym-shear (N = 150) and vibrated-bottom (N = 800),
   through :func:`reference.engine.run` (with its sampling and run directory, as a user runs it);
@@ -575,7 +575,7 @@ def markdown(result: dict) -> str:
                      f"{c['timing']}{'; ' + c['note'] if c['note'] else ''} |")
     lines += ["", "## Ratios", "", "| ratio | value | measure |", "|---|---:|---|"]
     lines += [f"| {r['ratio']} | {r['value']:.3g} | {r['what']} |" for r in result["ratios"]]
-    lines += ["", "## Targets (DESIGN §10)", "", "| target | measured | met | margin |", "|---|---:|---|---:|"]
+    lines += ["", "## Targets", "", "| target | measured | met | margin |", "|---|---:|---|---:|"]
     for t in result["targets"]:
         if t["value"] is None:
             lines.append(f"| {t['target']} | not measured | – | – |")

@@ -267,7 +267,7 @@ IGNORED_SCENE_KEYS = ("name", "description", "run.checkpoint_every", "run.skin")
 
 
 def differences(meta_a: dict, meta_b: dict) -> list[tuple[str, str]]:
-    """What differs between two runs' set-ups, classified (DESIGN §3, §5, §8):
+    """What differs between two runs' set-ups, classified:
 
     * 'model': the contact law (native ``hertz-mindlin`` is a different model than Eq. (1): radius-dependent
       kno, damping ∝ δ^¼, kso·sqrt(δ), truncated incremental shear, F_n clipped) or a law option;
@@ -278,7 +278,7 @@ def differences(meta_a: dict, meta_b: dict) -> list[tuple[str, str]]:
     out = []
     if meta_a.get("law") != meta_b.get("law"):
         out.append(("model", f"law {meta_a.get('law')} vs {meta_b.get('law')}"
-                             + (" (native Hertz-Mindlin is a different model than Eq. 1, DESIGN §3/§5)"
+                             + (" (native Hertz-Mindlin is a different model than Eq. 1)"
                                 if "hertz-mindlin" in (meta_a.get("law"), meta_b.get("law")) else "")))
     fa, fb = flatten(meta_a.get("scene", {})), flatten(meta_b.get("scene", {}))
     for key in sorted(set(fa) | set(fb)):

@@ -31,7 +31,7 @@ def classification(c: Comparison) -> str:
     scene = [t for k, t in c.differences if k == "scene"]
     out = []
     if model:
-        out.append("*Model differences* (law and law options, DESIGN §3/§5): " + "; ".join(model) + ".")
+        out.append("*Model differences* (law and law options): " + "; ".join(model) + ".")
     if engine:
         out.append("*Engine differences* (implementation and time integration): " + "; ".join(engine) + ".")
     if scene:

@@ -84,7 +84,7 @@ def header(args, n_runs: int, run_seconds: float, total_seconds: float, failed: 
         "its native Hertz–Mindlin law (parameters mapped from Eq. (1), a different model: radius-dependent "
         "stiffness, δ^1/4 damping, truncated incremental shear spring, F_n ≥ 0); YADE with the exact Eq. (1) "
         "through per-step overrides (30× slower, so one seed and the single-configuration figures only). "
-        "Options (DESIGN §3) are the defaults unless a section says otherwise: disc mass, literal F_n, total ds.",
+        "Options are the defaults unless a section says otherwise: disc mass, literal F_n, total ds.",
         "Values are mean ± standard error over seeds (n = number of seeds); 'agrees' means the sign the paper "
         "states holds at two standard errors (for a claimed zero: |value| ≤ max(2 SE, 2°)).",
     ]

@@ -1,4 +1,4 @@
-"""Tolerances of the cross-validation checks, each number with its derivation (DESIGN §8).
+"""Tolerances of the cross-validation checks, each number with its derivation.
 
 Two kinds of check.
 
@@ -17,7 +17,7 @@ errors se_A, se_B (seed spread, or block averaging for a single run) passes when
 
 Per observable (numbers below):
 
-* ⟨θ⟩ (:data:`HEAP_ANGLE`): floor 2°, cap 6°. DESIGN §8: the per-seed spread of ⟨θ⟩ at v_s = 0.2 is about 3°,
+* ⟨θ⟩ (:data:`HEAP_ANGLE`): floor 2°, cap 6°. The per-seed spread of ⟨θ⟩ at v_s = 0.2 is about 3°,
   so with K seeds per engine se_c ≈ 3°·sqrt(2/K): 3 se_c = 6.4° for K = 4. A 2° floor is 2/3 of one seed's
   spread and well below the paper's signal (θ ≈ 20–30° against 0 for μ_pw <= 1); the cap 6° is the 3σ band of a
   4-seed comparison at v_s = 0.2, beyond which the heap angles are no longer "the same physics".

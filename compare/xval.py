@@ -1,4 +1,4 @@
-"""Run one scene in both engines from the same packings and compare them (DESIGN §8, tiers 1–2).
+"""Run one scene in both engines from the same packings and compare them (tiers 1–2).
 
 Steps of :func:`cross_validate`:
 1. one packing per seed, in ``OUT/packings/``; 2. from each packing, three runs: the reference with ``lee1993``
@@ -12,7 +12,7 @@ Steps of :func:`cross_validate`:
 4. a markdown report with figures (:mod:`compare.report`).
 
 Quick settings (:data:`QUICK`), chosen to finish in a few minutes on 2 cores and to be stationary:
-* shear scenes: v_s = 10 cm/s instead of 0.2. DESIGN §8: at v_s = 0.2 θ drifts over 10⁶ steps; at v_s = 10 the
+* shear scenes: v_s = 10 cm/s instead of 0.2. At v_s = 0.2 θ drifts over 10⁶ steps; at v_s = 10 the
   heap is stationary with a small seed spread. The heap builds over ~2 cm of wall travel (1.5–2×10⁵ steps at
   0.2 cm/s), i.e. ~4 000 steps at 10 cm/s: transient 4 000 steps, window 4 000–12 000.
 * vibrated scenes: a 4 cm wide box with 240 discs (same layer depth as Fig. 2's 10 cm / 800), 6 cycles, the

@@ -1,6 +1,6 @@
 """Contact laws: the force of one contact from its overlap, relative velocity and history.
 
-Every function here works on M contacts at once. Conventions (DESIGN §3): for the force on disc i from j
+Every function here works on M contacts at once. Conventions: for the force on disc i from j
 (or from a wall), ``n`` points from j to i, ``s`` is n rotated clockwise by π/2, ``vn = v·n`` and ``vs = v·s``
 with v = v_i - v_j, and the force on i is ``fn * n + fs * s`` (dyn); j gets the opposite.
 

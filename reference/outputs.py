@@ -1,4 +1,4 @@
-"""Run outputs: the one schema (DESIGN §6) and the one writer that both engines use.
+"""Run outputs: the one schema and the one writer that both engines use.
 
 A run is a directory holding ``meta.json`` and ``series.npz``. ``meta.json`` is written first with
 ``status: running``; the series are written to a temporary file and moved into place, and only then is

@@ -1,6 +1,6 @@
 """Tier 0, reference engine alone: Eq. (1) against analytic and independently integrated values.
 
-Expected values: /work/shared/notes/verification.md §1–4 (exact formulas; restitution table integrated with
+Expected values: exact formulas (Hertz impact) and a restitution table integrated independently with
 scipy at rtol 1e-11). Tolerances: 0.5 % for impacts (the issue's requirement), which the time step
 dt = 2e-6 s (≈ 600 steps per contact) resolves with margin; each test shows the tolerance catches a 1 %
 parameter error where that is cheap to show.
@@ -17,7 +17,7 @@ from reference.particles import disc_masses
 A = 0.1
 RHO = 0.5
 M = math.pi * RHO * A ** 2
-HERTZ_C = 2.9432752  # t_c = C δ_max / v0 (verification.md §1)
+HERTZ_C = 2.9432752  # t_c = C δ_max / v0
 
 
 def impact_series(scene, integrator="gear5", steps=4000):
@@ -84,7 +84,7 @@ def test_hertz_impact_of_two_discs(make_scene):
     assert sim.integrator.vel[1, 0] - sim.integrator.vel[0, 0] == pytest.approx(v0, rel=2e-3)
 
 
-# Restitution e(ζ) of Lee's damped law (verification.md §2): literal (contact ends at δ = 0) and clamped (F ≥ 0).
+# Restitution e(ζ) of Lee's damped law: literal (contact ends at δ = 0) and clamped (F ≥ 0).
 TABLE = {0.1: (0.846675, 0.856712), 0.5: (0.396197, 0.496170), 1.0: (0.078442, 0.277862)}
 
 
@@ -102,7 +102,7 @@ def test_lee_damping_restitution(make_scene, zeta, normal):
 
 
 def test_total_and_truncated_shear_reversal():
-    """Constant F_n; shear displacement driven to s_max > μF_n/k_s, then reversed (verification.md §4)."""
+    """Constant F_n; shear displacement driven to s_max > μF_n/k_s, then reversed."""
     kn, ks, mu, overlap = 1e6, 1e4, 0.5, 1e-3
     fn0 = kn * overlap ** 1.5
     cap, dt, v = mu * fn0, 1e-4, 1.0

@@ -1,4 +1,4 @@
-"""Tier 0, reference engine alone: integrators and kinematics (verification.md §5–6)."""
+"""Tier 0, reference engine alone: integrators and kinematics."""
 import math
 
 import numpy as np
@@ -97,7 +97,7 @@ def test_wall_kinematics_are_exact(make_scene):
         assert pos[2, 1] == pytest.approx(0.19 * math.sin(2 * math.pi * 20 * n * dt), abs=1e-12)
         assert pos[1] == pytest.approx([10.0, 0.2 * t], abs=1e-15)
         assert walls.phase(scene, t) == pytest.approx((20 * t) % 1.0)
-    # Γ = A (2πf)² / g of Fig. 2 and one period = 1000 steps (verification.md §6)
+    # Γ = A (2πf)² / g of Fig. 2 and one period = 1000 steps
     assert 0.19 * (2 * math.pi * 20) ** 2 / 980 == pytest.approx(3.0616, abs=1e-4)
     assert 1 / (20 * dt) == pytest.approx(1000)
 

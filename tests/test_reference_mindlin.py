@@ -49,7 +49,7 @@ def test_mindlin_restitution_independent_of_speed_and_tsuji_formula():
     assert e_fast == pytest.approx(e_slow, rel=1e-6)
     e = 0.5
     alpha = math.sqrt(5) * (-math.log(e)) / math.sqrt(math.pi ** 2 + math.log(e) ** 2)
-    beta_e = alpha / (2 * math.sqrt(1.5))  # YADE: α = 2 √1.5 β (verification.md §3)
+    beta_e = alpha / (2 * math.sqrt(1.5))  # YADE: α = 2 √1.5 β
     attract = impact(lambda d, dd: kno * d ** 1.5 + 2 * beta_e * math.sqrt(m * 1.5 * kno * math.sqrt(d)) * dd,
                      m, 10.0, end="overlap")
     assert attract.restitution == pytest.approx(e, rel=1e-4)

@@ -1,4 +1,4 @@
-"""Tier 1 (DESIGN §8): the same law in both engines, from the same packing, trajectory by trajectory.
+"""Tier 1: the same law in both engines, from the same packing, trajectory by trajectory.
 
 The tier-1 box: 30 discs in a 1.2 cm wide box; the right wall moves up at 2 cm/s (sliding friction μ_pw = 5 at
 a moving sidewall), the bottom plate vibrates with A = 0.1 cm at 20 Hz (Γ = 1.6: the discs leave the plate, so

@@ -12,7 +12,7 @@ from reference.mapping import mindlin_contact_parameters, mindlin_materials
 from yade_scenes.testing import explicit_scene, impact_scene, run_in_process, yade_or_none
 
 pytestmark = pytest.mark.yade
-C_HERTZ = 2.9432752   # t_c = C δ_max / v0 (notes/verification.md §1)
+C_HERTZ = 2.9432752   # t_c = C δ_max / v0
 
 
 @pytest.fixture(scope="module")

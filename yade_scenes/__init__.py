@@ -1,4 +1,4 @@
-"""YADE 2023.02a scene library for Lee (1993) heap formation (DESIGN §1, §5).
+"""YADE 2023.02a scene library for Lee (1993) heap formation.
 
 Every scene is a resolved :mod:`reference.scenes` scene (one source of truth); this package turns it into a YADE
 scene and writes the same run directory as the reference engine, through :class:`reference.outputs.Recorder`.

@@ -15,7 +15,7 @@ F_s = rotate(F_s) - kso sqrt(δ) Δu_s truncated at μ|F_n|. :class:`LeeHook` ma
   ``O.forces.addF`` to both bodies (NewtonIntegrator runs later in the step) and stored in the phys.
 
 Conventions: YADE's normal n points from body 1 to body 2 and the force on body 2 is normalForce + shearForce;
-so Lee's i is body 2, j body 1, v = v_2 - v_1, s = n rotated clockwise, force on i = F_n n + F_s s (DESIGN §3).
+so Lee's i is body 2, j body 1, v = v_2 - v_1, s = n rotated clockwise, force on i = F_n n + F_s s.
 A wall is always body 1 (ids 0, 1, 2); its m_e is the disc's mass. CGS units.
 """
 from __future__ import annotations

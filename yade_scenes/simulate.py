@@ -19,7 +19,7 @@ INTEGRATOR = {"name": "leapfrog (NewtonIntegrator)", "damping": 0.0}
 
 
 def run_meta(yade, built, seed, packing: dict, extra: dict | None = None) -> dict:
-    """Engine-side fields of meta.json (DESIGN §6)."""
+    """Engine-side fields of meta.json."""
     scene = built.scene
     meta = {"engine": ENGINE, "engine_version": yade_version(yade), "law": built.law, "options": scene["options"],
             "integrator": dict(INTEGRATOR), "scene": scene, "seed": seed, "steps": scene["run"]["steps"],

@@ -1,4 +1,4 @@
-"""Observables of run outputs (DESIGN §7): one implementation, used for the outputs of both engines.
+"""Observables of run outputs: one implementation, used for the outputs of both engines.
 
 Modules are named after what they measure: ``heap`` (surface profile and heap angle), ``stats`` (time and
 seed averages with standard errors), ``phase`` (phase-resolved c(φ), f_s(φ)), ``flow`` (displacements and

@@ -1,4 +1,4 @@
-"""Granular flow from snapshots: displacements, wall and centre velocities, convection (DESIGN §7; Fig. 2).
+"""Granular flow from snapshots: displacements, wall and centre velocities, convection (Fig. 2).
 
 Displacements are taken between two snapshots a whole number of cycles apart, so the oscillation with the
 plate cancels and what is left is the drift (the paper shows displacements over 15 cycles). Discs are

@@ -1,4 +1,4 @@
-"""Heap angle of a configuration, from its surface profile (DESIGN §7).
+"""Heap angle of a configuration, from its surface profile.
 
 The surface profile is h_k = max(y + a) over the discs whose centres fall in column k (width ``bin_width``),
 with the columns that touch a sidewall (the first and the last) dropped. A tilted pile has one slope

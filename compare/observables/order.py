@@ -1,4 +1,4 @@
-"""Packing order of a configuration: bond-orientational ψ4, ψ6 and the contact number (DESIGN §7).
+"""Packing order of a configuration: bond-orientational ψ4, ψ6 and the contact number.
 
 Neighbours are the pairs of discs with centre distance |r_ij| < factor (a_i + a_j), factor = 1.1 (touching
 discs and near-contacts; walls are not neighbours). For disc i with n_i neighbours at bond angles θ_ij,

@@ -1,4 +1,4 @@
-"""Phase-resolved averages over the vibration cycle: c(φ) and f_s(φ) (DESIGN §7; Lee 1993, Fig. 2 insets).
+"""Phase-resolved averages over the vibration cycle: c(φ) and f_s(φ) (Lee 1993, Fig. 2 insets).
 
 φ = f t mod 1 (the ``phase`` series; the plate is at y_b = A sin 2πφ and moves with velocity ∝ cos 2πφ),
 binned into ``n_bins`` = 20 bins with edges k/20. A sample belongs to cycle floor(f t). For each complete

@@ -1,4 +1,4 @@
-"""Time averages and seed averages with standard errors (DESIGN §7, §8).
+"""Time averages and seed averages with standard errors.
 
 Every average is an :class:`Estimate`: the mean, its standard error, the number of independent samples the
 error rests on (blocks of one series, or seeds) and the averaging window. Standard library and numpy only.
@@ -17,7 +17,7 @@ fewer than ``min_blocks`` blocks left, or from a series shorter than 50 τ_int i
 (the test alone has little power on short series).
 
 Seeds. Independent runs are independent samples: :func:`seed_mean` takes the mean over seeds and the
-standard error from the seed-to-seed spread, s/√n with s the (n − 1) standard deviation. DESIGN §8: error
+standard error from the seed-to-seed spread, s/√n with s the (n − 1) standard deviation. Error
 bars of ⟨θ⟩ come from seeds, not from the samples of one run, because θ is not stationary at small v_s.
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Sensitivity of Fig. 1b's plateau and of Fig. 2's f_s(φ) to the recorded options of DESIGN §3."""
+"""Sensitivity of Fig. 1b's plateau and of Fig. 2's f_s(φ) to the recorded options."""
 from __future__ import annotations
 
 from compare.observables import phase

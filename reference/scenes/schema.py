@@ -1,7 +1,7 @@
 """The scene schema: every key a scene file may hold, its type, default and allowed range.
 
 A scene is a nested ``dict`` (the parsed TOML file). :func:`resolve` checks it against :data:`SCHEMA`,
-fills in the defaults (the paper's common parameters, DESIGN §4) and returns a complete, validated copy.
+fills in the defaults (the paper's common parameters) and returns a complete, validated copy.
 Both engines read only resolved scenes, so a value is defined here and nowhere else.
 
 Units are CGS throughout: cm, g, s, dyn.
