@@ -1,9 +1,8 @@
 """Tier 0, reference engine alone: Eq. (1) against analytic and independently integrated values.
 
-Expected values: exact formulas (Hertz impact) and a restitution table integrated independently with
-scipy at rtol 1e-11). Tolerances: 0.5 % for impacts (the issue's requirement), which the time step
-dt = 2e-6 s (≈ 600 steps per contact) resolves with margin; each test shows the tolerance catches a 1 %
-parameter error where that is cheap to show.
+Expected values: exact formulas (Hertz impact) and a restitution table integrated independently with scipy
+(rtol 1e-11). Tolerance 0.5 % for impacts, which the time step dt = 2e-6 s (≈ 600 steps per contact) resolves
+with margin; where it is cheap, a test also shows that the tolerance rejects a slightly wrong parameter.
 """
 import math
 
