@@ -97,9 +97,9 @@ def command_xval(args) -> int:
 def command_demo(args) -> int:
     from compare import xval
     out = args.out or Path(tempfile.mkdtemp(prefix="compare-demo-"))
-    print(f"demo: asym-shear (quick, v_s = 10, 2 seeds) in the reference and in YADE ({args.law}) -> {out}",
+    print(f"demo: asym-shear (quick: v_s = 10, 3 seeds, 12 000 steps) in the reference and in YADE ({args.law}) -> {out}",
           file=sys.stderr)
-    result = xval.cross_validate("asym-shear", out, args.law, seeds=2, quick=True, steps=10000)
+    result = xval.cross_validate("asym-shear", out, args.law, quick=True)
     print_xval(result)
     return EXIT_OK if result["engine"].agree and result["tier2"].agree else EXIT_DISAGREE
 
