@@ -9,6 +9,7 @@ exit status is 0 once the report is written, 2 on bad input.
 from __future__ import annotations
 
 import argparse
+import json
 import platform
 import shutil
 import sys
@@ -50,7 +51,7 @@ def main(args) -> int:
     jobs = [j for study in studies for j in study.jobs(args.quick)]
     log(f"{len(studies)} studies, {len(set(jobs))} runs ({'quick' if args.quick else 'full'}) in {args.out}")
     report = execute(jobs, args.out, args.workers, log)
-    run_seconds = time.perf_counter() - started
+    run_seconds = accumulated_run_seconds(Path(args.out), time.perf_counter() - started)
     for outcome in report.failed:
         log(f"FAILED {outcome.job.engine}/{outcome.job.law} {outcome.job.scene} {outcome.job.label} "
             f"seed {outcome.job.seed}: {outcome.message}")
@@ -71,14 +72,24 @@ def main(args) -> int:
     return EXIT_OK
 
 
+def accumulated_run_seconds(out: Path, seconds: float) -> float:
+    """Wall-clock spent running jobs into ``out``, summed over invocations (a restart reuses earlier runs)."""
+    path = out / "reproduce-timing.json"
+    earlier = json.loads(path.read_text())["run_seconds"] if path.exists() else 0.0
+    out.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"run_seconds": earlier + seconds}))
+    return earlier + seconds
+
+
 def header(args, n_runs: int, run_seconds: float, total_seconds: float, failed: list) -> str:
     mode = "quick (one seed, short runs, fewer points)" if args.quick else "full"
     lines = [
         "# Reproduction of Lee (1993), *Heap formation in granular media*",
         "",
         f"Produced by `/usr/bin/python3 -m compare reproduce --out {args.out}{' --quick' if args.quick else ''}` "
-        f"({mode}) on {platform.node() or 'this machine'}: {n_runs} runs, {run_seconds / 60:.1f} min of runs, "
-        f"{total_seconds / 60:.1f} min in all, {args.workers} parallel tasks.",
+        f"({mode}) on {platform.node() or 'this machine'}: {n_runs} runs taking {run_seconds / 60:.1f} min of "
+        f"wall-clock with {args.workers} parallel tasks (summed over restarts; this invocation "
+        f"{total_seconds / 60:.1f} min).",
         "",
         "Engines: the reference solver of Eq. (1) with the paper's Gear predictor–corrector; YADE 2023.02a with "
         "its native Hertz–Mindlin law (parameters mapped from Eq. (1), a different model: radius-dependent "

@@ -43,3 +43,13 @@ def explicit_scene(pos, radius, vel=None, width=3.0, **overrides):
 @pytest.fixture
 def make_scene():
     return explicit_scene
+
+
+@pytest.fixture(scope="module")
+def yade():
+    """YADE imported as a module, or the test is skipped where YADE is not installed."""
+    from yade_scenes.testing import yade_or_none
+    module = yade_or_none()
+    if module is None:
+        pytest.skip("YADE is not installed")
+    return module

@@ -9,18 +9,12 @@ import pytest
 
 from reference.impact import impact, lee_force, mindlin_force
 from reference.mapping import mindlin_contact_parameters, mindlin_materials
-from yade_scenes.testing import explicit_scene, impact_scene, run_in_process, yade_or_none
+from yade_scenes.testing import explicit_scene, impact_scene, run_in_process
 
 pytestmark = pytest.mark.yade
 C_HERTZ = 2.9432752   # t_c = C δ_max / v0
 
 
-@pytest.fixture(scope="module")
-def yade():
-    module = yade_or_none()
-    if module is None:
-        pytest.skip("YADE is not installed")
-    return module
 
 
 def impact_observables(series, a, v0):

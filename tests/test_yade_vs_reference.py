@@ -10,17 +10,11 @@ import pytest
 from reference.engine import run as reference_run
 from reference.outputs import load_run
 from reference.packing import explicit_packing
-from yade_scenes.testing import explicit_scene, run_in_process, yade_or_none
+from yade_scenes.testing import explicit_scene, run_in_process
 
 pytestmark = pytest.mark.yade
 
 
-@pytest.fixture(scope="module")
-def yade():
-    module = yade_or_none()
-    if module is None:
-        pytest.skip("YADE is not installed")
-    return module
 
 
 def sheared_pile(options=None, steps=600, gs=0.0):
