@@ -306,12 +306,14 @@ def check_comparable(a: list[Run], b: list[Run]) -> None:
         raise BadInput("some runs are vibrated and some are not")
 
 
-def compare_sets(a: list[Run], b: list[Run], transient: int | None = None, only: list[str] | None = None) -> Comparison:
-    """Compare two sets of runs (one or more seeds each) observable by observable."""
+def compare_sets(a: list[Run], b: list[Run], transient: int | None = None, only: list[str] | None = None,
+                 skip: tuple = ()) -> Comparison:
+    """Compare two sets of runs (one or more seeds each) observable by observable (``only`` these, none of
+    ``skip``)."""
     check_comparable(a, b)
     va, vb = observe_set(a, transient), observe_set(b, transient)
     weight = total_weight(a[0])
-    names = [k for k in va if k in vb and (only is None or k in only)]
+    names = [k for k in va if k in vb and (only is None or k in only) and k not in skip]
     rows = [compare_values(k, va[k], vb[k], weight) for k in names]
     window = "; ".join(sorted({va["heap_angle"].window.split(",")[0]} | {vb["heap_angle"].window.split(",")[0]}))
     if "c(phi)" in va:

@@ -15,8 +15,10 @@ Quick settings (:data:`QUICK`), chosen to finish in a few minutes on 2 cores and
 * shear scenes: v_s = 10 cm/s instead of 0.2. At v_s = 0.2 θ drifts over 10⁶ steps; at v_s = 10 the
   heap is stationary with a small seed spread. The heap builds over ~2 cm of wall travel (1.5–2×10⁵ steps at
   0.2 cm/s), i.e. ~4 000 steps at 10 cm/s: transient 4 000 steps, window 4 000–12 000.
-* vibrated scenes: a 4 cm wide box with 240 discs (same layer depth as Fig. 2's 10 cm / 800), 6 cycles, the
-  first cycle excluded: c(φ) and f_s(φ) over 5 cycles.
+* vibrated scenes: a 4 cm wide box with 240 discs (same layer depth as Fig. 2's 10 cm / 800), 4 seeds of 8
+  cycles, the first cycle excluded: c(φ) and f_s(φ) over 7 cycles. With 2 seeds of 6 cycles the f_s(φ) rows
+  were underpowered (k·se above the cap) and failed by chance. A vibrated pile needs ~16 cycles to heap
+  (Fig. 2), so runs shorter than :data:`HEAP_CYCLES` cycles do not check ⟨θ⟩ (it is pure noise there).
 """
 from __future__ import annotations
 
@@ -33,7 +35,8 @@ TIER2_LAW, TIER2_INTEGRATOR = "lee1993", "gear5"
 SHEAR_QUICK = {"overrides": {"walls.left.velocity": [0.0, -10.0], "walls.right.velocity": [0.0, 10.0],
                              "observables.transient_steps": 4000}, "steps": 12000, "seeds": 3}
 VIBRATED_QUICK = {"overrides": {"box.width": 4.0, "box.n": 240, "observables.transient_steps": 1000},
-                  "steps": 6000, "seeds": 2}
+                  "steps": 8000, "seeds": 4}
+HEAP_CYCLES = 16  # a vibrated heap needs this many cycles (Fig. 2); shorter runs do not check ⟨θ⟩
 QUICK = {"asym-shear": SHEAR_QUICK, "mono-shear": SHEAR_QUICK,
          "sym-shear": {"overrides": {"observables.transient_steps": 4000}, "steps": 12000, "seeds": 3},
          "vibrated-bottom": VIBRATED_QUICK, "vibrated-box": VIBRATED_QUICK}
@@ -78,6 +81,13 @@ def run_sets(law: str) -> dict:
             "yade": ("yade", law, None)}
 
 
+def short_vibration(scene_name: str, cfg: dict) -> bool:
+    """True for a vibrated scene run for fewer than HEAP_CYCLES cycles: its θ is not yet a heap angle."""
+    scene = load_scene(scene_name, {**cfg["overrides"], "run.steps": cfg["steps"]})
+    f = max(scene["walls"][w]["frequency"] for w in ("bottom", "left", "right"))
+    return f > 0 and cfg["steps"] * scene["run"]["dt"] * f < HEAP_CYCLES
+
+
 def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int | None = None,
                    quick: bool = False, steps: int | None = None, overrides: dict | None = None,
                    parallel: int = 2) -> dict:
@@ -100,8 +110,9 @@ def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int 
     t_runs = time.perf_counter() - t_start
     dirs = {key: [j.run_dir(out) for j in js] for key, js in sets.items()}
     loaded = {k: comparison.load_runs(v) for k, v in dirs.items()}
-    engine_cmp = comparison.compare_sets(loaded["ref-c2c"], loaded["yade"])
-    tier2_cmp = comparison.compare_sets(loaded["ref-tier2"], loaded["yade"])
+    skip = ("heap_angle",) if short_vibration(scene_name, cfg) else ()
+    engine_cmp = comparison.compare_sets(loaded["ref-c2c"], loaded["yade"], skip=skip)
+    tier2_cmp = comparison.compare_sets(loaded["ref-tier2"], loaded["yade"], skip=skip)
     try:
         traj = comparison.compare_trajectories(loaded["ref-c2c"][0], loaded["yade"][0])
     except comparison.BadInput as err:
