@@ -139,12 +139,10 @@ def resume_arguments(args) -> tuple[dict, dict]:
 
 
 def summary_line(label: str, meta: dict, out: Path) -> str:
-    """One line: steps, wall-clock, throughput and the final heap angle (read back from the run)."""
-    from .outputs import load_run
-    _, series = load_run(out)
+    """One line: steps, wall-clock, throughput, where the run is and how to read its observables."""
     return (f"{label}: {meta['steps_done']} steps in {meta['wall_clock_s']:.1f} s "
-            f"({meta['particle_steps_per_s']:.0f} particle-steps/s), final heap angle "
-            f"{series['heap_angle'][-1]:.1f} deg -> {out}")
+            f"({meta['particle_steps_per_s']:.0f} particle-steps/s) -> {out} "
+            f"(observables: python3 -m compare summary {out})")
 
 
 def command_batch(args) -> int:

@@ -74,8 +74,8 @@ class Simulation:
         latest, t = self.field.latest, self.t
         wall_pos, energy = self.field.wall_positions(t), self.kinetic_energy()
         for b, (recorder, part) in enumerate(zip(recorders, slices)):
-            recorder.sample(self.step_count, t, walls.phase(self.scenes[b], t), self.integrator.pos[part],
-                            wall_pos[b], latest.wall_force[b], int(latest.n_contacts[b]), float(energy[b]))
+            recorder.sample(self.step_count, t, walls.phase(self.scenes[b], t), wall_pos[b], latest.wall_force[b],
+                            int(latest.n_contacts[b]), float(energy[b]))
 
     def snapshot(self, recorders: list[Recorder], slices: list[slice]) -> None:
         for recorder, part in zip(recorders, slices):

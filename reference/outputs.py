@@ -8,8 +8,10 @@ A run is a directory holding ``meta.json`` and ``series.npz``. ``meta.json`` is 
 Series (T samples): ``t`` (T,), ``step`` (T,), ``phase`` (T,) NaN without vibration, ``wall_pos`` (T, 3, 2),
 ``wall_force`` (T, 3, 2) force of each wall (left, right, bottom) on the particles, ``coordination`` (T,)
 particle–particle contacts per particle, ``n_contacts`` (T,) particle–particle contacts, ``kinetic_energy`` (T,)
-erg, ``heap_angle`` (T,) degrees. Snapshots (S): ``snap_step`` (S,), ``snap_pos`` (S, N, 2), ``snap_vel`` (S, N, 2);
-and ``radius`` (N,). Standard library and numpy only, so that YADE's Python imports it too.
+erg. Snapshots (S): ``snap_step`` (S,), ``snap_pos`` (S, N, 2), ``snap_vel`` (S, N, 2);
+and ``radius`` (N,). The writer records raw series and snapshots only: every observable (the heap angle
+included) is computed from them in ``compare/observables/``. Standard library and numpy only, so that YADE's
+Python imports it too.
 """
 from __future__ import annotations
 
@@ -22,11 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.observables.heap import heap_angle_of_scene
-
-PROJECT_VERSION = "0.1.0"
+PROJECT_VERSION = "0.2.0"  # 0.2: no heap_angle series (computed from the snapshots by compare/)
 SERIES_KEYS = ("t", "step", "phase", "wall_pos", "wall_force", "coordination", "n_contacts",
-               "kinetic_energy", "heap_angle")
+               "kinetic_energy")
 SNAPSHOT_KEYS = ("snap_step", "snap_pos", "snap_vel")
 REQUIRED_META = ("engine", "engine_version", "law", "options", "integrator", "scene", "seed", "steps", "dt",
                  "wall_clock_s", "particle_steps_per_s", "status")
@@ -73,13 +73,12 @@ class Recorder:
             self.meta.setdefault("resumed_from_steps", []).append(resumed_from)
         write_json_atomic(meta_path, self.meta)
 
-    def sample(self, step: int, t: float, phase: float, pos: np.ndarray, wall_pos: np.ndarray,
-               wall_force: np.ndarray, n_contacts: int, kinetic_energy: float) -> None:
-        """Record one sample; pos (N, 2) cm, wall_pos and wall_force (3, 2) cm and dyn."""
+    def sample(self, step: int, t: float, phase: float, wall_pos: np.ndarray, wall_force: np.ndarray,
+               n_contacts: int, kinetic_energy: float) -> None:
+        """Record one sample; wall_pos and wall_force (3, 2) in cm and dyn, kinetic_energy in erg."""
         values = dict(t=t, step=step, phase=phase, wall_pos=np.array(wall_pos, float),
                       wall_force=np.array(wall_force, float), coordination=2.0 * n_contacts / len(self.radius),
-                      n_contacts=n_contacts, kinetic_energy=kinetic_energy,
-                      heap_angle=heap_angle_of_scene(pos, self.radius, wall_pos, self.scene))
+                      n_contacts=n_contacts, kinetic_energy=kinetic_energy)
         for key, value in values.items():
             self.series[key].append(value)
 

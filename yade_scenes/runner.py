@@ -233,8 +233,7 @@ def run_command(args) -> int:
     except RunFailed as err:
         sys.stderr.write(f"error: {err}\n")
         return EXIT_RUN_FAILED
-    meta, series = load_run(out)
-    steps = meta["steps_done"]
-    print(f"{label}: {steps} steps in {meta['wall_clock_s']:.1f} s ({meta['particle_steps_per_s']:.0f} "
-          f"particle-steps/s), final heap angle {series['heap_angle'][-1]:.1f} deg -> {out}")
+    meta, _ = load_run(out)
+    print(f"{label}: {meta['steps_done']} steps in {meta['wall_clock_s']:.1f} s ({meta['particle_steps_per_s']:.0f} "
+          f"particle-steps/s) -> {out} (observables: python3 -m compare summary {out})")
     return 0

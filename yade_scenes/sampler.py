@@ -85,7 +85,7 @@ class Sampler:
         ke = float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", vel, vel)))
         wall_pos = ref_walls.positions(self.scene, t)
         self.check_walls(wall_pos)
-        self.recorder.sample(k, t, ref_walls.phase(self.scene, t), pos, wall_pos, wall_forces(self.O),
+        self.recorder.sample(k, t, ref_walls.phase(self.scene, t), wall_pos, wall_forces(self.O),
                              particle_contacts(self.O), ke)
         if k % self.snap_every == 0:
             self.recorder.snapshot(k, pos, vel)
