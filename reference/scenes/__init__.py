@@ -12,7 +12,7 @@ import json
 import tomllib
 from pathlib import Path
 
-from .schema import SCHEMA, Field, SceneError, resolve
+from .schema import LENGTH_GROUPS, SCHEMA, Field, SceneError, resolve
 
 PRESETS = Path(__file__).parent / "presets"
 SWEEPS = Path(__file__).parent / "sweeps"
@@ -74,6 +74,10 @@ def apply_overrides(raw: dict, overrides: dict) -> dict:
                 node = node.setdefault(key, {})
         if not isinstance(spec, Field):
             raise SceneError(f"override '{dotted}' names a table; give a leaf key such as '{dotted}.{next(iter(spec))}'")
+        for group in LENGTH_GROUPS:  # a length given one way replaces the same length given another way
+            if keys[0] == group[0] and keys[-1] in group[1:]:
+                for other in group[1:]:
+                    node.pop(other, None)
         node[keys[-1]] = value
     return out
 

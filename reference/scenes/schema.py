@@ -103,7 +103,10 @@ SCHEMA: dict = {
     },
     "run": {
         "dt": Field(float, 5e-5, "time step in s", positive),
-        "steps": Field(int, 80000, "number of driven steps", positive),
+        "steps": Field(int, 80000, "number of driven steps (derived when run.travel or run.cycles is given)",
+                       positive),
+        "travel": Field(float, 0.0, "run length in cm of sidewall travel; 0 = give run.steps", non_negative),
+        "cycles": Field(float, 0.0, "run length in cycles of the drive; 0 = give run.steps", non_negative),
         "sample_every": Field(int, 100, "steps between samples of the series", positive),
         "snapshot_every": Field(int, 2000, "steps between snapshots of positions and velocities", positive),
         "skin": Field(float, 0.02, "neighbour-list skin in cm (reference engine)", positive),
@@ -120,11 +123,36 @@ SCHEMA: dict = {
         "heap": Field(str, "tilted", "tilted: one slope (asymmetric shear) | peaked: two halves (symmetric piles)",
                       one_of("tilted", "peaked")),
         "bin_width": Field(float, 0.3, "column width of the surface profile, cm", positive),
-        "transient_steps": Field(int, 0, "steps excluded from time averages", non_negative),
+        "transient_steps": Field(int, 0, "steps excluded from time averages (derived from the travel or cycles "
+                                 "keys below when one is given)", non_negative),
+        "transient_travel": Field(float, 0.0, "transient in cm of sidewall travel (shear scenes)", non_negative),
+        "transient_cycles": Field(float, 0.0, "transient in cycles of the drive (vibrated scenes)", non_negative),
+        "window_steps": Field(int, 0, "length of the averaging window after the transient; 0 = to the end",
+                              non_negative),
+        "window_travel": Field(float, 0.0, "averaging window in cm of sidewall travel", non_negative),
+        "window_cycles": Field(float, 0.0, "averaging window in cycles of the drive", non_negative),
+        "surface": Field(str, "highest", "surface estimator of the heap angle: highest (top of the highest disc per "
+                         "column) | material (disc area per column / (column width x packing_fraction))",
+                         one_of("highest", "material")),
+        "stroboscopic": Field(bool, False, "vibrated scenes: heap angle of the surface at one drive phase, "
+                              "averaged over the cycles of the window"),
+        "strobe_phase": Field(float, 0.0, "drive phase φ in [0, 1) of the stroboscopic surface",
+                              lambda x: None if 0 <= x < 1 else "must lie in [0, 1)"),
+        "packing_fraction": Field(float, 0.82, "bulk area fraction of the bed for the material surface",
+                                  lambda x: None if 0 < x <= 0.9069 else "must lie in (0, 0.9069] (hexagonal)"),
     },
 }
 
-KINDS = {float: (int, float), int: (int,), str: (str,), list: (list,)}
+KINDS = {float: (int, float), int: (int,), str: (str,), list: (list,), bool: (bool,)}
+
+# Keys that say the same length in different units: one of each group is given, the steps key is derived from
+# the others (drive.steps_of) and must agree with them if it is given too. Overriding one key of a group drops
+# the others (reference.scenes.apply_overrides), so `--steps` replaces a preset's run.travel.
+LENGTH_GROUPS = (
+    ("run", "steps", "travel", "cycles"),
+    ("observables", "transient_steps", "transient_travel", "transient_cycles"),
+    ("observables", "window_steps", "window_travel", "window_cycles"),
+)
 
 
 def resolve(raw: dict, schema: dict = SCHEMA, prefix: str = "") -> dict:
@@ -146,14 +174,43 @@ def resolve(raw: dict, schema: dict = SCHEMA, prefix: str = "") -> dict:
         value = raw.get(key, copy.deepcopy(spec.default))
         out[key] = check_leaf(path, value, spec)
     if not prefix:
+        resolve_lengths(raw, out)
         check_scene(out)
     return out
+
+
+def resolve_lengths(raw: dict, scene: dict) -> None:
+    """Derive the steps key of each :data:`LENGTH_GROUPS` group from its travel or cycles key, in place.
+
+    A given steps key must equal the derived value (so a resolved scene resolves to itself); travel and cycles
+    together, travel without a moving wall and cycles without a vibrating one are errors naming the key.
+    """
+    from .drive import steps_of
+    for table, steps_key, travel_key, cycles_key in LENGTH_GROUPS:
+        t = scene[table]
+        if t[travel_key] > 0 and t[cycles_key] > 0:
+            raise SceneError(f"give one of '{table}.{travel_key}' and '{table}.{cycles_key}', not both")
+        try:
+            steps = steps_of(scene, travel=t[travel_key], cycles=t[cycles_key])
+        except ValueError as err:
+            key = travel_key if t[travel_key] > 0 else cycles_key
+            raise SceneError(f"'{table}.{key}' cannot be used: {err}") from None
+        if steps is None:
+            continue
+        given = raw.get(table, {}).get(steps_key)
+        if given is not None and given != steps:
+            key = travel_key if t[travel_key] > 0 else cycles_key
+            raise SceneError(f"'{table}.{steps_key}' = {given} conflicts with '{table}.{key}' = {t[key]:g} "
+                             f"({steps} steps); give one of them")
+        if steps_key == "steps" and steps < 1:
+            raise SceneError(f"'{table}.{travel_key}/{cycles_key}' gives a run of {steps} steps")
+        t[steps_key] = steps
 
 
 def check_leaf(path: str, value, spec: Field):
     """Type-check one value (ints are accepted for floats) and apply the field's range check."""
     ok = KINDS[spec.kind]
-    if isinstance(value, bool) or not isinstance(value, ok):
+    if (isinstance(value, bool) and spec.kind is not bool) or not isinstance(value, ok):
         raise SceneError(f"'{path}' must be of type {spec.kind.__name__} ({spec.doc}); got {value!r}")
     if spec.kind is float:
         value = float(value)
@@ -182,7 +239,13 @@ def check_scene(scene: dict) -> None:
     for name, w in scene["walls"].items():
         if w["motion"] == "sine" and w["frequency"] <= 0:
             raise SceneError(f"'walls.{name}.frequency' must be > 0 for motion = 'sine'")
-    run = scene["run"]
+    run, obs = scene["run"], scene["observables"]
+    if obs["transient_steps"] >= run["steps"]:
+        raise SceneError(f"'observables.transient_steps' ({obs['transient_steps']}) leaves nothing of a "
+                         f"{run['steps']}-step run (run.steps)")
+    if obs["transient_steps"] + obs["window_steps"] > run["steps"]:
+        raise SceneError(f"'observables.window_steps' ({obs['window_steps']}) runs past the end of the run: "
+                         f"transient {obs['transient_steps']} + window > run.steps {run['steps']}")
     if run["snapshot_every"] % run["sample_every"]:
         raise SceneError("'run.snapshot_every' must be a multiple of 'run.sample_every'")
     check_time_step(scene)
