@@ -3,41 +3,66 @@
 Two kinds of check.
 
 **Statistical observables (tier 2 and ``compare runs``).** A difference d = A − B of two estimates with standard
-errors se_A, se_B (seed spread, or block averaging for a single run) passes when
+errors se_A, se_B (seed spread, or block averaging for a single run) and ν_A, ν_B degrees of freedom (seeds − 1,
+or blocks/cycles − 1) gets one of three verdicts (:func:`decide`):
 
-    |d| <= allowed = min(max(k · se_c, floor), cap),   se_c = sqrt(se_A² + se_B²).
+    se_c = sqrt(se_A² + se_B²),  ν = se_c⁴ / (se_A⁴/ν_A + se_B⁴/ν_B)   (Welch–Satterthwaite)
+    k_ν  = Student-t quantile with ν dof at the same two-sided level as k normal standard errors
+    allowed    = max(k_ν · se_c, floor)
+    detectable = (k_ν + t_{0.80,ν}) · se_c     (the |A − B| flagged at the k_ν·se_c threshold with 80 % probability)
 
-* k = 3 (:data:`K_SIGMA`): two independent estimates of the same quantity differ by more than 3 se_c with
-  probability 0.27 % (normal errors); with ~10 rows per table a false alarm is ~3 % per table.
-* ``floor``: differences below it are accepted even when the errors are tiny (few seeds can give an
-  accidentally small spread; 2 seeds give 1 degree of freedom). It is the size of the difference that is
-  physically unimportant for the paper's claims.
-* ``cap``: a difference beyond it fails however large the errors are: a comparison that can only "pass" by
-  having huge error bars has not shown agreement. When k · se_c > cap the row is flagged ``underpowered``.
+* **disagree** when |d| > allowed: the difference is significant (beyond k_ν se_c) *and* physically relevant
+  (beyond the floor);
+* **agree** when |d| <= allowed and detectable <= floor: the comparison could have seen a difference of the size
+  that matters. A true difference equal to the floor is then flagged with probability >= 50 %, and one of
+  floor · (1 + t_{0.80}/(k + t_{0.80})) ≈ 1.22 floor (normal limit) with >= 80 %;
+* **inconclusive** otherwise: the errors are too large to decide (the row reports its detectable difference), or
+  an error is unreliable (a window shorter than 50 τ_int, fewer than 8 blocks, a single seed without a usable
+  own error): such a row is never "disagree", whatever |d| is, because its se_c may be far too small.
+
+Why these choices:
+
+* k = 3 (:data:`K_SIGMA`): for normal errors with known se, |d| > 3 se_c has probability 0.27 % under A = B.
+  Seed spreads and block errors are *estimated* from few samples (2–10 seeds, 8–30 blocks); with ν dof the
+  ratio d/se_c follows Student's t, whose tail at 3 is 4 % for ν = 4. k_ν keeps the false-alarm rate at 0.27 %
+  per row whatever ν is (measured on A/A trials in tests/test_xval_power.py). With ~10 rows per table a false
+  alarm is ~3 % per table.
+* The earlier ``cap`` (a row failed whenever |d| exceeded it, however large the errors) is dropped: a noisy row
+  then failed whenever noise alone exceeded the cap, so A/A comparisons "disagreed" far more often than 0.27 %.
+  Its purpose — no "agree" from large error bars — is now served by the power condition, which is stricter
+  (detectable <= floor instead of k·se_c <= cap).
+* ``floor``: the physical threshold, the size of difference that matters for the paper's claims. Differences
+  below it are never "disagree" (with many samples, engine differences far below any physical relevance become
+  significant), and "agree" requires the power to see a difference of this size.
 
 Per observable (numbers below):
 
-* ⟨θ⟩ (:data:`HEAP_ANGLE`): floor 2°, cap 6°. The per-seed spread of ⟨θ⟩ at v_s = 0.2 is about 3°,
-  so with K seeds per engine se_c ≈ 3°·sqrt(2/K): 3 se_c = 6.4° for K = 4. A 2° floor is 2/3 of one seed's
-  spread and well below the paper's signal (θ ≈ 20–30° against 0 for μ_pw <= 1); the cap 6° is the 3σ band of a
-  4-seed comparison at v_s = 0.2, beyond which the heap angles are no longer "the same physics".
-* mean coordination Z (:data:`COORDINATION`): floor 0.1, cap 0.4 contacts per particle. Z ≈ 3.5–4 in these
-  packings; the known engine differences (leapfrog vs Gear and the O(dθ²) shear rotation) change only contacts
-  whose overlap is within round-off of zero (< 1e-3 of Z), whereas the law options (clamped vs literal normal
-  force, truncated shear) shift Z by up to ~0.1 (attraction keeps near-zero overlaps closed longer); the cap
-  0.4 is ~10 % of Z.
-* mean wall forces (:data:`WALL_FORCE`), relative to the total weight W = Σ m g: floor 0.02 W, cap 0.10 W.
-  The vertical wall forces sum to W on time average (momentum balance over a stationary window), so their
-  split is what is compared; 2 % of W is the size of the inertial correction of a window of a few 10⁴ steps
-  (d(momentum)/dt of a heap drifting by ~0.1 cm), 10 % of W a change in how the weight is shared (Janssen)
-  that would change the heap's stability.
+* ⟨θ⟩ (:data:`HEAP_ANGLE`): floor 2°. θ ≈ 20–30° in the sheared heaps; the paper reads θ from its Fig. 1a/1c
+  configurations to about ±2° and its claims (θ rises from ~0 to 20–30° when μ_pw > 1; the native law's plateau
+  is ~5° lower) are all ≥ 5°. At v_s = 0.2 the per-seed spread of ⟨θ⟩ is about 3°, so deciding at 2° needs
+  detectable = (k + t_0.8) se_c <= 2°, i.e. se_c <= 0.5°: ~70 seeds per engine; at v_s = 10 the spread is smaller.
+* mean coordination Z (:data:`COORDINATION`): floor 0.1 contacts per particle. Z ≈ 3.5–4 in these packings; the
+  known engine differences (leapfrog vs Gear and the O(dθ²) shear rotation) change only contacts whose overlap is
+  within round-off of zero (< 1e-3 of Z), whereas the law options (clamped vs literal normal force, truncated
+  shear) shift Z by up to ~0.1 (attraction keeps near-zero overlaps closed longer).
+* mean wall forces (:data:`WALL_FORCE`), relative to the total weight W = Σ m g: floor 0.02 W. The vertical wall
+  forces sum to W on time average (momentum balance over a stationary window), so their split is what is
+  compared; 2 % of W is the size of the inertial correction of a window of a few 10⁴ steps (d(momentum)/dt of a
+  heap drifting by ~0.1 cm).
 * phase profiles c(φ) per bin (:data:`COORDINATION_PROFILE`): 20 bins compared at once, so k = 3.5 (per bin
-  two-sided p = 4.7e-4, family-wise 1 % for 20 bins, Bonferroni); floor 0.15, cap 0.6 (a bin holds 1/20 of a
-  cycle, so its error is ~sqrt(20)× that of the mean).
-* f_s(φ) per bin (:data:`SHEAR_FORCE_PROFILE`): k = 3.5, floor 0.02 W, cap 0.30 W: the right-wall force is a
-  train of impacts, so one bin (1/20 cycle) of a few cycles fluctuates by ~0.2 W (measured: 240 discs, 5 cycles,
-  2 seeds: per-bin se 0.16–0.24 W); 0.3 W is still well below the paper's f_s swing.
-* cycle summaries c_down − c_up, f_s net and its cosine coefficient: k = 3, floors/caps as the means above.
+  two-sided p = 4.7e-4, family-wise 1 % for 20 bins, Bonferroni); floor 0.15 (1.5× the mean's: a bin holds 1/20
+  of a cycle).
+* f_s(φ) per bin (:data:`SHEAR_FORCE_PROFILE`): k = 3.5, floor 0.05 W: the paper's f_s swing over a cycle is
+  ~0.5 W, so 0.05 W is a 10 % change of its shape; the right-wall force is a train of impacts, so one bin of a few
+  cycles fluctuates by ~0.2 W (measured: 240 discs, 5 cycles, 2 seeds: per-bin se 0.16–0.24 W) and deciding it
+  needs tens of cycles × seeds.
+* cycle summaries c_down − c_up, f_s net and its cosine coefficient: k = 3, floors as the means above.
+* bulk observables (:mod:`compare.observables.bulk`): kinetic energy per disc (:data:`KINETIC_ENERGY`, floor
+  10 % of the larger mean: the energy of a sheared or vibrated layer is set by the drive, and a 10 % change is the
+  effect of a 5 % change of the drive speed), centre-of-mass height (:data:`COM_HEIGHT`, floor 0.02 cm = 0.1
+  mean diameters: the dilation of a sheared layer is ~0.5 diameter), packing fraction per height bin
+  (:data:`PACKING_PROFILE`, k = 3.5 over the bins, floor 0.02: the difference between random close and loose
+  packing of discs is ~0.05).
 
 **Trajectories (tier 1).** Same packing, same law, both engines leapfrog. Over a short horizon (H = 1000 steps
 of dt = 5e-5 s, :data:`TRAJECTORY_HORIZON`) max_t,i |x_A − x_B| <= :data:`POSITION` and max_t,w |F_A − F_B| <=
@@ -66,56 +91,107 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from scipy import stats as _stats
+
 K_SIGMA = 3.0
 K_SIGMA_PROFILE = 3.5
+POWER = 0.80          # power of the detectable difference
+VERDICTS = ("agree", "inconclusive", "disagree")
 
 
 @dataclass(frozen=True)
 class Tolerance:
-    """|d| <= min(max(k·se_c, floor), cap); floor and cap in ``unit`` (× the scale when ``scale`` is set).
+    """The rule of :func:`decide` for one observable: ``k`` (normal standard errors) and the physical ``floor``.
 
-    scale: None (absolute), or 'weight' (floor and cap are fractions of the total weight Σ m g of the discs).
+    floor in ``unit``; with ``scale`` = 'weight' a fraction of the total weight Σ m g of the discs, with 'mean' a
+    fraction of the larger |mean| of the two sides, None absolute.
     """
 
     name: str
     unit: str
     k: float
     floor: float
-    cap: float
     scale: str | None = None
 
-    def limits(self, weight: float | None = None) -> tuple[float, float]:
-        """(floor, cap) in the observable's units."""
-        factor = 1.0
+    def threshold(self, weight: float | None = None, magnitude: float | None = None) -> float:
+        """The floor in the observable's units."""
         if self.scale == "weight":
             if weight is None or not math.isfinite(weight):
                 raise ValueError(f"tolerance {self.name} needs the total weight")
-            factor = weight
-        return self.floor * factor, self.cap * factor
-
-    def allowed(self, se_combined: float, weight: float | None = None) -> float:
-        """The allowed |difference| for a combined standard error (NaN se: the floor alone)."""
-        floor, cap = self.limits(weight)
-        if se_combined is None or not math.isfinite(se_combined):
-            return floor
-        return min(max(self.k * se_combined, floor), cap)
-
-    def underpowered(self, se_combined: float, weight: float | None = None) -> bool:
-        """True when k·se_c exceeds the cap: the errors are too large for the check to show agreement."""
-        _, cap = self.limits(weight)
-        return se_combined is not None and math.isfinite(se_combined) and self.k * se_combined > cap
+            return self.floor * weight
+        if self.scale == "mean":
+            if magnitude is None or not math.isfinite(magnitude):
+                raise ValueError(f"tolerance {self.name} needs the magnitude of the means")
+            return self.floor * magnitude
+        return self.floor
 
 
-HEAP_ANGLE = Tolerance("heap angle", "deg", K_SIGMA, 2.0, 6.0)
-COORDINATION = Tolerance("coordination", "contacts/particle", K_SIGMA, 0.1, 0.4)
-WALL_FORCE = Tolerance("wall force", "dyn", K_SIGMA, 0.02, 0.10, "weight")
-COORDINATION_PROFILE = Tolerance("c(phi) per bin", "contacts/particle", K_SIGMA_PROFILE, 0.15, 0.6)
-SHEAR_FORCE_PROFILE = Tolerance("f_s(phi) per bin", "dyn", K_SIGMA_PROFILE, 0.02, 0.30, "weight")
-CONTRAST = Tolerance("c_down - c_up", "contacts/particle", K_SIGMA, 0.1, 0.4)
-SHEAR_SUMMARY = Tolerance("f_s summary", "dyn", K_SIGMA, 0.02, 0.10, "weight")
+HEAP_ANGLE = Tolerance("heap angle", "deg", K_SIGMA, 2.0)
+COORDINATION = Tolerance("coordination", "contacts/particle", K_SIGMA, 0.1)
+WALL_FORCE = Tolerance("wall force", "dyn", K_SIGMA, 0.02, "weight")
+COORDINATION_PROFILE = Tolerance("c(phi) per bin", "contacts/particle", K_SIGMA_PROFILE, 0.15)
+SHEAR_FORCE_PROFILE = Tolerance("f_s(phi) per bin", "dyn", K_SIGMA_PROFILE, 0.05, "weight")
+CONTRAST = Tolerance("c_down - c_up", "contacts/particle", K_SIGMA, 0.1)
+SHEAR_SUMMARY = Tolerance("f_s summary", "dyn", K_SIGMA, 0.02, "weight")
+KINETIC_ENERGY = Tolerance("kinetic energy per disc", "erg", K_SIGMA, 0.10, "mean")
+COM_HEIGHT = Tolerance("centre-of-mass height", "cm", K_SIGMA, 0.02)
+PACKING_PROFILE = Tolerance("packing fraction per height bin", "1", K_SIGMA_PROFILE, 0.02)
 
-TOLERANCES = {t.name: t for t in (HEAP_ANGLE, COORDINATION, WALL_FORCE, COORDINATION_PROFILE,
-                                  SHEAR_FORCE_PROFILE, CONTRAST, SHEAR_SUMMARY)}
+TOLERANCES = {t.name: t for t in (HEAP_ANGLE, COORDINATION, WALL_FORCE, COORDINATION_PROFILE, SHEAR_FORCE_PROFILE,
+                                  CONTRAST, SHEAR_SUMMARY, KINETIC_ENERGY, COM_HEIGHT, PACKING_PROFILE)}
+
+
+def welch_dof(se_a: float, se_b: float, dof_a: float, dof_b: float) -> float:
+    """Welch–Satterthwaite degrees of freedom of se_c = sqrt(se_a² + se_b²); a side with se = 0 adds none."""
+    terms = [s ** 4 / d for s, d in ((se_a, dof_a), (se_b, dof_b)) if s > 0]
+    if not terms:
+        return math.inf
+    return (se_a ** 2 + se_b ** 2) ** 2 / sum(terms)
+
+
+def t_threshold(k: float, dof: float) -> float:
+    """The Student-t (dof) quantile with the same two-sided tail as k normal standard errors."""
+    tail = _stats.norm.sf(k)
+    return float(k if math.isinf(dof) else _stats.t.isf(tail, dof))
+
+
+def power_quantile(dof: float) -> float:
+    """t_{0.80, dof}: the extra standard errors a true difference needs to be flagged with 80 % probability."""
+    return float(_stats.norm.ppf(POWER) if math.isinf(dof) else _stats.t.ppf(POWER, dof))
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The verdict of one row: se_c and dof of the difference, allowed and detectable |difference|, why."""
+
+    se_combined: float
+    dof: float
+    allowed: float
+    detectable: float
+    threshold: float
+    verdict: str
+    reason: str = ""
+
+
+def decide(difference: float, se_a: float, se_b: float, dof_a: float, dof_b: float, tol: Tolerance,
+           reliable: bool = True, weight: float | None = None, magnitude: float | None = None) -> Decision:
+    """Verdict of one statistical row (rule in the module docstring); dof of a side < 1 makes it unreliable."""
+    floor = tol.threshold(weight, magnitude)
+    usable = all(math.isfinite(x) for x in (se_a, se_b, difference)) and min(dof_a, dof_b) >= 1
+    if not usable:
+        return Decision(math.nan, math.nan, floor, math.nan, floor, "inconclusive", "no usable error; ")
+    se_c = math.hypot(se_a, se_b)
+    dof = welch_dof(se_a, se_b, dof_a, dof_b)
+    k = t_threshold(tol.k, dof)
+    allowed = max(k * se_c, floor)
+    detectable = (k + power_quantile(dof)) * se_c
+    if not reliable:
+        return Decision(se_c, dof, allowed, detectable, floor, "inconclusive", "se unreliable (short window); ")
+    if abs(difference) > allowed:
+        return Decision(se_c, dof, allowed, detectable, floor, "disagree")
+    if detectable <= floor:
+        return Decision(se_c, dof, allowed, detectable, floor, "agree")
+    return Decision(se_c, dof, allowed, detectable, floor, "inconclusive", "detectable > floor (more seeds); ")
 
 # -- tier 1 ---------------------------------------------------------------------------------------------
 ENGINE_FORCE_EPSILON = 3e-6     # relative per-step force difference of the engines (bound, see above)
@@ -133,11 +209,3 @@ def geometric_tolerance(signal: float, eps_engine: float = ENGINE_FORCE_EPSILON,
 
 POSITION = 1e-4          # cm; geometric_tolerance(SIGNAL_POSITION) = 6.9e-5, rounded to 1e-3 of the mean radius
 TRAJECTORY_FORCE = 5e-3  # in W; geometric_tolerance(SIGNAL_FORCE) = 4.2e-3, rounded
-
-
-def statistical_verdict(difference: float, se_a: float, se_b: float, tol: Tolerance,
-                        weight: float | None = None) -> tuple[float, float, bool]:
-    """(combined se, allowed |difference|, passes) for one statistical row."""
-    se_c = math.hypot(se_a, se_b) if math.isfinite(se_a) and math.isfinite(se_b) else math.nan
-    allowed = tol.allowed(se_c, weight)
-    return se_c, allowed, bool(math.isfinite(difference) and abs(difference) <= allowed)
