@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from compare import tolerances as tol
-from compare.observables import phase, stats
+from compare.observables import bulk, phase, stats
 from reference.outputs import RunIncomplete, load_run
 from reference.particles import disc_masses
 from reference.walls import drive_frequency
@@ -67,11 +67,21 @@ class Value:
     reliable: bool = True
     profile: tuple | None = None
     per_run: list = field(default_factory=list)
+    dof: float | None = None  # degrees of freedom of se; None: n − 1 (blocks, cycles or seeds)
+
+    @property
+    def degrees(self) -> float:
+        return float(self.n - 1) if self.dof is None else float(self.dof)
 
 
 @dataclass
 class Row:
-    """One line of a comparison table."""
+    """One line of a comparison table.
+
+    verdict: 'agree' | 'inconclusive' | 'disagree' (:func:`compare.tolerances.decide`); rows built with ``ok``
+    alone (trajectories) get 'agree' or 'disagree'. detectable: the |A − B| the row flags with 80 % probability;
+    threshold: the physical threshold (floor) in the row's unit.
+    """
 
     name: str
     a: float
@@ -84,6 +94,14 @@ class Row:
     ok: bool
     unit: str
     note: str = ""
+    verdict: str = ""
+    detectable: float = math.nan
+    threshold: float = math.nan
+    dof: float = math.nan
+
+    def __post_init__(self):
+        if not self.verdict:
+            self.verdict = "agree" if self.ok else "disagree"
 
 
 @dataclass
@@ -99,8 +117,17 @@ class Comparison:
     values_b: dict = field(default_factory=dict)
 
     @property
+    def verdict(self) -> str:
+        """'disagree' if any row disagrees, else 'inconclusive' if any row is, else 'agree'."""
+        kinds = {r.verdict for r in self.rows}
+        return next((v for v in ("disagree", "inconclusive") if v in kinds), "agree")
+
+    @property
     def agree(self) -> bool:
-        return all(r.ok for r in self.rows)
+        return self.verdict == "agree"
+
+    def names(self, verdict: str) -> list[str]:
+        return [r.name for r in self.rows if r.verdict == verdict]
 
 
 def run_label(meta: dict) -> str:
@@ -172,84 +199,102 @@ def observe_run(run: Run, transient: int | None = None) -> dict[str, Value]:
 def combine(values: list[Value]) -> Value:
     """Seed mean of one observable over runs: mean over seeds, se from the seed spread (stats.seed_mean).
 
-    With one run its own (block or cycle) error is kept. With K >= 2 runs the error is the seed spread s/√K
-    but never less than the runs' own errors combined, sqrt(Σ se_i²)/K: with 2–3 seeds the spread alone can
-    come out accidentally small (it has K − 1 degrees of freedom).
+    With one run its own (block or cycle) error and dof are kept. With K >= 2 runs the error is the seed spread
+    s/√K but never less than the runs' own errors combined, sqrt(Σ se_i²)/K (with 2–3 seeds the spread alone can
+    come out accidentally small); its dof are K − 1 (the spread's, the smaller of the two), and it is reliable
+    whatever the runs' own errors are, because independent seeds give independent means.
     """
-    first = values[0]
+    first, k = values[0], len(values)
+    if k == 1:
+        return Value(first.mean, first.se, first.n, first.unit, first.window, first.reliable, first.profile,
+                     [first.mean], first.dof)
     if first.profile is not None:
         centres = first.profile[0]
         means = np.array([v.profile[1] for v in values])
         ses = np.array([v.profile[2] for v in values])
-        k = len(values)
-        if k == 1:
-            mean, se = means[0], ses[0]
-        else:
-            mean = means.mean(axis=0)
-            spread = means.std(axis=0, ddof=1) / math.sqrt(k)
-            own = np.sqrt(np.nansum(ses ** 2, axis=0)) / k
-            se = np.fmax(spread, own)
-        return Value(float(mean.mean()), math.nan, sum(v.n for v in values), first.unit, first.window,
-                     all(v.reliable for v in values), (centres, mean, se), [v.mean for v in values])
-    if len(values) == 1:
-        return Value(first.mean, first.se, first.n, first.unit, first.window, first.reliable, None, [first.mean])
+        mean = means.mean(axis=0)
+        spread = means.std(axis=0, ddof=1) / math.sqrt(k)
+        own = np.sqrt(np.nansum(ses ** 2, axis=0)) / k
+        return Value(float(mean.mean()), math.nan, k, first.unit, first.window + f", {k} seeds", True,
+                     (centres, mean, np.fmax(spread, own)), [v.mean for v in values], k - 1)
     est = stats.seed_mean([v.mean for v in values])
-    own = math.sqrt(sum(v.se ** 2 for v in values if math.isfinite(v.se))) / len(values)
-    return Value(est.mean, max(est.se, own), est.n, first.unit, first.window + f", {len(values)} seeds",
-                 est.reliable, None, [v.mean for v in values])
+    own = math.sqrt(sum(v.se ** 2 for v in values if math.isfinite(v.se))) / k
+    return Value(est.mean, max(est.se, own), est.n, first.unit, first.window + f", {k} seeds",
+                 est.reliable, None, [v.mean for v in values], k - 1)
+
+
+def observe_bulk(run: Run, transient: int | None = None) -> dict[str, Value]:
+    """The bulk observables of one run (:mod:`compare.observables.bulk`) over the scene's window."""
+    start, end = bulk.window(run.scene, transient_of(run, transient))
+    text = f"steps {start}-{end if end is not None else int(run.series['step'][-1])}"
+    sc = run.scene
+    masses = disc_masses(np.asarray(run.series["radius"], float), sc["particles"]["density"], sc["options"]["mass"])
+    ke = bulk.kinetic_energy_per_disc(run.series, start, end)
+    com = bulk.com_height(run.series, masses, start, end)
+    prof = bulk.packing_profile(run.series, sc, start, end)
+    return {"kinetic_energy": Value(ke.mean, ke.se, ke.n, "erg", text, ke.reliable),
+            "com_height": Value(com.mean, com.se, com.n, "cm", text, com.reliable),
+            "packing(y)": Value(float(prof.mean.mean()), math.nan, prof.n, "1", text + " (snapshots)", prof.reliable,
+                                (prof.centres, prof.mean, prof.se))}
+
+
+def observe_all(run: Run, transient: int | None = None) -> dict[str, Value]:
+    """Every observable of one run: :func:`observe_run` and :func:`observe_bulk`."""
+    return {**observe_run(run, transient), **observe_bulk(run, transient)}
 
 
 def observe_set(runs: list[Run], transient: int | None = None) -> dict[str, Value]:
     """Seed means of every observable over a set of runs (all must hold the same observables)."""
-    per_run = [observe_run(r, transient) for r in runs]
+    per_run = [observe_all(r, transient) for r in runs]
     names = [k for k in per_run[0] if all(k in p for p in per_run)]
     return {k: combine([p[k] for p in per_run]) for k in names}
 
 
+TOLERANCE_OF = {"heap_angle": tol.HEAP_ANGLE, "coordination": tol.COORDINATION, "c_down_minus_up": tol.CONTRAST,
+                "fs_net": tol.SHEAR_SUMMARY, "fs_cos": tol.SHEAR_SUMMARY, "c(phi)": tol.COORDINATION_PROFILE,
+                "f_s(phi)": tol.SHEAR_FORCE_PROFILE, "kinetic_energy": tol.KINETIC_ENERGY,
+                "com_height": tol.COM_HEIGHT, "packing(y)": tol.PACKING_PROFILE}
+
+
 def tolerance_for(name: str) -> tol.Tolerance:
-    if name == "heap_angle":
-        return tol.HEAP_ANGLE
-    if name == "coordination":
-        return tol.COORDINATION
     if name.startswith("F_"):
         return tol.WALL_FORCE
-    if name == "c_down_minus_up":
-        return tol.CONTRAST
-    if name in ("fs_net", "fs_cos"):
-        return tol.SHEAR_SUMMARY
-    if name == "c(phi)":
-        return tol.COORDINATION_PROFILE
-    if name == "f_s(phi)":
-        return tol.SHEAR_FORCE_PROFILE
-    raise KeyError(name)
+    return TOLERANCE_OF[name]
 
 
 def compare_values(name: str, a: Value, b: Value, weight: float) -> Row:
-    """One row; for a profile the row shows the bin with the largest |difference|/allowed."""
+    """One row; for a profile the row shows the bin with the largest |difference|/allowed and the profile's
+    verdict: disagree if any bin disagrees, agree if every bin agrees, inconclusive otherwise."""
     t = tolerance_for(name)
-    if a.profile is not None:
-        da, db = a.profile[1], b.profile[1]
-        if len(da) != len(db):
-            raise BadInput(f"{name}: profiles have {len(da)} and {len(db)} bins")
-        rows = [compare_scalar(name, float(da[k]), float(a.profile[2][k]), float(db[k]), float(b.profile[2][k]),
-                               t, weight, a.unit) for k in range(len(da))]
-        ratio = [abs(r.difference) / r.allowed if r.allowed > 0 else math.inf for r in rows]
-        k = int(np.nanargmax(ratio))
-        worst = rows[k]
-        worst.note = f"worst of {len(rows)} bins: phi = {a.profile[0][k]:.3f}; " + worst.note
-        worst.ok = all(r.ok for r in rows)
-        return worst
-    row = compare_scalar(name, a.mean, a.se, b.mean, b.se, t, weight, a.unit)
-    if not (a.reliable and b.reliable):
-        row.note += "se unreliable (short window); "
-    return row
+    if a.profile is None:
+        row = compare_scalar(name, a.mean, a.se, b.mean, b.se, t, weight, a.unit, a.degrees, b.degrees,
+                             a.reliable and b.reliable)
+        return row
+    da, db = a.profile[1], b.profile[1]
+    if len(da) != len(db):
+        raise BadInput(f"{name}: profiles have {len(da)} and {len(db)} bins")
+    reliable = a.reliable and b.reliable
+    rows = [compare_scalar(name, float(da[k]), float(a.profile[2][k]), float(db[k]), float(b.profile[2][k]),
+                           t, weight, a.unit, a.degrees, b.degrees, reliable) for k in range(len(da))]
+    ratio = [abs(r.difference) / r.allowed if r.allowed > 0 and math.isfinite(r.difference) else -1.0 for r in rows]
+    k = int(np.argmax(ratio))
+    worst = rows[k]
+    kinds = {r.verdict for r in rows}
+    worst.verdict = next((v for v in ("disagree", "inconclusive") if v in kinds), "agree")
+    worst.ok = worst.verdict == "agree"
+    worst.detectable = max((r.detectable for r in rows), default=math.nan)
+    worst.note = f"worst of {len(rows)} bins: {a.profile[0][k]:.3f}; " + worst.note
+    return worst
 
 
-def compare_scalar(name, a, a_se, b, b_se, t: tol.Tolerance, weight, unit) -> Row:
+def compare_scalar(name, a, a_se, b, b_se, t: tol.Tolerance, weight, unit, dof_a=math.inf, dof_b=math.inf,
+                   reliable=True) -> Row:
+    """One row from two estimates (mean, se, dof) with the verdict of :func:`compare.tolerances.decide`."""
     diff = a - b
-    se_c, allowed, ok = tol.statistical_verdict(diff, a_se, b_se, t, weight)
-    note = "underpowered (k*se > cap); " if t.underpowered(se_c, weight) else ""
-    return Row(name, a, a_se, b, b_se, diff, se_c, allowed, ok, unit, note)
+    magnitude = max(abs(a), abs(b)) if math.isfinite(a) and math.isfinite(b) else math.nan
+    d = tol.decide(diff, a_se, b_se, dof_a, dof_b, t, reliable, weight, magnitude)
+    return Row(name, a, a_se, b, b_se, diff, d.se_combined, d.allowed, d.verdict == "agree", unit, d.reason,
+               d.verdict, d.detectable, d.threshold, d.dof)
 
 
 def flatten(d: dict, prefix: str = "") -> dict:
@@ -371,15 +416,34 @@ def fmt(x: float, width: int = 10) -> str:
     return text.rjust(width)
 
 
+VERDICT_TEXT = {"agree": "agree", "inconclusive": "inconclusive", "disagree": "DISAGREE"}
+
+
+def overall_text(c: Comparison) -> str:
+    """One line: 'all agree', 'DISAGREE in ...' (and inconclusive rows), or 'INCONCLUSIVE in ...'."""
+    bad, open_ = c.names("disagree"), c.names("inconclusive")
+    if bad:
+        return "DISAGREE in " + ", ".join(bad) + (f"; inconclusive: {', '.join(open_)}" if open_ else "")
+    if open_:
+        return "INCONCLUSIVE in " + ", ".join(open_) + " (errors too large to decide; none disagrees)"
+    return "all agree"
+
+
 def format_table(c: Comparison) -> str:
-    """The comparison as aligned text: one row per observable, then the verdict and what differs."""
+    """The comparison as aligned text: one row per observable, then the verdict and what differs.
+
+    Columns: A, B with their se; A − B; se_c; allowed (the |A − B| beyond which the row disagrees); detect (the
+    |A − B| flagged with 80 % probability); floor (the physical threshold: "agree" needs detect <= floor).
+    """
     head = (f"A = {c.label_a}\nB = {c.label_b}\nwindow: {c.window}\n"
-            f"{'observable':<24}{'A':>10} {'± se':>9}{'B':>11} {'± se':>9}{'A-B':>11}{'se_c':>10}{'allowed':>10}  verdict")
+            f"{'observable':<24}{'A':>10} {'± se':>9}{'B':>11} {'± se':>9}{'A-B':>11}{'se_c':>10}{'allowed':>10}"
+            f"{'detect':>10}{'floor':>10}  verdict")
     lines = [head, "-" * len(head.splitlines()[-1])]
     for r in c.rows:
         lines.append(f"{r.name:<24}{fmt(r.a)} {fmt(r.a_se, 9)}{fmt(r.b, 11)} {fmt(r.b_se, 9)}{fmt(r.difference, 11)}"
-                     f"{fmt(r.se_combined)}{fmt(r.allowed)}  {'agree' if r.ok else 'DISAGREE'}  [{r.unit}] {r.note}".rstrip())
-    lines.append(f"overall: {'all agree' if c.agree else 'DISAGREE in ' + ', '.join(r.name for r in c.rows if not r.ok)}")
+                     f"{fmt(r.se_combined)}{fmt(r.allowed)}{fmt(r.detectable)}{fmt(r.threshold)}  "
+                     f"{VERDICT_TEXT[r.verdict]}  [{r.unit}] {r.note}".rstrip())
+    lines.append(f"overall: {overall_text(c)}")
     if c.differences:
         lines.append("set-ups differ in:")
         lines += [f"  [{kind}] {text}" for kind, text in c.differences]
