@@ -6,9 +6,14 @@ F_s = rotate(F_s) - kso sqrt(δ) Δu_s truncated at μ|F_n|. :class:`LeeHook` ma
 
 ``pre()`` (before InteractionLoop, at the positions x_n that the law will use): for every live contact
   kno = k_n, kso = k_s / sqrt(δ_n), β_n = γ_n m_e / (2 sqrt(m_e 1.5 k_n sqrt δ_n)) (so cn = γ_n m_e), β_s = 0,
-  and shearElastic = -k_s ds s_{n-1}, with the scalar ds that the hook keeps per contact
-  (``total``: ds += Δu_s · s of the previous step, never truncated; ``truncated``: ds read back from the law's
-  truncated elastic force). The law then adds -k_s Δu_s and applies the cap μ|F_n| with the total F_n.
+  and shearElastic such that the law's turn of it with the contact yields exactly -k_s ds s_n, with the scalar ds
+  that the hook keeps per contact (``total``: ds += Δu_s · s of the previous step, never truncated;
+  ``truncated``: ds read back from the law's truncated elastic force). The law then adds -k_s Δu_s and applies
+  the cap μ|F_n| with the total F_n. YADE's turn (``ScGeom::rotate``, x -= x × (n_{n-1} × n_n)) is first order:
+  it lengthens the vector by sqrt(1 + dθ²) ≈ 1 + dθ²/2 per step. Handing it -k_s ds s_{n-1} instead made every
+  shear force too large by dθ²/2 per step (up to ~3e-7 at the vibrated plate, where dθ ~ 1e-3), which the
+  stiff contacts at the plate and the sidewalls amplified to 0.14 cm within 1000 steps of vibrated-bottom; with
+  the inverse turn applied here the two engines agree to round-off.
 ``fix()`` (right after InteractionLoop): recomputes Eq. (1) exactly for the contacts that the law computed with
   the Ip2's values (made real in this step), for the contacts that YADE clipped although Eq. (1) is attractive
   (``normal = literal``), and adds γ_s m_e (v·s) to every contact when γ_s > 0; each correction is added with
@@ -82,19 +87,26 @@ class LeeHook:
         for I in O.interactions:
             id1, id2 = I.id1, I.id2                            # YADE stores id1 < id2; walls are 0, 1, 2
             p2 = pos[id2]
+            geom = I.geom
+            nrm = geom.normal                                  # n_{n-1}, from the previous step
+            nx, ny = nrm[0], nrm[1]
+            sx, sy = ny, -nx                                   # s_{n-1}: the previous step's shear direction
             if id1 < FIRST_PARTICLE:
                 ax = WALL_AXIS[id1]
                 delta = radius[id2] - abs(p2[ax] - pos[id1][ax])
+                turn = 0.0                                     # a wall's normal never turns
             else:
                 p1 = pos[id1]
-                delta = radius[id1] + radius[id2] - hypot(p2[0] - p1[0], p2[1] - p1[1])
+                rx, ry = p2[0] - p1[0], p2[1] - p1[1]
+                dist = hypot(rx, ry)
+                delta = radius[id1] + radius[id2] - dist
+                turn = (nx * ry - ny * rx) / dist              # (n_{n-1} x n_n)_z, as the Ig2 will compute it
+                nx, ny = rx / dist, ry / dist                  # n_n
             if delta <= 0.0:
                 continue            # the law will end this contact
             key, made = (id1, id2), I.iterMadeReal
             entry = old.get(key)
-            phys, geom = I.phys, I.geom
-            nrm = geom.normal                                  # n_{n-1}, from the previous step
-            nx, ny = nrm[0], nrm[1]                            # s_{n-1} = (ny, -nx)
+            phys = I.phys
             if entry is None or entry[0] != made or len(entry) == 3:
                 # first time the hook sees this contact: made real by the step-0 evaluation at this very
                 # iteration (its increment is still to come), or in step n-1 (then fix() left its ds)
@@ -104,7 +116,7 @@ class LeeHook:
                     ds, through = 0.0, n - 1
                 else:
                     inc = geom.shearInc
-                    ds, through = inc[0] * ny - inc[1] * nx, n - 1
+                    ds, through = inc[0] * sx + inc[1] * sy, n - 1
                 kn, ks, gn, gs, mu, me = self.contact_params(id1, id2)
                 entry = [made, ds, through, ks, gn * me / (2.0 * sqrt(1.5 * me * kn))]
                 phys.kno = kn
@@ -115,15 +127,18 @@ class LeeHook:
             phys.betan = entry[4] / sqrt(root)
             if not total:
                 el = phys.shearElastic
-                entry[1] = -(el[0] * ny - el[1] * nx) / ks if ks > 0 else 0.0
+                entry[1] = -(el[0] * sx + el[1] * sy) / ks if ks > 0 else 0.0
                 entry[2] = n - 1
             elif entry[2] == n - 2:
                 inc = geom.shearInc
-                entry[1] += inc[0] * ny - inc[1] * nx          # increment of step n-1
+                entry[1] += inc[0] * sx + inc[1] * sy          # increment of step n-1
                 entry[2] = n - 1
             new[key] = entry
-            c = ks * entry[1]
-            phys.shearElastic = V(-c * ny, c * nx, 0.0)        # -k_s ds s_{n-1}
+            # the law first turns shearElastic with the contact, x -= x × (n_{n-1} × n_n), i.e. x -> R x with
+            # R = [[1, -turn], [turn, 1]] (first order: it lengthens x by sqrt(1 + turn²) per step); so it is given
+            # R^{-1} of -k_s ds s_n and starts from exactly that
+            c = ks * entry[1] / (1.0 + turn * turn)
+            phys.shearElastic = V(c * (turn * nx - ny), c * (nx + turn * ny), 0.0)
         self.ds = new
 
     def fix(self) -> None:
