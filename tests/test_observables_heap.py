@@ -1,4 +1,7 @@
-"""Heap angle (compare.observables.heap) on synthetic piles of known slope, and its symmetries."""
+"""Heap angle (compare.observables.heap), highest-disc surface, on synthetic piles of known slope, and its symmetries.
+
+The material surface, saltating discs and the run-level estimators are tested in test_observables_surface.py.
+"""
 import math
 
 import numpy as np
@@ -25,6 +28,17 @@ def pile(surface, width=W, a=0.1, spacing=0.02, depth=4, seed=0):
     return pos, np.concatenate([radius] + [np.full(len(x), a)] * depth)
 
 
+def tilted_angle(pos, radius, x_left, x_right, bin_width, rising="right"):
+    """θ of the highest-disc profile of one configuration, tilted fit."""
+    return heap.tilted_angle_of(*heap.highest_profile(pos, radius, x_left, x_right, bin_width), rising)
+
+
+def peaked_angle(pos, radius, x_left, x_right, bin_width):
+    """θ of the highest-disc profile of one configuration, peaked fit."""
+    x, h = heap.highest_profile(pos, radius, x_left, x_right, bin_width)
+    return heap.peaked_angle_of(x, h, 0.5 * (x_left + x_right))
+
+
 def tilted(deg, width=W):
     return lambda x: 2.0 + math.tan(math.radians(deg)) * x
 
@@ -34,7 +48,7 @@ def triangle(deg, width=W):
 
 
 def scene(kind="tilted", v_left=-0.2, v_right=0.2):
-    return {"observables": {"heap": kind, "bin_width": BIN},
+    return {"observables": {"heap": kind, "bin_width": BIN, "surface": "highest", "packing_fraction": 0.82},
             "walls": {"left": {"motion": "velocity", "velocity": [0.0, v_left]},
                       "right": {"motion": "velocity", "velocity": [0.0, v_right]},
                       "bottom": {"motion": "fixed"}}}
@@ -47,7 +61,7 @@ def wall_pos(width=W):
 @pytest.mark.parametrize("deg", [20.0, -20.0, 5.0])
 def test_tilted_angle_recovers_known_slope(deg):
     pos, radius = pile(tilted(deg))
-    assert heap.tilted_angle(pos, radius, 0.0, W, BIN, "right") == pytest.approx(deg, abs=0.5)
+    assert tilted_angle(pos, radius, 0.0, W, BIN, "right") == pytest.approx(deg, abs=0.5)
 
 
 def test_tilted_angle_of_polydisperse_stack_on_20_degree_line():
@@ -55,42 +69,42 @@ def test_tilted_angle_of_polydisperse_stack_on_20_degree_line():
     x = np.sort(rng.uniform(0.1, W - 0.1, 400))
     radius = rng.uniform(0.06, 0.14, len(x))
     pos = np.column_stack([x, 1.0 + math.tan(math.radians(20)) * x - radius])
-    assert heap.tilted_angle(pos, radius, 0.0, W, BIN) == pytest.approx(20.0, abs=0.5)
+    assert tilted_angle(pos, radius, 0.0, W, BIN) == pytest.approx(20.0, abs=0.5)
 
 
 def test_tilted_sign_follows_rising_wall():
     pos, radius = pile(tilted(20.0))
-    assert heap.tilted_angle(pos, radius, 0.0, W, BIN, "left") == pytest.approx(-20.0, abs=0.5)
-    assert heap.heap_angle_of_scene(pos, radius, wall_pos(), scene()) == pytest.approx(20.0, abs=0.5)
+    assert tilted_angle(pos, radius, 0.0, W, BIN, "left") == pytest.approx(-20.0, abs=0.5)
+    assert heap.heap_angle(pos, radius, wall_pos(), scene()) == pytest.approx(20.0, abs=0.5)
     flipped = scene(v_left=0.2, v_right=-0.2)
     assert heap.rising_wall(flipped) == "left"
-    assert heap.heap_angle_of_scene(pos, radius, wall_pos(), flipped) == pytest.approx(-20.0, abs=0.5)
+    assert heap.heap_angle(pos, radius, wall_pos(), flipped) == pytest.approx(-20.0, abs=0.5)
 
 
 @pytest.mark.parametrize("width", [3.0, 10.0])
 def test_peaked_angle_of_symmetric_heap(width):
     pos, radius = pile(triangle(15.0, width), width)
-    assert heap.peaked_angle(pos, radius, 0.0, width, BIN) == pytest.approx(15.0, abs=0.5)
-    assert heap.heap_angle_of_scene(pos, radius, wall_pos(width), scene("peaked")) == pytest.approx(15.0, abs=0.5)
+    assert peaked_angle(pos, radius, 0.0, width, BIN) == pytest.approx(15.0, abs=0.5)
+    assert heap.heap_angle(pos, radius, wall_pos(width), scene("peaked")) == pytest.approx(15.0, abs=0.5)
 
 
 def test_peaked_angle_of_inverted_heap_is_negative():
     pos, radius = pile(triangle(-15.0))
-    assert heap.peaked_angle(pos, radius, 0.0, W, BIN) == pytest.approx(-15.0, abs=0.5)
+    assert peaked_angle(pos, radius, 0.0, W, BIN) == pytest.approx(-15.0, abs=0.5)
 
 
 def test_flat_pile_has_zero_angle_both_ways():
     pos, radius = pile(tilted(0.0))
-    assert heap.tilted_angle(pos, radius, 0.0, W, BIN) == pytest.approx(0.0, abs=1e-9)
-    assert heap.peaked_angle(pos, radius, 0.0, W, BIN) == pytest.approx(0.0, abs=1e-9)
+    assert tilted_angle(pos, radius, 0.0, W, BIN) == pytest.approx(0.0, abs=1e-9)
+    assert peaked_angle(pos, radius, 0.0, W, BIN) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_wall_columns_are_ignored():
     pos, radius = pile(tilted(20.0))
     tall = np.array([[0.05, 50.0], [W - 0.05, 80.0]])  # a disc stuck high on each wall
     pos2, radius2 = np.vstack([pos, tall]), np.concatenate([radius, [0.05, 0.05]])
-    assert heap.tilted_angle(pos2, radius2, 0.0, W, BIN) == pytest.approx(
-        heap.tilted_angle(pos, radius, 0.0, W, BIN), abs=1e-12)
+    assert tilted_angle(pos2, radius2, 0.0, W, BIN) == pytest.approx(
+        tilted_angle(pos, radius, 0.0, W, BIN), abs=1e-12)
 
 
 # --- property tests --------------------------------------------------------------------------------------
@@ -113,7 +127,7 @@ piles = st.tuples(st.integers(0, 2**31 - 1), st.integers(0, 60))
 def test_angles_invariant_under_vertical_translation(p, shift):
     pos, radius = random_pile(*p)
     moved = pos + np.array([0.0, shift])
-    for f in (heap.tilted_angle, heap.peaked_angle):
+    for f in (tilted_angle, peaked_angle):
         assert f(moved, radius, 0.0, W, BIN) == pytest.approx(f(pos, radius, 0.0, W, BIN), abs=1e-6)
 
 
@@ -121,7 +135,7 @@ def test_angles_invariant_under_vertical_translation(p, shift):
 @given(piles, st.integers(0, 2**31 - 1), st.integers(1, 40))
 def test_angles_invariant_under_discs_added_below_surface(p, seed, n_new):
     pos, radius = random_pile(*p)
-    centres, h = heap.surface_profile(pos, radius, 0.0, W, BIN)
+    centres, h = heap.highest_profile(pos, radius, 0.0, W, BIN)
     rng = np.random.default_rng(seed)
     col = rng.integers(0, 10, n_new)  # includes the wall columns, which are dropped anyway
     x = BIN * (col + rng.uniform(0.02, 0.98, n_new))
@@ -131,7 +145,7 @@ def test_angles_invariant_under_discs_added_below_surface(p, seed, n_new):
     y = surface[col] - a - rng.uniform(0.0, 2.0, n_new)
     y = np.where(np.isfinite(y), y, 100.0)
     pos2, radius2 = np.vstack([pos, np.column_stack([x, y])]), np.concatenate([radius, a])
-    for f in (heap.tilted_angle, heap.peaked_angle):
+    for f in (tilted_angle, peaked_angle):
         assert f(pos2, radius2, 0.0, W, BIN) == pytest.approx(f(pos, radius, 0.0, W, BIN), abs=1e-9)
 
 
@@ -140,8 +154,8 @@ def test_angles_invariant_under_discs_added_below_surface(p, seed, n_new):
 def test_tilted_angle_under_mirror(p):
     pos, radius = random_pile(*p)
     mirrored = np.column_stack([W - pos[:, 0], pos[:, 1]])
-    theta = heap.tilted_angle(pos, radius, 0.0, W, BIN, "right")
-    assert heap.tilted_angle(mirrored, radius, 0.0, W, BIN, "right") == pytest.approx(-theta, abs=1e-6)
-    assert heap.tilted_angle(mirrored, radius, 0.0, W, BIN, "left") == pytest.approx(theta, abs=1e-6)
-    assert heap.peaked_angle(mirrored, radius, 0.0, W, BIN) == pytest.approx(
-        heap.peaked_angle(pos, radius, 0.0, W, BIN), abs=1e-6)
+    theta = tilted_angle(pos, radius, 0.0, W, BIN, "right")
+    assert tilted_angle(mirrored, radius, 0.0, W, BIN, "right") == pytest.approx(-theta, abs=1e-6)
+    assert tilted_angle(mirrored, radius, 0.0, W, BIN, "left") == pytest.approx(theta, abs=1e-6)
+    assert peaked_angle(mirrored, radius, 0.0, W, BIN) == pytest.approx(
+        peaked_angle(pos, radius, 0.0, W, BIN), abs=1e-6)
