@@ -22,13 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from compare import tolerances as tol
-from compare.observables import bulk, phase, stats
+from compare.observables import bulk, phase, stats, summary, windows
 from reference.outputs import RunIncomplete, load_run
 from reference.particles import disc_masses
-from reference.walls import drive_frequency
+from reference.scenes.drive import drive_frequency, window_text
 
-WALL_COMPONENTS = (("F_left_x", 0, 0), ("F_left_y", 0, 1), ("F_right_x", 1, 0), ("F_right_y", 1, 1),
-                   ("F_bottom_y", 2, 1))
+WALL_COMPONENTS = summary.WALL_COMPONENTS
 
 
 class BadInput(ValueError):
@@ -157,42 +156,51 @@ def total_weight(run: Run) -> float:
     return float(m.sum() * sc["gravity"])
 
 
-def transient_of(run: Run, transient: int | None) -> int:
-    return int(run.scene["observables"]["transient_steps"] if transient is None else transient)
-
-
 def observe_run(run: Run, transient: int | None = None) -> dict[str, Value]:
-    """The observables of one run, keyed by name (see the module docstring)."""
-    s, start = run.series, transient_of(run, transient)
-    steps = s["step"]
-    if start >= steps[-1]:
-        raise BadInput(f"{run.path}: transient of {start} steps leaves nothing of a {int(steps[-1])}-step run")
-    window = f"steps {start}-{int(steps[-1])}"
+    """The observables of one run over its analysis window, keyed by name (see the module docstring).
+
+    transient: steps excluded instead of the scene's window (the window then runs to the end of the run).
+    """
+    s, sc = run.series, run.scene
+    try:
+        first, last = windows.analysis_window(sc, int(s["step"][-1]), transient)
+        window = window_text(sc, first, last)
+        sc = scene_with_window(sc, first, last)
+        out = {}
+        theta = summary.heap_estimate(s, sc)
+        out["heap_angle"] = Value(theta.mean, theta.se, theta.n, "deg", window, theta.reliable)
+        for key, series, unit in [("coordination", s["coordination"], "contacts/particle")] + [
+                (name, s["wall_force"][:, w, c], "dyn") for name, w, c in WALL_COMPONENTS]:
+            e = stats.time_average(s["step"], series, first, last)
+            out[key] = Value(e.mean, e.se, e.n, unit, window, e.reliable)
+        f = drive_frequency(sc)
+        if f is not None:
+            out.update(observe_cycles(s, f, windows.first_cycle(sc, first)))
+    except ValueError as err:
+        raise BadInput(f"{run.path}: {err}") from None
+    return out
+
+
+def scene_with_window(scene: dict, first: int, last: int) -> dict:
+    """A copy of ``scene`` whose resolved window is [first, last] (for a window given on the command line)."""
+    obs = {**scene["observables"], "transient_steps": first, "window_steps": last - first}
+    return {**scene, "observables": obs}
+
+
+def observe_cycles(s: dict, f: float, first: int) -> dict[str, Value]:
+    """Cycle summaries and phase profiles c(φ), f_s(φ) over the complete cycles from cycle ``first`` on."""
+    summary_ = phase.vibration_summary(s, f, n_last=None, first=first)
+    profiles = {"c(phi)": phase.coordination_profile(s, f, None, first),
+                "f_s(phi)": phase.shear_force_profile(s, f, None, first)}
+    cwin = f"cycles {int(profiles['c(phi)'].cycles[0])}-{int(profiles['c(phi)'].cycles[-1])}"
     out = {}
-    theta = stats.heap_angle_average(s, start)
-    out["heap_angle"] = Value(theta.mean, theta.se, theta.n, "deg", window, theta.reliable)
-    z = stats.time_average(steps, s["coordination"], start)
-    out["coordination"] = Value(z.mean, z.se, z.n, "contacts/particle", window, z.reliable)
-    for name, w, c in WALL_COMPONENTS:
-        e = stats.time_average(steps, s["wall_force"][:, w, c], start)
-        out[name] = Value(e.mean, e.se, e.n, "dyn", window, e.reliable)
-    f = drive_frequency(run.scene)
-    if f is not None:
-        first = math.ceil(start * run.scene["run"]["dt"] * f - 1e-9)
-        try:
-            summary = phase.vibration_summary(s, f, n_last=None, first=first)
-            profiles = {"c(phi)": phase.coordination_profile(s, f, None, first),
-                        "f_s(phi)": phase.shear_force_profile(s, f, None, first)}
-        except ValueError as err:
-            raise BadInput(f"{run.path}: {err}") from None
-        cwin = f"cycles {int(profiles['c(phi)'].cycles[0])}-{int(profiles['c(phi)'].cycles[-1])}"
-        for key, unit in (("c_down_minus_up", "contacts/particle"), ("fs_net", "dyn"), ("fs_cos", "dyn")):
-            e = summary[key]
-            out[key] = Value(e.mean, e.se, e.n, unit, cwin, e.reliable)
-        for key, prof in profiles.items():
-            unit = "contacts/particle" if key == "c(phi)" else "dyn"
-            out[key] = Value(float(np.mean(prof.mean)), math.nan, len(prof.cycles), unit, cwin,
-                             len(prof.cycles) > 1, (prof.centres, prof.mean, prof.se))
+    for key, unit in (("c_down_minus_up", "contacts/particle"), ("fs_net", "dyn"), ("fs_cos", "dyn")):
+        e = summary_[key]
+        out[key] = Value(e.mean, e.se, e.n, unit, cwin, e.reliable)
+    for key, prof in profiles.items():
+        unit = "contacts/particle" if key == "c(phi)" else "dyn"
+        out[key] = Value(float(np.mean(prof.mean)), math.nan, len(prof.cycles), unit, cwin,
+                         len(prof.cycles) > 1, (prof.centres, prof.mean, prof.se))
     return out
 
 
@@ -225,8 +233,11 @@ def combine(values: list[Value]) -> Value:
 
 def observe_bulk(run: Run, transient: int | None = None) -> dict[str, Value]:
     """The bulk observables of one run (:mod:`compare.observables.bulk`) over the scene's window."""
-    start, end = bulk.window(run.scene, transient_of(run, transient))
-    text = f"steps {start}-{end if end is not None else int(run.series['step'][-1])}"
+    try:
+        start, end = windows.analysis_window(run.scene, int(run.series["step"][-1]), transient)
+    except ValueError as err:
+        raise BadInput(f"{run.path}: {err}") from None
+    text = window_text(run.scene, start, end)
     sc = run.scene
     masses = disc_masses(np.asarray(run.series["radius"], float), sc["particles"]["density"], sc["options"]["mass"])
     ke = bulk.kinetic_energy_per_disc(run.series, start, end)

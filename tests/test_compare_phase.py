@@ -15,7 +15,8 @@ DT, F = 5e-5, 20.0
 
 def write_vibrated(path, seed=0, cycles=8, contact_shift=0.0, fs_shift=0.0):
     """c(φ) = (2/N)(60 + 10 cos 2πφ + shift in the downward half), f_s(φ) = −20 − 30 cos 2πφ (+ shift), with noise."""
-    scene = load_scene("vibrated-bottom", {"box.n": N, "box.width": 4.0, "observables.transient_steps": 1000})
+    scene = load_scene("vibrated-bottom", {"box.n": N, "box.width": 4.0, "run.steps": cycles * 1000,
+                                           "observables.transient_steps": 1000})
     rng = np.random.default_rng(seed)
     rec = Recorder(path, {"engine": "synthetic", "engine_version": "0", "law": "lee1993", "options": scene["options"],
                           "integrator": {"name": "leapfrog"}, "scene": scene, "seed": seed, "steps": cycles * 1000,
@@ -30,7 +31,7 @@ def write_vibrated(path, seed=0, cycles=8, contact_shift=0.0, fs_shift=0.0):
         fs = -20.0 - 30.0 * math.cos(2 * math.pi * phi) + fs_shift + rng.normal(0, 3.0)
         wall_pos = np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 0.19 * math.sin(2 * math.pi * phi)]])
         wall_force = np.array([[50.0, -5.0], [-50.0, fs], [0.0, 300.0]])
-        rec.sample(step, t, phi, pos, wall_pos, wall_force, int(round(n_c)), 1e-2)
+        rec.sample(step, t, phi, wall_pos, wall_force, int(round(n_c)), 1e-2)
         if step % 1000 == 0:
             rec.snapshot(step, pos, np.zeros((N, 2)))
     rec.finish(cycles * 1000)

@@ -21,7 +21,7 @@ def tilted_layer(theta_deg):
 
 def write_run(path, theta=20.0, noise=0.5, seed=0, steps=20000, every=100, fx=300.0, contacts=50, meta=None):
     """A complete synthetic asym-shear run: θ(t) = theta + white noise; constant wall forces plus noise."""
-    scene = load_scene("asym-shear", {"box.n": N})
+    scene = load_scene("asym-shear", {"box.n": N, "run.steps": steps, "observables.transient_steps": 0})
     rng = np.random.default_rng(seed)
     rec = Recorder(path, {"engine": "synthetic", "engine_version": "0", "law": "lee1993",
                           "options": scene["options"], "integrator": {"name": "leapfrog"}, "scene": scene,
@@ -31,9 +31,8 @@ def write_run(path, theta=20.0, noise=0.5, seed=0, steps=20000, every=100, fx=30
         pos = tilted_layer(theta + noise * rng.normal())
         wall_pos = np.array([[0.0, -0.2 * step * 5e-5], [3.0, 0.2 * step * 5e-5], [0.0, 0.0]])
         wall_force = np.array([[fx, -50.0], [-fx, 80.0], [0.0, 200.0]]) + rng.normal(0, 5.0, (3, 2))
-        rec.sample(step, step * 5e-5, math.nan, pos, wall_pos, wall_force, contacts + int(rng.integers(-2, 3)), 1e-3)
-        if step % 2000 == 0:
-            rec.snapshot(step, pos, np.zeros((N, 2)))
+        rec.sample(step, step * 5e-5, math.nan, wall_pos, wall_force, contacts + int(rng.integers(-2, 3)), 1e-3)
+        rec.snapshot(step, pos, np.zeros((N, 2)))  # θ is read from the snapshots
     rec.finish(steps)
     return path
 
@@ -122,14 +121,13 @@ def test_scene_and_model_differences_are_classified(runs):
 
 
 def test_different_disc_numbers_are_bad_input(runs, tmp_path):
-    scene = load_scene("asym-shear", {"box.n": 10})
+    scene = load_scene("asym-shear", {"box.n": 10, "run.steps": 100, "observables.transient_steps": 0})
     rec = Recorder(tmp_path / "small", {"engine": "s", "law": "lee1993", "options": scene["options"],
                                         "integrator": {"name": "leapfrog"}, "scene": scene, "seed": 1, "steps": 100,
                                         "dt": 5e-5}, np.full(10, 0.05))
     rec.start()
     for step in (0, 100):
-        rec.sample(step, step * 5e-5, math.nan, tilted_layer(10)[:10], np.zeros((3, 2)) + [[0, 0], [3, 0], [0, 0]],
-                   np.zeros((3, 2)), 5, 0.0)
+        rec.sample(step, step * 5e-5, math.nan, np.zeros((3, 2)) + [[0, 0], [3, 0], [0, 0]], np.zeros((3, 2)), 5, 0.0)
     rec.snapshot(0, tilted_layer(10)[:10], np.zeros((10, 2)))
     rec.finish(100)
     assert cli.main(["runs", runs("a"), str(tmp_path / "small")]) == 2

@@ -35,12 +35,6 @@ class Profile:
     reliable: bool
 
 
-def window(scene: dict, start: int) -> tuple[int, int | None]:
-    """(first, last) step of the averaging window: the scene's window after ``start``, or to the end (None)."""
-    length = scene["observables"].get("window_steps", 0)
-    return start, (start + length if length else None)
-
-
 def kinetic_energy_per_disc(series: dict, start: int, end: int | None) -> stats.Estimate:
     """Mean kinetic energy per disc (erg) over steps [start, end]."""
     n = len(series["radius"])

@@ -14,31 +14,15 @@ scenes the cycle summaries of c(φ) and f_s(φ). Everything is JSON-ready (float
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from reference.scenes.drive import describe_steps, drive_frequency, window_text
 
 from . import diagnostics, heap, phase, stats
+from .windows import analysis_window, first_cycle
 
 WALL_COMPONENTS = (("F_left_x", 0, 0), ("F_left_y", 0, 1), ("F_right_x", 1, 0), ("F_right_y", 1, 1),
                    ("F_bottom_y", 2, 1))
-
-
-def analysis_window(scene: dict, last_step: int) -> tuple[int, int]:
-    """(first, last) step of the averaging window of a run that ended at ``last_step``."""
-    obs = scene["observables"]
-    first = int(obs["transient_steps"])
-    last = first + int(obs["window_steps"]) if obs["window_steps"] else int(last_step)
-    if first >= min(last, last_step):
-        raise ValueError(f"the transient ({first} steps) leaves nothing of a run that ended at step {last_step}")
-    return first, min(last, int(last_step))
-
-
-def first_cycle(scene: dict, step: int) -> int:
-    """Index of the first complete drive cycle at or after ``step``."""
-    return math.ceil(step * scene["run"]["dt"] * drive_frequency(scene) - 1e-9)
 
 
 def estimate_dict(e: stats.Estimate, scene: dict) -> dict:
