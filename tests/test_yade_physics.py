@@ -106,42 +106,67 @@ def test_hertz_mindlin_restitution_with_damping(yade, tmp_path):
     assert e == pytest.approx(expected.restitution, rel=5e-3)
 
 
-def test_sine_plate_position_is_exact(yade, tmp_path):
-    amp, f, dt = 0.19, 20.0, 5e-5
-    walls = {"bottom": {"motion": "sine", "amplitude": [0.0, amp], "frequency": f},
-             "left": {"motion": "sine", "amplitude": [0.0, amp], "frequency": f}}
-    scene = explicit_scene([[0.5, 0.5]], [0.1], gravity=980.0, dt=dt, steps=3000, sample_every=1,
-                           snapshot_every=1000, walls=walls)
-    built_meta, s = run_in_process(yade, scene, "hertz-mindlin", tmp_path / "run")
-    # YADE's own wall bodies, compared with A sin 2πft at every sampled step (tracked by the sampler)
-    assert built_meta["wall_pos_max_deviation"][2] < 1e-12
-    assert built_meta["wall_pos_max_deviation"][0] < 1e-12
-    assert np.allclose(s["wall_pos"][:, 2, 1], amp * np.sin(2 * np.pi * f * s["t"]), atol=1e-15, rtol=0)
-    assert np.allclose(s["phase"], (f * s["t"]) % 1.0)
+AMP, FREQ, DT = 0.19, 20.0, 5e-5
+KINEMATIC_WALLS = {"bottom": {"motion": "sine", "amplitude": [0.0, AMP], "frequency": FREQ},
+                   "left": {"motion": "sine", "amplitude": [0.0, AMP], "frequency": FREQ},
+                   "right": {"motion": "velocity", "velocity": [0.0, 0.2]}}
+WIDTH = 1.0
 
 
-def test_plate_position_is_checked_against_yade_bodies(yade):
-    """The deviation the previous test relies on comes from YADE's bodies: detune the driver and see it."""
-    from yade_scenes.build import build, first_step, initial_evaluation
+def exact_walls(t: np.ndarray) -> np.ndarray:
+    """The analytic motion of KINEMATIC_WALLS: reference points (T, 3, 2) cm at times t (T,)."""
+    out = np.zeros((len(t), 3, 2))
+    out[:, 0, 1] = AMP * np.sin(2 * np.pi * FREQ * t)          # left: sine along y
+    out[:, 1, 0], out[:, 1, 1] = WIDTH, 0.2 * t                # right: x = W, y = v t
+    out[:, 2, 1] = AMP * np.sin(2 * np.pi * FREQ * t)          # bottom: sine along y
+    return out
+
+
+def wall_kinematics(yade, steps: int, detune=None) -> tuple[np.ndarray, np.ndarray]:
+    """Largest |position - exact| and |velocity - exact step velocity| of each wall over ``steps`` YADE steps,
+    each (3,) cm and cm/s; ``detune(built)`` may alter the built scene first."""
     from reference.packing import explicit_packing
-    walls = {"bottom": {"motion": "sine", "amplitude": [0.0, 0.19], "frequency": 20.0}}
-    scene = explicit_scene([[0.5, 0.5]], [0.1], gravity=980.0, dt=5e-5, steps=200, walls=walls)
+    from yade_scenes.build import build, first_step, initial_evaluation
+    scene = explicit_scene([[0.5, 0.5]], [0.1], width=WIDTH, gravity=980.0, dt=DT, steps=steps,
+                           walls=KINEMATIC_WALLS)
     built = build(yade, scene, explicit_packing(scene), "hertz-mindlin")
-    built.driver.walls[0] = built.driver.walls[0][:5] + (built.driver.walls[0][5] * 1.01,)
+    if detune:
+        detune(built)
+    O, pos, vel = built.O, [], []
     initial_evaluation(built)
-    first_step(built)
-    built.O.run(199, True)
-    y = built.O.bodies[2].state.pos[1]
-    assert abs(y - 0.19 * math.sin(2 * math.pi * 20.0 * 200 * 5e-5)) > 1e-4
+    for n in range(steps):
+        first_step(built) if n == 0 else O.run(1, True)
+        pos.append([[O.bodies[k].state.pos[0], O.bodies[k].state.pos[1]] for k in range(3)])
+        vel.append([[O.bodies[k].state.vel[0], O.bodies[k].state.vel[1]] for k in range(3)])
+    t = DT * np.arange(steps + 1)
+    exact = exact_walls(t)
+    # after step n the wall is at x(t_{n+1}) and its velocity is the one that moved it there
+    dpos = np.abs(np.array(pos) - exact[1:]).max(axis=(0, 2))
+    dvel = np.abs(np.array(vel) - (exact[1:] - exact[:-1]) / DT).max(axis=(0, 2))
+    return dpos, dvel
 
 
-def test_constant_velocity_walls(yade, tmp_path):
-    walls = {"left": {"motion": "velocity", "velocity": [0.0, -0.2]},
-             "right": {"motion": "velocity", "velocity": [0.0, 0.2]}}
-    scene = explicit_scene([[0.5, 0.5]], [0.1], gravity=980.0, dt=5e-5, steps=2000, sample_every=100, walls=walls)
-    meta, s = run_in_process(yade, scene, "hertz-mindlin", tmp_path / "run")
-    assert max(meta["wall_pos_max_deviation"]) < 1e-12
-    assert s["wall_pos"][-1, 1, 1] == pytest.approx(0.2 * 2000 * 5e-5)
+def test_yade_moves_its_walls_exactly(yade):
+    """Sine walls by HarmonicMotionEngine, a constant-velocity wall by state.vel, against the analytic motion
+    over 3 plate cycles. Bound: position sums of 3000 steps of dt·v (|v| <= 24 cm/s) carry round-off of
+    ~3000 · 1e-16 · 0.19 cm ~ 1e-13 cm; 1e-12 cm and 1e-9 cm/s (velocities are differences over dt)."""
+    dpos, dvel = wall_kinematics(yade, 3000)
+    assert dpos.max() < 1e-12, dpos
+    assert dvel.max() < 1e-9, dvel
+
+
+@pytest.mark.parametrize("detune, attribute", [(lambda e: e.A[1] * 1.01, "A"),
+                                               (lambda e: -math.pi / 2, "fi")])
+def test_wall_kinematics_check_can_fail(yade, detune, attribute):
+    """A 1 % amplitude error, or the plain phase -π/2 without the discrete correction (a half-step lag,
+    error ~A ω dt = 1.2e-3 cm), is caught by the same check."""
+    def alter(built):
+        engine = built.engines["bottomMotion"]
+        value = list(getattr(engine, attribute))
+        value[1] = detune(engine)
+        setattr(engine, attribute, tuple(value))
+    dpos, _ = wall_kinematics(yade, 1000, alter)
+    assert dpos[2] > 1e-4 and dpos[0] < 1e-12, dpos
 
 
 def test_mapping_gives_kn_for_the_mean_pair(yade):

@@ -10,7 +10,7 @@ particle-particle, particle-side and particle-bottom contacts are chosen by ``Ma
 ids. For ``hertz-mindlin`` E and ν come from :func:`reference.mapping.mindlin_materials`; for ``lee1993`` they are
 placeholders, since the hook (:mod:`.lee_hook`) overrides every contact's parameters before the law runs.
 
-Pipeline (one step)::
+Pipeline (one step), one literal engine list per law in :func:`build`::
 
     ForceResetter
     [lee1993] PyRunner: LeeHook.pre()        kno, kso, betan, shearElastic of every live contact
@@ -18,13 +18,17 @@ Pipeline (one step)::
     InteractionLoop(Ig2 Sphere-Sphere / Wall-Sphere ScGeom, no anti-ratcheting;
                     Ip2_FrictMat_FrictMat_MindlinPhys; Law2_ScGeom_MindlinPhys_Mindlin)
     [lee1993] PyRunner: LeeHook.fix()        exact Eq. (1) for new contacts and literal attraction
-    [sine wall] PyRunner: WallDriver         vel = (x(t_{n+1}) - x_n) / dt
+    [sine walls] HarmonicMotionEngine        vel_n = (x(t_{n+1}) - x(t_n)) / dt, exactly
     NewtonIntegrator(damping=0, gravity=(0, -g, 0))   leapfrog; moves the walls by pos += vel dt
     PyRunner: Sampler                        every sample_every steps, after the step (see sampler.py)
 
-Walls with constant velocity move by ``state.vel`` alone; sinusoidal walls are prescribed exactly at every step
-by the driver (placed after the law, so the law sees the wall velocity (x_n - x_{n-1})/dt that pairs with the
-leapfrog particle velocities v_{n-1/2}, as in :class:`reference.integrators.Leapfrog`). O.dt is fixed.
+YADE moves its walls itself: a constant-velocity wall by its ``state.vel`` alone; a sinusoidal wall
+x(t) = A sin 2πft by a ``HarmonicMotionEngine`` with the exact discrete prescription (notes/yade-2023.02a.md §4):
+with h = 2πf dt, amplitude A sin(h/2)/(h/2) and phase h/2 - π/2, its velocity at t_n = O.time is
+(x(t_{n+1}) - x(t_n))/dt, so Newton's pos += vel dt puts the wall at x(t_{n+1}). Placed after the law, the law
+of step n sees the velocity (x(t_n) - x(t_{n-1}))/dt that brought the wall to x_n, which pairs with the leapfrog
+particle velocities v_{n-1/2} (as in :class:`reference.integrators.Leapfrog`). Initial wall positions and
+velocities come from the scene. O.dt is fixed.
 """
 from __future__ import annotations
 
@@ -34,17 +38,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from reference import walls as ref_walls
 from reference.mapping import mindlin_materials
 from reference.particles import disc_masses
-from reference.scenes import WALLS
 
+from .layout import FIRST_PARTICLE, WALL_AXIS, WALL_KIND, WALLS
 from .yadeimport import vector3
 
 LAWS = ("hertz-mindlin", "lee1993")
-WALL_AXIS = (0, 0, 1)                      # the coordinate that each wall's plane fixes: x, x, y
-WALL_KIND = ("side", "side", "bottom")     # parameter set of each wall
-FIRST_PARTICLE = 3                         # body id of the first disc
 PLACEHOLDER_YOUNG = 1e8                    # dyn/cm^2; lee1993 overrides kno/kso of every contact
 PLACEHOLDER_POISSON = 0.5
 HOOK_PREFIX = "_yade_scenes_"              # PyRunner commands run in __main__'s namespace
@@ -68,7 +68,6 @@ class BuiltScene:
     materials: dict = field(default_factory=dict)
     mapped: dict | None = None
     hook: object = None
-    driver: object = None
     engines: dict = field(default_factory=dict)
 
 
@@ -110,22 +109,38 @@ def pair_matchmaker(yade, ids: dict, values: dict):
     return yade.wrapper.MatchMaker(matches=matches, algo="val", val=0.0)
 
 
+def wall_start(scene: dict) -> tuple[list, list]:
+    """Reference point (cm) and velocity (cm/s) of each wall at t = 0, each a list of three (x, y).
+
+    The velocity is the one that brought the wall there, (x(0) - x(-dt))/dt, as leapfrog pairs it with the
+    discs' v_{-1/2}: v for a constant-velocity wall, A sin(2πf dt)/dt for a sinusoidal one, 0 for a fixed one.
+    """
+    dt = scene["run"]["dt"]
+    rest = [(0.0, 0.0), (float(scene["box"]["width"]), 0.0), (0.0, 0.0)]
+    vel = []
+    for name in WALLS:
+        w = scene["walls"][name]
+        if w["motion"] == "velocity":
+            vel.append(tuple(float(v) for v in w["velocity"]))
+        elif w["motion"] == "sine":
+            rate = math.sin(2.0 * math.pi * w["frequency"] * dt) / dt
+            vel.append(tuple(float(a) * rate for a in w["amplitude"]))
+        else:
+            vel.append((0.0, 0.0))
+    return rest, vel
+
+
 def add_walls(yade, O, scene: dict, ids: dict) -> tuple:
-    """Left, right and bottom walls at their t = 0 positions, moving with the velocity that brought them there
-    ((x(0) - x(-dt))/dt, as the leapfrog reference pairs it with the particles' v_{-1/2})."""
+    """Left, right and bottom walls at their t = 0 positions with their t = 0 velocities (:func:`wall_start`)."""
     from yade import utils
-    pos = ref_walls.positions(scene, 0.0)
-    vel = ref_walls.step_velocities(scene, 0.0, scene["run"]["dt"])
-    wall_ids = []
-    for k, name in enumerate(WALLS):
-        centre = [0.0, 0.0, 0.0]
-        centre[WALL_AXIS[k]] = float(pos[k][WALL_AXIS[k]])
-        centre[1 - WALL_AXIS[k]] = float(pos[k][1 - WALL_AXIS[k]])
-        b = utils.wall(tuple(centre), axis=WALL_AXIS[k], sense=0, material=ids[WALL_KIND[k]])
+    pos, vel = wall_start(scene)
+    Vector3 = vector3(yade)
+    for k in range(len(WALLS)):
+        b = utils.wall((pos[k][0], pos[k][1], 0.0), axis=WALL_AXIS[k], sense=0, material=ids[WALL_KIND[k]])
         wid = O.bodies.append(b)
         assert wid == k, "walls must be the first three bodies"
-        O.bodies[wid].state.vel = vector3(yade)(float(vel[k][0]), float(vel[k][1]), 0.0)
-    return tuple(range(3))
+        O.bodies[wid].state.vel = Vector3(vel[k][0], vel[k][1], 0.0)
+    return tuple(range(len(WALLS)))
 
 
 def add_discs(yade, O, scene: dict, packing: dict, material: int) -> tuple[list, np.ndarray, np.ndarray]:
@@ -146,34 +161,24 @@ def add_discs(yade, O, scene: dict, packing: dict, material: int) -> tuple[list,
     return ids, radius, mass
 
 
-class WallDriver:
-    """Prescribes sinusoidal walls exactly: after the law of step n, vel = (x(t_{n+1}) - x_n)/dt, so that
-    Newton's pos += vel dt puts the wall at x(t_{n+1}) = rest + A sin 2πf t_{n+1} (to round-off, no drift).
+def harmonic_engines(yade, scene: dict) -> list:
+    """One HarmonicMotionEngine per sinusoidal wall, prescribing x(t) = A sin 2πft exactly at every step.
 
-    ``iter0`` is O.iter at t = 0 of the driven phase.
+    YADE sets vel = -A' ω sin(ω t + φ) component-wise at t = O.time (the start of the step); with h = ω dt,
+    A' = A sin(h/2)/(h/2) and φ = h/2 - π/2 this is A (sin ω(t + dt) - sin ωt)/dt.
     """
-
-    def __init__(self, yade, O, scene: dict, iter0: int = 0):
-        self.O, self.Vector3, self.dt, self.iter0 = O, vector3(yade), scene["run"]["dt"], iter0
-        rest = ref_walls.rest_positions(scene["box"]["width"])
-        self.walls = []
-        for k, name in enumerate(WALLS):
-            w = scene["walls"][name]
-            if w["motion"] == "sine":
-                self.walls.append((k, float(rest[k][0]), float(rest[k][1]), float(w["amplitude"][0]),
-                                   float(w["amplitude"][1]), 2.0 * math.pi * w["frequency"]))
-
-    def __bool__(self) -> bool:
-        return bool(self.walls)
-
-    def __call__(self) -> None:
-        t1 = (self.O.iter - self.iter0 + 1) * self.dt
-        bodies, dt = self.O.bodies, self.dt
-        for k, x0, y0, ax, ay, omega in self.walls:
-            st = bodies[k].state
-            sine = math.sin(omega * t1)
-            p = st.pos
-            st.vel = self.Vector3((x0 + ax * sine - p[0]) / dt, (y0 + ay * sine - p[1]) / dt, 0.0)
+    dt, out = scene["run"]["dt"], []
+    for k, name in enumerate(WALLS):
+        w = scene["walls"][name]
+        if w["motion"] != "sine":
+            continue
+        f = float(w["frequency"])
+        h = 2.0 * math.pi * f * dt
+        gain = math.sin(h / 2.0) / (h / 2.0)
+        a = [float(c) * gain for c in w["amplitude"]] + [0.0]
+        out.append(yade.wrapper.HarmonicMotionEngine(ids=[k], A=tuple(a), f=(f, f, f),
+                                                     fi=(h / 2.0 - math.pi / 2.0,) * 3, label=f"{name}Motion"))
+    return out
 
 
 def interaction_loop(yade, ids: dict, mat: dict):
@@ -204,26 +209,31 @@ def build(yade, scene: dict, packing: dict, law: str) -> BuiltScene:
     pids, radius, mass = add_discs(yade, O, scene, packing, ids["particle"])
     built = BuiltScene(O=O, scene=scene, law=law, radius=radius, mass=mass, particle_ids=pids, wall_ids=wall_ids,
                        materials=ids, mapped=mat if law == "hertz-mindlin" else None)
-    engines = [w.ForceResetter(label="forceResetter")]
-    if law == "lee1993":
+    gravity = (0.0, -scene["gravity"], 0.0)
+    if law == "hertz-mindlin":
+        O.engines = [
+            w.ForceResetter(label="forceResetter"),
+            w.InsertionSortCollider([w.Bo1_Sphere_Aabb(), w.Bo1_Wall_Aabb()], label="collider"),
+            interaction_loop(yade, ids, mat),
+            *harmonic_engines(yade, scene),
+            w.NewtonIntegrator(damping=0.0, gravity=gravity, label="newton"),
+        ]
+    else:
         from .lee_hook import LeeHook
         built.hook = LeeHook(yade, O, scene, radius, mass)
-        engines.append(w.PyRunner(command=register_callable("lee_pre", built.hook.pre), iterPeriod=1, initRun=True,
-                                  label="leePre"))
-    engines.append(w.InsertionSortCollider([w.Bo1_Sphere_Aabb(), w.Bo1_Wall_Aabb()], label="collider"))
-    engines.append(interaction_loop(yade, ids, mat))
-    if law == "lee1993":
-        engines.append(w.PyRunner(command=register_callable("lee_fix", built.hook.fix), iterPeriod=1, initRun=True,
-                                  label="leeFix"))
-    driver = WallDriver(yade, O, scene)
-    if driver:
-        built.driver = driver
-        engines.append(w.PyRunner(command=register_callable("wall_driver", driver), iterPeriod=1, initRun=True,
-                                  label="wallDriver"))
-    engines.append(w.NewtonIntegrator(damping=0.0, gravity=(0.0, -scene["gravity"], 0.0), label="newton"))
-    O.engines = engines
+        O.engines = [
+            w.ForceResetter(label="forceResetter"),
+            w.PyRunner(command=register_callable("lee_pre", built.hook.pre), iterPeriod=1, initRun=True,
+                       label="leePre"),
+            w.InsertionSortCollider([w.Bo1_Sphere_Aabb(), w.Bo1_Wall_Aabb()], label="collider"),
+            interaction_loop(yade, ids, mat),
+            w.PyRunner(command=register_callable("lee_fix", built.hook.fix), iterPeriod=1, initRun=True,
+                       label="leeFix"),
+            *harmonic_engines(yade, scene),
+            w.NewtonIntegrator(damping=0.0, gravity=gravity, label="newton"),
+        ]
     O.dt = scene["run"]["dt"]
-    built.engines = {e.label: e for e in engines}
+    built.engines = {e.label: e for e in O.engines}
     return built
 
 
@@ -245,7 +255,7 @@ def initial_evaluation(built: BuiltScene) -> None:
 def first_step(built: BuiltScene) -> None:
     """Step 0 after :func:`initial_evaluation`: the force stages are switched off for this one step (their
     forces are already in O.forces, and the contact histories already hold this step's increment); the wall
-    driver, NewtonIntegrator and the sampler run as in every step."""
+    engines, NewtonIntegrator and the sampler run as in every step."""
     stages = [built.engines[label] for label in FORCE_STAGES if label in built.engines]
     for engine in stages:
         engine.dead = True

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 
-from .build import FIRST_PARTICLE, WALL_AXIS, WALL_KIND
+from .layout import FIRST_PARTICLE, WALL_AXIS, WALL_KIND
 from .yadeimport import vector3
 
 KINDS = ("particle", "side", "bottom")

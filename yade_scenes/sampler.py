@@ -4,7 +4,8 @@ Sampling convention (the reference engine's): sample k is taken after k steps ar
 the start of the driven phase; positions and velocities are those after the step, ``wall_force`` is the force
 computed during that step (``O.forces`` is reset only when the next step starts). Sample 0 uses the forces of
 a step-0 evaluation at the initial state (:func:`yade_scenes.build.initial_evaluation`), not zeros.
-Wall positions are the exact prescribed ones, :func:`reference.walls.positions` at t.
+Wall positions are YADE's own (the walls' bodies, moved by YADE's engines); the phase φ = f t mod 1 is that of
+the first vibrating wall (bottom first), NaN without vibration.
 
 The :class:`Sampler` is a ``PyRunner`` placed after ``NewtonIntegrator`` with ``iterPeriod = sample_every`` and
 ``firstIterRun = sample_every - 1``: it runs at the end of the step during which O.iter = k - 1.
@@ -16,9 +17,8 @@ import time
 
 import numpy as np
 
-from reference import walls as ref_walls
-
-from .build import FIRST_PARTICLE, BuiltScene, register_callable
+from .build import BuiltScene, register_callable
+from .layout import FIRST_PARTICLE
 
 
 class BlowUp(RuntimeError):
@@ -32,6 +32,23 @@ def wall_forces(O) -> np.ndarray:
         f = O.forces.f(k)
         out[k, 0], out[k, 1] = -f[0], -f[1]
     return out
+
+
+def wall_positions(O) -> np.ndarray:
+    """Reference point of each wall (left, right, bottom) as YADE has moved it, shape (3, 2) cm."""
+    out = np.empty((3, 2))
+    for k in range(3):
+        p = O.bodies[k].state.pos
+        out[k, 0], out[k, 1] = p[0], p[1]
+    return out
+
+
+def drive_phase(scene: dict, t: float) -> float:
+    """Phase φ = f t mod 1 of the first vibrating wall (bottom, left, right), NaN when nothing vibrates."""
+    for name in ("bottom", "left", "right"):
+        if scene["walls"][name]["motion"] == "sine":
+            return (scene["walls"][name]["frequency"] * t) % 1.0
+    return math.nan
 
 
 def particle_contacts(O) -> int:
@@ -65,7 +82,6 @@ class Sampler:
         self.last_progress = 0.0
         self.samples = 0
         self.seconds = 0.0                  # time spent in record(), s
-        self.wall_deviation = np.zeros(3)   # max |YADE wall position - prescribed| per wall over the samples, cm
 
     def steps_done(self) -> int:
         """Steps completed in the driven phase when called from the end of a step (PyRunner after Newton)."""
@@ -83,9 +99,7 @@ class Sampler:
             raise BlowUp(f"non-finite positions or velocities at step {k}")
         t = k * self.dt
         ke = float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", vel, vel)))
-        wall_pos = ref_walls.positions(self.scene, t)
-        self.check_walls(wall_pos)
-        self.recorder.sample(k, t, ref_walls.phase(self.scene, t), wall_pos, wall_forces(self.O),
+        self.recorder.sample(k, t, drive_phase(self.scene, t), wall_positions(self.O), wall_forces(self.O),
                              particle_contacts(self.O), ke)
         if k % self.snap_every == 0:
             self.recorder.snapshot(k, pos, vel)
@@ -95,14 +109,6 @@ class Sampler:
             if now - self.last_progress > 0.5 or k >= self.total:
                 self.last_progress = now
                 self.progress(k, self.total)
-
-    def check_walls(self, wall_pos: np.ndarray) -> None:
-        """Track the deviation of YADE's wall positions from the prescribed ones, wall_pos (3, 2) cm."""
-        for k in range(3):
-            p = self.O.bodies[k].state.pos
-            dev = max(abs(p[0] - wall_pos[k, 0]), abs(p[1] - wall_pos[k, 1]))
-            if dev > self.wall_deviation[k]:
-                self.wall_deviation[k] = dev
 
     def __call__(self) -> None:
         self.record(self.steps_done())

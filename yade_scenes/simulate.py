@@ -59,8 +59,7 @@ def run_simulation(yade, scene: dict, packing: dict, law: str, out_dir, seed=Non
         if built.O.iter != total:
             raise RuntimeError(f"YADE stopped at step {built.O.iter} of {total}")
         extra = {"stepping_s": stepping, "steps_per_s": total / max(stepping, 1e-12), "samples": sampler.samples,
-                 "sampling_s": sampler.seconds,
-                 "wall_pos_max_deviation": sampler.wall_deviation.tolist()}
+                 "sampling_s": sampler.seconds}
         if built.hook is not None:
             extra["lee_corrections"] = built.hook.corrections
     except BaseException as err:

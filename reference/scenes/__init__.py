@@ -17,9 +17,11 @@ from .schema import LENGTH_GROUPS, SCHEMA, Field, SceneError, resolve
 PRESETS = Path(__file__).parent / "presets"
 SWEEPS = Path(__file__).parent / "sweeps"
 WALLS = ("left", "right", "bottom")  # the order of walls in every array of the run outputs
+WALL_AXIS = (0, 0, 1)                 # per wall: the coordinate that its plane fixes (x, x, y)
+WALL_KIND = ("side", "side", "bottom")  # per wall: its contact parameter set
 
 __all__ = ["SceneError", "load_scene", "load_sweep", "list_presets", "list_sweeps", "apply_overrides",
-           "parse_override", "scene_hash", "sweep_runs", "WALLS"]
+           "parse_override", "scene_hash", "sweep_runs", "WALLS", "WALL_AXIS", "WALL_KIND"]
 
 
 def list_presets() -> dict[str, str]:
