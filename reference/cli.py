@@ -14,7 +14,7 @@ from .integrators import INTEGRATORS
 from .laws import LAWS
 from .progress import Progress
 from .outputs import RunIncomplete, read_meta
-from .scenes import SceneError, list_presets, list_sweeps, load_scene, parse_override
+from .scenes import SceneError, list_presets, list_sweeps, load_scene, parse_override, scene_hash
 from .scenes.schema import check_time_step, resolve
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -39,10 +39,12 @@ def resolve_scene(args) -> dict:
 
 
 def obtain_packing(scene: dict, args, quiet: bool = False) -> dict:
-    """The packing of a run: the explicit particle list, the --packing file, or a new one from --seed."""
-    if scene["particles"]["radii"] == "explicit":
-        return packing.explicit_packing(scene)
+    """The packing of a run: the --packing file, or a new one (the explicit particle list settled or as given,
+    a lattice, or a random insertion from --seed). Explicit positions with --packing are an error."""
     if args.packing is not None:
+        if scene["particles"]["radii"] == "explicit":
+            raise SceneError("--packing cannot be combined with explicit positions (particles.radii = 'explicit'): "
+                             "the scene gives the start")
         return packing.load_packing(args.packing, scene)
     label = f"settling {scene['name']} (seed {args.seed})"
     report = None if quiet else (lambda steps, ke: print(f"{label}: {steps} steps, KE/disc {ke:.2e} erg",
@@ -104,7 +106,7 @@ def command_run(args) -> int:
             raise SceneError(f"{args.out} already holds a run; choose another --out (or --resume it)")
         start = obtain_packing(scene, args, args.quiet)
         args.out.mkdir(parents=True, exist_ok=True)
-        if "file" not in start and scene["particles"]["radii"] != "explicit":
+        if "file" not in start and not start["as_given"]:
             start["hash"] = packing.save_packing(args.out / "packing.npz", start)
             start["file"] = str((args.out / "packing.npz").resolve())
     for warning in check_time_step(scene):
@@ -133,7 +135,7 @@ def resume_arguments(args) -> tuple[dict, dict]:
     args.out, args.law, args.integrator = args.resume, meta["law"], meta["integrator"]["name"]
     args.seed = meta["seed"]
     scene = resolve(meta["scene"])
-    if scene["particles"]["radii"] == "explicit":
+    if meta["packing"].get("file") is None:  # an explicit start used as given: nothing was saved
         return scene, packing.explicit_packing(scene)
     return scene, packing.load_packing(meta["packing"]["file"], scene)
 
@@ -188,6 +190,8 @@ def batch_member(entry: dict, index: int) -> engine.Member:
     path = Path(entry["packing"])
     if path.exists():
         start = packing.load_packing(path, scene)
+        if scene["particles"]["radii"] == "explicit" and start["scene_hash"] != scene_hash(scene):
+            raise SceneError(f"batch member {index}: explicit positions, but {path} was made from another scene")
     else:
         start = packing.make_packing(scene, int(entry["seed"]))
         start["hash"] = packing.save_packing(path, start)

@@ -43,7 +43,8 @@ class Simulation:
         self.integrator = INTEGRATORS[integrator](self.field, np.asarray(pos, float), np.asarray(vel, float),
                                                   self.scene["gravity"])
         self.step_count = 0
-        self.max_overlap_ratio = 0.0  # largest overlap / smaller radius seen at the samples
+        self.max_overlap_ratio = np.zeros(self.field.n_systems)  # per system: largest overlap / smaller radius
+        # seen at the samples
 
     @property
     def t(self) -> float:
@@ -61,13 +62,16 @@ class Simulation:
         return np.bincount(self.field.system, e, self.field.n_systems)
 
     def check(self) -> None:
-        """Raise :class:`BlowUp` on non-finite positions or an overlap beyond the bound."""
-        latest = self.field.latest
-        if not np.all(np.isfinite(self.integrator.pos)) or not np.all(np.isfinite(self.integrator.vel)):
-            raise BlowUp(f"non-finite positions or velocities at step {self.step_count}")
-        if latest is not None and latest.max_overlap_ratio > MAX_OVERLAP_RATIO:
-            raise BlowUp(f"overlap of {latest.max_overlap_ratio:.2f} radii at step {self.step_count} "
-                         f"(bound {MAX_OVERLAP_RATIO}); reduce run.dt or check the stiffnesses")
+        """Raise :class:`BlowUp`, naming the systems, on non-finite positions or an overlap beyond the bound."""
+        wild = ~(np.isfinite(self.integrator.pos).all(axis=1) & np.isfinite(self.integrator.vel).all(axis=1))
+        if wild.any():
+            raise BlowUp(f"non-finite positions or velocities at step {self.step_count}",
+                         np.unique(self.field.system[wild]))
+        ratio = self.field.latest.max_overlap_ratio
+        if ratio.max() > MAX_OVERLAP_RATIO:
+            raise BlowUp(f"overlap of {ratio.max():.2f} radii at step {self.step_count} "
+                         f"(bound {MAX_OVERLAP_RATIO}); reduce run.dt or check the stiffnesses",
+                         np.flatnonzero(ratio > MAX_OVERLAP_RATIO))
 
     def sample(self, recorders: list[Recorder], slices: list[slice]) -> None:
         """One sample of every system into its recorder; ``slices`` select each system's discs."""
@@ -110,43 +114,90 @@ def run(scene: dict, radius, pos, vel, out_dir, law="lee1993", integrator="gear5
     return run_batch([member], law, integrator, progress, Path(out_dir) / CHECKPOINT, resume)[0]
 
 
+class MembersFailed(BlowUp):
+    """Some members of a batch blew up; the others finished. ``metas``: every member's final meta, in order."""
+
+    def __init__(self, message: str, metas: list[dict]):
+        super().__init__(message)
+        self.metas = metas
+
+
 def run_batch(members: list[Member], law="lee1993", integrator="gear5", progress=None, checkpoint=None,
               resume=False) -> list[dict]:
     """Advance B systems together in one vectorised step and write one complete run directory each.
 
-    Each system's series equal those of running it alone (the arithmetic per contact is the same; only the
-    order of additions into a disc's force can differ, at round-off). All members share dt, the law options,
-    gravity and the number of steps. ``checkpoint``: path of the joint checkpoint file (None: no checkpoints).
+    Each system's series equal those of running it alone, bit for bit (the arithmetic per contact is the
+    same, and each disc's forces are summed in the same order). All members share dt, the law options,
+    gravity and the number of steps. ``checkpoint``: path of the joint checkpoint file (None: checkpoints are
+    kept in memory only). A member that blows up fails alone: it is marked failed with the reason, its part
+    of the last checkpoint is written to its own run directory (``checkpoint.npz``, for ``--resume``), and the
+    others continue from that checkpoint (or from their start) without it. Returns the metas; raises
+    :class:`MembersFailed` at the end when any member failed.
     """
     for key in ("steps", "sample_every", "snapshot_every", "checkpoint_every"):
         if len({m.scene["run"][key] for m in members}) > 1:
             raise BatchMismatch(f"members of one batch must share run.{key}")
-    cfg = members[0].scene["run"]
+    counts = np.array([len(m.radius) for m in members])
+    last, resumed = {"state": None}, False  # the last checkpoint state, updated by drive()
+    if resume and checkpoint is not None and Path(checkpoint).exists() and checkpoint_fits(checkpoint, counts):
+        last["state"], resumed = load_checkpoint(checkpoint), True
+    active, metas, failures = list(range(len(members))), [None] * len(members), []
+    while active:
+        sim, recorders, slices = assemble([members[k] for k in active], law, integrator, len(members))
+        if last["state"] is not None:
+            restore_checkpoint(sim, recorders, last["state"])
+        for r in recorders:
+            if failures:
+                r.meta["continued_without_failed_members_from_step"] = sim.step_count
+            r.start(resumed_from=sim.step_count if resumed else None)
+        try:
+            drive(sim, recorders, slices, progress, checkpoint, last)
+        except BlowUp as err:
+            lost = range(len(active)) if err.systems is None else err.systems
+            for b in lost:
+                failures.append(fail_member(members[active[b]], recorders[b], err, last["state"], b))
+                metas[active[b]] = recorders[b].meta
+            keep = [b for b in range(len(active)) if b not in lost]
+            last["state"] = None if last["state"] is None else select_members(last["state"], keep)
+            active = [active[b] for b in keep]
+            continue
+        except BaseException as err:
+            for r in recorders:
+                r.fail(f"{type(err).__name__}: {err}")
+            raise
+        for k, r, b in zip(active, recorders, range(len(active))):
+            extra = {"neighbour_builds": sim.field.neighbours.builds,
+                     "max_overlap_ratio": float(sim.max_overlap_ratio[b])}
+            metas[k] = r.finish(sim.step_count, extra)
+        break
+    kept = {str(Path(m.out_dir) / CHECKPOINT) for m, meta in zip(members, metas) if meta["status"] == "failed"}
+    if checkpoint is not None and str(checkpoint) not in kept:
+        Path(checkpoint).unlink(missing_ok=True)
+    if failures:
+        raise MembersFailed(f"{len(failures)} of {len(members)} members failed: " + "; ".join(failures), metas)
+    return metas
+
+
+def assemble(members: list[Member], law: str, integrator: str, batch_size: int):
+    """The Simulation of these members (their starting states), a Recorder each and the slice of each's discs."""
     counts = np.array([len(m.radius) for m in members])
     starts = np.concatenate(([0], np.cumsum(counts)))
     slices = [slice(a, b) for a, b in zip(starts[:-1], starts[1:])]
     sim = Simulation([m.scene for m in members], np.concatenate([m.radius for m in members]),
                      np.concatenate([m.pos for m in members]), np.concatenate([m.vel for m in members]),
                      law, integrator, np.repeat(np.arange(len(members)), counts))
-    recorders = [Recorder(m.out_dir, member_meta(m, sim, law, len(members)), m.radius) for m in members]
-    if resume and checkpoint is not None and Path(checkpoint).exists() and checkpoint_fits(checkpoint, counts):
-        restore_checkpoint(sim, recorders, checkpoint)
-        for r in recorders:
-            r.start(resumed_from=sim.step_count)
-    else:
-        for r in recorders:
-            r.start()
-    try:
-        drive(sim, recorders, slices, cfg["steps"], cfg["sample_every"], progress, checkpoint)
-    except BaseException as err:
-        for r in recorders:
-            r.fail(f"{type(err).__name__}: {err}")
-        raise
-    extra = {"neighbour_builds": sim.field.neighbours.builds, "max_overlap_ratio": sim.max_overlap_ratio}
-    metas = [r.finish(sim.step_count, extra) for r in recorders]
-    if checkpoint is not None:
-        Path(checkpoint).unlink(missing_ok=True)
-    return metas
+    recorders = [Recorder(m.out_dir, member_meta(m, sim, law, batch_size), m.radius) for m in members]
+    return sim, recorders, slices
+
+
+def fail_member(member: Member, recorder: Recorder, err: BlowUp, state: dict | None, b: int) -> str:
+    """Mark one member failed and keep its part of the last checkpoint in its run directory; one line why."""
+    reason = f"{type(err).__name__}: {err}"
+    if state is not None:
+        write_checkpoint(select_members(state, [b]), Path(member.out_dir) / CHECKPOINT)
+        recorder.meta["checkpoint_step"] = int(state["step_count"])
+    recorder.fail(reason)
+    return f"{member.out_dir}: {err}"
 
 
 def member_meta(member: Member, sim: Simulation, law: str, batch_size: int) -> dict:
@@ -157,9 +208,14 @@ def member_meta(member: Member, sim: Simulation, law: str, batch_size: int) -> d
             "batch_size": batch_size}
 
 
-def drive(sim, recorders, slices, total, every, progress, checkpoint) -> None:
-    """The sampling loop: advance, check for blow-up, sample, snapshot and checkpoint."""
+def drive(sim, recorders, slices, progress, checkpoint, last: dict) -> None:
+    """The sampling loop: advance, check for blow-up, sample, snapshot and checkpoint.
+
+    Checkpoints are taken every ``run.checkpoint_every`` steps (at the next sample) into ``last['state']``
+    (so that it survives a blow-up raised here) and written when ``checkpoint`` is a path.
+    """
     cfg = sim.scene["run"]
+    total, every = cfg["steps"], cfg["sample_every"]
     if sim.step_count == 0:
         sim.field.evaluate(sim.integrator.pos, sim.integrator.vel, sim.field.wall_positions(0.0),
                            sim.field.wall_velocities(0.0))
@@ -168,24 +224,45 @@ def drive(sim, recorders, slices, total, every, progress, checkpoint) -> None:
     while sim.step_count < total:
         sim.advance(min(every, total - sim.step_count))
         sim.check()
-        sim.max_overlap_ratio = max(sim.max_overlap_ratio, sim.field.latest.max_overlap_ratio)
+        sim.max_overlap_ratio = np.maximum(sim.max_overlap_ratio, sim.field.latest.max_overlap_ratio)
         record(sim, recorders, slices)
-        if checkpoint is not None and sim.step_count - last_checkpoint >= cfg["checkpoint_every"] \
-                and sim.step_count < total:
-            save_checkpoint(sim, recorders, checkpoint)
+        if sim.step_count - last_checkpoint >= cfg["checkpoint_every"] and sim.step_count < total:
+            last["state"] = checkpoint_state(sim, recorders)
+            if checkpoint is not None:
+                write_checkpoint(last["state"], Path(checkpoint))
             last_checkpoint = sim.step_count
         if progress:
             progress(sim.step_count, total)
 
 
-def save_checkpoint(sim: Simulation, recorders: list[Recorder], path: Path) -> None:
-    """Write the full state atomically (a kill during the write leaves the previous checkpoint)."""
-    state = {**{f"int_{k}": v for k, v in sim.integrator.state().items()},
-             **{f"ff_{k}": v for k, v in sim.field.state().items()},
-             **{f"m{b}_{k}": v for b, r in enumerate(recorders) for k, v in r.state().items()},
-             "step_count": np.array(sim.step_count),
-             "member_counts": np.bincount(sim.field.system, minlength=sim.field.n_systems)}
-    path = Path(path)
+def checkpoint_state(sim: Simulation, recorders: list[Recorder]) -> dict:
+    """The full state as a flat dict of arrays: integrator (int_*), contacts (ff_*), series of member b (m{b}_*)."""
+    return {**{f"int_{k}": v.copy() for k, v in sim.integrator.state().items()},
+            **{f"ff_{k}": np.array(v, copy=True) for k, v in sim.field.state().items()},
+            **{f"m{b}_{k}": v for b, r in enumerate(recorders) for k, v in r.state().items()},
+            "step_count": np.array(sim.step_count), "max_overlap_ratio": sim.max_overlap_ratio.copy(),
+            "member_counts": np.bincount(sim.field.system, minlength=sim.field.n_systems)}
+
+
+def select_members(state: dict, keep: list[int]) -> dict:
+    """A checkpoint state restricted to members ``keep`` (indices in the batch), renumbered 0, 1, ..."""
+    counts = state["member_counts"]
+    member = np.repeat(np.arange(len(counts)), counts)
+    discs = np.isin(member, keep)
+    out = {f"int_{k[4:]}": v[..., discs, :] for k, v in state.items() if k.startswith("int_")}  # discs: axis -2
+    ff = ForceField.select_state({k[3:]: v for k, v in state.items() if k.startswith("ff_")}, discs)
+    out.update({f"ff_{k}": v for k, v in ff.items()})
+    for new, b in enumerate(keep):
+        prefix = f"m{b}_"
+        out.update({f"m{new}_{k[len(prefix):]}": v for k, v in state.items() if k.startswith(prefix)})
+    out.update(step_count=state["step_count"], max_overlap_ratio=state["max_overlap_ratio"][keep],
+               member_counts=counts[keep])
+    return out
+
+
+def write_checkpoint(state: dict, path: Path) -> None:
+    """Write a checkpoint state atomically (a kill during the write leaves the previous checkpoint)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
     np.savez(tmp, **state)
     os.replace(tmp, path)
@@ -197,15 +274,20 @@ def checkpoint_fits(path: Path, counts: np.ndarray) -> bool:
         return "member_counts" in data.files and np.array_equal(data["member_counts"], counts)
 
 
-def restore_checkpoint(sim: Simulation, recorders: list[Recorder], path: Path) -> None:
+def load_checkpoint(path: Path) -> dict:
     with np.load(path) as data:
-        state = {k: data[k] for k in data.files}
+        return {k: data[k] for k in data.files}
+
+
+def restore_checkpoint(sim: Simulation, recorders: list[Recorder], state: dict) -> None:
     sim.integrator.restore({k[4:]: v for k, v in state.items() if k.startswith("int_")})
     sim.field.restore({k[3:]: v for k, v in state.items() if k.startswith("ff_")})
     for b, r in enumerate(recorders):
         prefix = f"m{b}_"
         r.restore({k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)})
     sim.step_count = int(state["step_count"])
+    if "max_overlap_ratio" in state:
+        sim.max_overlap_ratio = state["max_overlap_ratio"].copy()
 
 
 def record(sim: Simulation, recorders: list[Recorder], slices: list[slice]) -> None:

@@ -30,7 +30,14 @@ SHARED_KEYS = (("run", "dt"), ("options", "normal"), ("options", "shear_history"
 
 
 class BlowUp(RuntimeError):
-    """The state became non-finite or discs overlap beyond the engine's bound."""
+    """The state became non-finite or discs overlap beyond the engine's bound.
+
+    ``systems``: indices of the systems of the ensemble that blew up (None: not known, take all).
+    """
+
+    def __init__(self, message: str, systems=None):
+        super().__init__(message)
+        self.systems = None if systems is None else [int(b) for b in systems]
 
 
 class BatchMismatch(ValueError):
@@ -40,13 +47,13 @@ class BatchMismatch(ValueError):
 @dataclass
 class Evaluation:
     """Result of one force evaluation, for B systems. force (N, 2) dyn on each disc; wall_force (B, 3, 2) dyn,
-    force of each wall on the particles; n_contacts (B,) particle–particle contacts; max_overlap_ratio: the
-    largest overlap / smaller radius of all contacts."""
+    force of each wall on the particles; n_contacts (B,) particle–particle contacts; max_overlap_ratio (B,): the
+    largest overlap / smaller radius of the contacts of each system."""
 
     force: np.ndarray
     wall_force: np.ndarray
     n_contacts: np.ndarray
-    max_overlap_ratio: float
+    max_overlap_ratio: np.ndarray
     pair_history: np.ndarray
     wall_history: np.ndarray
 
@@ -160,8 +167,10 @@ class ForceField:
         """Contact forces for positions and velocities (N, 2); wall_pos and wall_vel (B, 3, 2)."""
         search = pos if self.x_offset is None else np.column_stack((pos[:, 0] + self.x_offset, pos[:, 1]))
         if self.neighbours.update(search):
-            if not np.all(np.abs(search) < MAX_COORDINATE):  # also catches NaN
-                raise BlowUp(f"positions beyond {MAX_COORDINATE:g} cm (or non-finite) at a neighbour-list rebuild")
+            wild = ~np.all(np.abs(search) < MAX_COORDINATE, axis=1)  # also catches NaN
+            if wild.any():
+                raise BlowUp(f"positions beyond {MAX_COORDINATE:g} cm (or non-finite) at a neighbour-list rebuild",
+                             np.unique(self.system[wild]))
             self.pair_history = self.neighbours.carry(self.pair_keys, self.pair_history)
             self.adopt_neighbours()
         ci, cj, (px, py), ratio_pp, pair_history = self.pair_forces(pos, vel)
@@ -174,8 +183,20 @@ class ForceField:
         wall_force = np.column_stack((np.bincount(slot, wx, bins), np.bincount(slot, wy, bins)))
         n_contacts = np.bincount(self.system[ci], minlength=self.n_systems)
         self.latest = Evaluation(force, wall_force.reshape(self.n_systems, 3, 2), n_contacts,
-                                 max(ratio_pp, ratio_w), pair_history, wall_history)
+                                 np.maximum(self.max_per_system(ratio_pp, ci), self.max_per_system(ratio_w, cw)),
+                                 pair_history, wall_history)
         return self.latest
+
+    def max_per_system(self, values: np.ndarray, disc: np.ndarray) -> np.ndarray:
+        """Largest of ``values`` (C,) per system (B,), 0 where a system has none; ``disc`` (C,) must be
+        non-decreasing (contacts come in disc order), so that each system's contacts are one segment."""
+        out = np.zeros(self.n_systems)
+        if len(values):
+            system = self.system[disc]
+            first = np.searchsorted(system, np.arange(self.n_systems))
+            present = first < np.searchsorted(system, np.arange(self.n_systems), side="right")
+            out[present] = np.maximum.reduceat(values, first[present])
+        return out
 
     def adopt_neighbours(self) -> None:
         """Per-pair arrays that follow the neighbour list: keys, parameters, radius sums and minima."""
@@ -214,13 +235,29 @@ class ForceField:
         self.pair_history = state["pair_history"].copy()
         self.wall_history = state["wall_history"].copy()
 
+    @staticmethod
+    def select_state(state: dict, keep: np.ndarray) -> dict:
+        """The :meth:`state` of the discs where ``keep`` (N,) is True, as if they had run alone.
+
+        Pair keys are renumbered for the kept discs (the map is monotone, so the keys stay sorted); the
+        neighbour list of a subset of whole systems stays valid, so it is kept rather than rebuilt.
+        """
+        n = len(keep)
+        new_index = np.cumsum(keep) - 1
+        i, j = state["pair_keys"] // n, state["pair_keys"] % n
+        pairs = keep[i]  # systems never share a pair, so j is kept with i
+        at_build = state["nl_pos_at_build"]
+        return {"pair_keys": new_index[i[pairs]] * int(keep.sum()) + new_index[j[pairs]],
+                "pair_history": state["pair_history"][pairs], "wall_history": state["wall_history"][keep],
+                "nl_pos_at_build": at_build[keep] if len(at_build) else at_build, "nl_builds": state["nl_builds"]}
+
     def commit(self) -> None:
         """Keep the contact histories of the latest evaluation (call once per accepted step)."""
         self.pair_history = self.latest.pair_history
         self.wall_history = self.latest.wall_history
 
     def pair_forces(self, pos, vel):
-        """Particle–particle contacts: (i, j, (fx, fy) on i, each (C,), overlap ratio, history (M,)).
+        """Particle–particle contacts: (i, j, (fx, fy) on i, overlap / smaller radius, each (C,), history (M,)).
 
         Real arithmetic only: numpy's SIMD kernels for complex abs/division differ from its scalar ones in the
         last bit, which would make runs depend on memory alignment.
@@ -240,11 +277,10 @@ class ForceField:
                                self.pair_history[touching], params, self.dt, **self.law_options)
         history = np.zeros(len(i))
         history[touching] = new
-        ratio = float((ov / self.radius_min[touching]).max()) if len(ov) else 0.0
-        return ci, cj, (fn * nx + fs * ny, fn * ny - fs * nx), ratio, history
+        return ci, cj, (fn * nx + fs * ny, fn * ny - fs * nx), ov / self.radius_min[touching], history
 
     def wall_forces(self, pos, vel, wall_pos, wall_vel):
-        """Disc–wall contacts: (disc, wall, (fx, fy) on the disc, each (C,), overlap ratio, history (N, 3))."""
+        """Disc–wall contacts: (disc, wall, (fx, fy) on the disc, overlap / radius, each (C,), history (N, 3))."""
         near, near_wall = self.wall_candidates
         axis, sign = walls.AXIS[near_wall], walls.NORMALS[near_wall, walls.AXIS[near_wall]]
         system = self.system[near]
@@ -260,5 +296,4 @@ class ForceField:
                                self.wall_history.ravel()[flat], params, self.dt, **self.law_options)
         history = np.zeros((self.n, 3))
         history.ravel()[flat] = new
-        ratio = float((ov / self.radius[disc]).max()) if len(ov) else 0.0
-        return disc, wall, (fn * n[:, 0] + fs * s[:, 0], fn * n[:, 1] + fs * s[:, 1]), ratio, history
+        return disc, wall, (fn * n[:, 0] + fs * s[:, 0], fn * n[:, 1] + fs * s[:, 1]), ov / self.radius[disc], history

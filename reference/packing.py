@@ -1,8 +1,18 @@
-"""Initial packings: random non-overlapping insertion, then settling under gravity with the scene's own law.
+"""Initial packings: a random non-overlapping insertion, a lattice or the scene's explicit positions, then
+settling under gravity with the scene's own law.
 
-A packing file (``.npz``) holds ``radius`` (N,), ``pos`` (N, 2), ``vel`` (N, 2) and its provenance (seed,
-scene hash, settling steps, final kinetic energy per disc, threshold). Its identity is the SHA-256 of the
-file. Both engines start their driven phase from the same packing file. Same seed → same packing.
+A packing file (``.npz``) holds ``radius`` (N,), ``pos`` (N, 2), ``vel`` (N, 2) and its provenance (start,
+jitter, seed, scene hash, settling steps, final kinetic energy per disc, threshold). Its identity is the SHA-256
+of the file. Both engines start their driven phase from the same packing file. Same seed → same packing.
+
+Lattices (``packing.start``) are for monodisperse discs of radius a, filling the box from the bottom row up
+(the row at y = a on the bottom wall). A row holds m = floor(W / 2a) sites. When W is not a whole number of
+diameters the row is spread evenly so that its outermost discs touch both sidewalls: the centre spacing is
+s = (W − 2a)/(m − 1) >= 2a and the slack W − 2am is shared out as equal gaps between neighbours in a row (for
+W = 3.1, a = 0.1: m = 15, s = 0.2071 cm, gaps of 0.0071 cm), so that both walls hold the lattice from the
+start. ``square``: columns, rows 2a apart. ``hexagonal``: every other row holds m − 1 sites offset by s/2
+(a radius when W fits), rows sqrt((2a)² − (s/2)²) apart so that each disc rests on the two below it. A partly
+filled top row takes the sites nearest the box centre. Without jitter a lattice does not depend on the seed.
 """
 from __future__ import annotations
 
@@ -57,6 +67,44 @@ def insert_random(scene: dict, rng: np.random.Generator, max_tries: int = 2000) 
     return radius[order], pos[order]
 
 
+def lattice(scene: dict, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Sites of the scene's lattice start (see the module docstring), jittered by ``packing.jitter``.
+
+    Returns radius (N,) and pos (N, 2), cm. Raises :class:`PackingError` when a row has room for fewer than
+    two discs.
+    """
+    n, width, a = scene["box"]["n"], scene["box"]["width"], scene["particles"]["mean"]
+    kind, d = scene["packing"]["start"], 2.0 * a
+    m = int(np.floor(width / d * (1 + 1e-12)))  # a box of exactly m diameters holds m discs despite round-off
+    if m < 2:
+        raise PackingError(f"a {kind} lattice needs room for two discs per row: box.width {width} < {2 * d}")
+    spacing = (width - d) / (m - 1)
+    rise = d if kind == "square" else float(np.sqrt(d * d - 0.25 * spacing * spacing))
+    rows = []
+    while sum(len(r) for r in rows) < n:
+        offset = kind == "hexagonal" and len(rows) % 2 == 1
+        x = a + spacing * (np.arange(m - 1) + 0.5 if offset else np.arange(m))
+        rows.append(np.column_stack((x, np.full(len(x), a + rise * len(rows)))))
+    *full, top = rows
+    missing = n - sum(len(r) for r in full)
+    central = np.sort(np.argsort(np.abs(top[:, 0] - 0.5 * width), kind="stable")[:missing])
+    pos = np.concatenate(full + [top[central]])
+    jitter = scene["packing"]["jitter"]
+    if jitter > 0:
+        pos = pos + rng.uniform(-jitter, jitter, pos.shape)
+    return np.full(n, a), pos
+
+
+def initial_positions(scene: dict, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Radius (N,) and pos (N, 2) before settling: the explicit list, a lattice or a random insertion."""
+    p = scene["particles"]
+    if p["radii"] == "explicit":
+        return np.asarray(p["radius"], float), np.asarray(p["pos"], float).reshape(-1, 2)
+    if scene["packing"]["start"] == "random":
+        return insert_random(scene, rng)
+    return lattice(scene, rng)
+
+
 # Settling is a preparation, not a result, and departs from the driven phase in two recorded ways:
 # * the truncated shear spring, whatever the scene's option: with the total-ds rule the Coulomb force at the
 #   cap depends on displacement only, so tangential motion is never dissipated (γ_s = 0) and the kinetic
@@ -91,24 +139,40 @@ def settle(scene: dict, radius, pos, progress=None) -> tuple[np.ndarray, np.ndar
                        f"> packing.ke_per_particle = {cfg['ke_per_particle']:.3g})")
 
 
-def make_packing(scene: dict, seed: int, progress=None) -> dict:
-    """Insert and settle; returns the packing as a dict of arrays and provenance."""
-    rng = np.random.default_rng(seed)
-    radius, pos = insert_random(scene, rng)
+def make_packing(scene: dict, seed: int | None, progress=None) -> dict:
+    """The settled start of a scene (as given when an explicit scene says why in ``packing.as_given``).
+
+    Returns the packing as a dict of arrays (radius (N,), pos and vel (N, 2)) and provenance; ``seed`` draws
+    the random insertion or the lattice jitter (None for explicit scenes, which need none).
+    """
+    cfg = scene["packing"]
+    if cfg["as_given"]:
+        return explicit_packing(scene)
+    seed = None if start_of(scene) == "explicit" else seed
+    radius, pos = initial_positions(scene, np.random.default_rng(seed))
     pos, vel, steps, ke = settle(scene, radius, pos, progress)
     return {"radius": radius, "pos": pos, "vel": vel, "seed": seed, "scene_hash": scene_hash(scene),
-            "scene_name": scene["name"], "settle_steps": steps, "ke_per_particle": ke,
-            "ke_threshold": scene["packing"]["ke_per_particle"], "settle_shear_history": SETTLE_SHEAR_HISTORY,
-            "settle_integrator": SETTLE_INTEGRATOR}
+            "scene_name": scene["name"], "start": start_of(scene), "jitter": cfg["jitter"], "as_given": "",
+            "settle_steps": steps, "ke_per_particle": ke, "ke_threshold": cfg["ke_per_particle"],
+            "settle_shear_history": SETTLE_SHEAR_HISTORY, "settle_integrator": SETTLE_INTEGRATOR}
 
 
 def explicit_packing(scene: dict) -> dict:
-    """The particle list of a scene with ``particles.radii = 'explicit'`` (no insertion, no settling)."""
-    p, n = scene["particles"], scene["box"]["n"]
+    """The start of a scene with ``particles.radii = 'explicit'``: its particle list (radius (N,), pos and
+    vel (N, 2)) as given when ``packing.as_given`` says why, otherwise settled like any other start."""
+    p, n, reason = scene["particles"], scene["box"]["n"], scene["packing"]["as_given"]
+    if not reason:
+        return make_packing(scene, None)
     vel = np.asarray(p["vel"], float).reshape(n, 2) if p["vel"] else np.zeros((n, 2))
     return {"radius": np.asarray(p["radius"], float), "pos": np.asarray(p["pos"], float).reshape(n, 2),
             "vel": vel, "seed": None, "scene_hash": scene_hash(scene), "scene_name": scene["name"],
-            "settle_steps": 0, "ke_per_particle": float("nan"), "ke_threshold": float("nan")}
+            "start": "explicit", "jitter": 0.0, "as_given": reason, "settle_steps": 0,
+            "ke_per_particle": float("nan"), "ke_threshold": float("nan")}
+
+
+def start_of(scene: dict) -> str:
+    """'explicit' for an explicit particle list, else packing.start (random, hexagonal, square)."""
+    return "explicit" if scene["particles"]["radii"] == "explicit" else scene["packing"]["start"]
 
 
 def save_packing(path: str | os.PathLike, packing: dict) -> str:
@@ -150,7 +214,8 @@ def load_packing(path: str | os.PathLike, scene: dict | None = None) -> dict:
 
 def packing_info(packing: dict) -> dict:
     """Provenance of a packing for a run's meta.json."""
-    keys = ("file", "hash", "seed", "scene_hash", "scene_name", "settle_steps", "ke_per_particle", "ke_threshold")
+    keys = ("file", "hash", "seed", "scene_hash", "scene_name", "start", "jitter", "as_given", "settle_steps",
+            "ke_per_particle", "ke_threshold")
     return {k: packing.get(k) for k in keys}
 
 

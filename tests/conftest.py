@@ -36,7 +36,8 @@ def explicit_scene(pos, radius, vel=None, width=3.0, **overrides):
            "particles": {"radii": "explicit", "pos": [list(map(float, p)) for p in pos],
                          "radius": [float(a) for a in radius], "min": min(radius), "max": max(radius),
                          "mean": float(sum(radius) / len(radius)),
-                         "vel": [list(map(float, v)) for v in vel] if vel is not None else []}}
+                         "vel": [list(map(float, v)) for v in vel] if vel is not None else []},
+           "packing": {"as_given": "a test's initial condition"}}
     return resolve(apply_overrides(raw, overrides))
 
 

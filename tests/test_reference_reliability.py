@@ -43,6 +43,7 @@ def test_blow_up_stops_the_run_and_marks_it_failed(tmp_path, make_scene):
 def cli_args(packing_file, out):
     return [sys.executable, "-m", "reference", "run", "asym-shear", "--packing", str(packing_file), "--quiet",
             "--steps", "16000", "--set", "run.checkpoint_every=2000", "--set", "run.sample_every=100",
+            "--set", "observables.transient_steps=0",
             "--out", str(out)]
 
 
@@ -73,3 +74,31 @@ def test_killed_run_resumes_bit_identically(tmp_path):
     again = subprocess.run([sys.executable, "-m", "reference", "run", "--resume", str(tmp_path / "killed")],
                            cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert again.returncode == 2 and "already complete" in again.stderr
+
+
+def test_one_member_that_blows_up_fails_alone(tmp_path):
+    import copy
+    from reference.engine import CHECKPOINT, Member, MembersFailed, run_batch
+    small = {"box.n": 30, "box.width": 1.5, "run.steps": 300, "run.sample_every": 20, "run.snapshot_every": 100,
+             "run.checkpoint_every": 20, "observables.transient_steps": 0}
+    scene = load_scene("asym-shear", small)
+    # k_n 20x the paper's: far beyond the time-step bound (the schema refuses it, so it is set on the resolved
+    # scene); Gear diverges within 40 steps, after the first checkpoint at step 20
+    absurd = copy.deepcopy(scene)
+    absurd["contact"]["particle"]["kn"] = 2e7
+    starts = {seed: packing.make_packing(scene, seed) for seed in (1, 2, 3)}
+    members = [Member(absurd if seed == 2 else scene, p["radius"], p["pos"], p["vel"], tmp_path / f"b{seed}", seed)
+               for seed, p in starts.items()]
+    with pytest.raises(MembersFailed, match="1 of 3 members failed") as failure:
+        run_batch(members, checkpoint=tmp_path / "joint.npz")
+    assert [m["status"] for m in failure.value.metas] == ["complete", "failed", "complete"]
+    failed = read_meta(tmp_path / "b2")
+    assert "overlap" in failed["error"] and failed["checkpoint_step"] == 20
+    with np.load(tmp_path / "b2" / CHECKPOINT) as kept:
+        assert kept["member_counts"].tolist() == [30] and int(kept["step_count"]) == 20
+    for seed in (1, 3):
+        p = starts[seed]
+        run(scene, p["radius"], p["pos"], p["vel"], tmp_path / f"solo{seed}", seed=seed)
+        (_, batched), (_, solo) = load_run(tmp_path / f"b{seed}"), load_run(tmp_path / f"solo{seed}")
+        for key in solo:
+            assert np.array_equal(batched[key], solo[key], equal_nan=True), (seed, key)

@@ -15,7 +15,8 @@ from reference.scenes import SceneError, list_presets, load_scene, load_sweep, p
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_PRESETS = {"asym-shear", "sym-shear", "vibrated-bottom", "vibrated-box", "mono-shear"}
-SMALL = {"box.n": 30, "box.width": 1.5, "run.steps": 200, "run.sample_every": 20, "run.snapshot_every": 100}
+SMALL = {"box.n": 30, "box.width": 1.5, "run.steps": 200, "run.sample_every": 20, "run.snapshot_every": 100,
+         "observables.transient_steps": 0}
 
 
 def test_every_paper_scenario_is_a_preset_with_the_papers_parameters():
@@ -163,7 +164,7 @@ def test_cli_run_writes_a_complete_run_and_a_summary(tmp_path):
             args += ["--set", f"{key}={value}"]
     result = cli(*args)
     assert result.returncode == 0, result.stderr
-    assert "particle-steps/s" in result.stdout and "heap angle" in result.stdout
+    assert "particle-steps/s" in result.stdout
     meta, series = load_run(out)
     assert meta["seed"] == 3 and meta["steps_done"] == 300 and meta["packing"]["hash"]
     # momentum balance: on average the walls carry the pile's weight (slow shear: little acceleration)

@@ -27,6 +27,7 @@ def explicit_scene(pos, radius, vel=None, width=1.0, gravity=0.0, dt=1e-6, steps
            "particles": {"radii": "explicit", "pos": [list(map(float, p)) for p in pos],
                          "radius": [float(a) for a in radius],
                          "vel": [list(map(float, v)) for v in vel] if vel is not None else []},
+           "packing": {"as_given": "a test's initial condition"},
            "gravity": gravity,
            "run": {"dt": dt, "steps": steps, "sample_every": sample_every,
                    "snapshot_every": snapshot_every or sample_every}}

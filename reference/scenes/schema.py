@@ -69,6 +69,9 @@ def wall(motion="fixed", velocity=(0.0, 0.0), amplitude=(0.0, 0.0), frequency=0.
     }
 
 
+STARTS = ("random", "hexagonal", "square")
+LATTICES = ("hexagonal", "square")
+
 SCHEMA: dict = {
     "name": Field(str, "scene", "scene name, used in outputs"),
     "description": Field(str, "", "one line describing the scene"),
@@ -118,6 +121,13 @@ SCHEMA: dict = {
                                  positive),
         "max_steps": Field(int, 400000, "settling gives up after this many steps", positive),
         "check_every": Field(int, 500, "steps between kinetic-energy checks while settling", positive),
+        "start": Field(str, "random", "positions before settling: random (non-overlapping insertion) | hexagonal "
+                       "(rows of monodisperse discs, every other row offset by a radius) | square (columns of "
+                       "monodisperse discs); lattices fill the box from the bottom", one_of(*STARTS)),
+        "jitter": Field(float, 0.0, "lattice starts: each coordinate displaced by a uniform random amount in "
+                        "[-jitter, jitter] cm (drawn from the seed) before settling", non_negative),
+        "as_given": Field(str, "", "explicit positions only: why they are used as given instead of settled (e.g. "
+                          "'impact test: the velocities are the initial condition'); empty = settle them"),
     },
     "observables": {
         "heap": Field(str, "tilted", "tilted: one slope (asymmetric shear) | peaked: two halves (symmetric piles)",
@@ -236,6 +246,7 @@ def check_scene(scene: dict) -> None:
         raise SceneError("'particles.pos/radius/vel' are only allowed with particles.radii = 'explicit'")
     if 2 * p["max"] >= scene["box"]["width"]:
         raise SceneError("'box.width' must exceed the largest particle diameter (2 * particles.max)")
+    check_start(scene)
     for name, w in scene["walls"].items():
         if w["motion"] == "sine" and w["frequency"] <= 0:
             raise SceneError(f"'walls.{name}.frequency' must be > 0 for motion = 'sine'")
@@ -296,6 +307,37 @@ def check_time_step(scene: dict) -> list[str]:
         return [f"run.dt = {dt:g} s is near the stability bound set by '{key}' (ω dt = {rate * dt:.2f}; "
                 f"refused above {TIME_STEP_REFUSE})"]
     return []
+
+
+# Lattice jitter bound: two neighbours displaced towards each other overlap by up to 2 × jitter. Keeping that
+# within the overlap at which the time step is checked (HERTZ_REFERENCE_OVERLAP × the radius) means the first
+# settling steps are no stiffer than the step was checked for: jitter <= HERTZ_REFERENCE_OVERLAP / 2 × radius.
+JITTER_LIMIT = HERTZ_REFERENCE_OVERLAP / 2
+
+
+def check_start(scene: dict) -> None:
+    """The packing start fits the particles: lattices need monodisperse generated discs, explicit positions
+    settle unless ``packing.as_given`` says why not (and velocities would be lost by settling)."""
+    p, cfg = scene["particles"], scene["packing"]
+    if p["radii"] == "explicit":
+        if cfg["start"] != "random":
+            raise SceneError(f"'packing.start' = '{cfg['start']}' cannot be used with particles.radii = 'explicit' "
+                             "(the scene gives the positions)")
+        if p["vel"] and not cfg["as_given"]:
+            raise SceneError("'particles.vel' would be lost by settling: give 'packing.as_given' (why the explicit "
+                             "state is used as given) or drop the velocities")
+    elif cfg["as_given"]:
+        raise SceneError("'packing.as_given' applies only to explicit positions (particles.radii = 'explicit')")
+    if cfg["start"] in LATTICES:
+        if p["radii"] != "mono":
+            raise SceneError(f"'packing.start' = '{cfg['start']}' needs monodisperse discs: "
+                             f"set particles.radii = 'mono' (got '{p['radii']}')")
+        if cfg["jitter"] > JITTER_LIMIT * p["mean"]:
+            raise SceneError(f"'packing.jitter' = {cfg['jitter']:g} cm exceeds {JITTER_LIMIT:g} x the radius "
+                             f"({JITTER_LIMIT * p['mean']:g} cm): neighbours would overlap beyond the overlap the "
+                             "time-step check assumes")
+    elif cfg["jitter"] > 0:
+        raise SceneError("'packing.jitter' applies only to lattice starts (packing.start = 'hexagonal' or 'square')")
 
 
 def check_explicit(scene: dict) -> None:
