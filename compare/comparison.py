@@ -387,32 +387,40 @@ def compare_paths(a_paths, b_paths, transient: int | None = None) -> Comparison:
 
 
 # -- tier 1: trajectories -----------------------------------------------------------------------------------
-def compare_trajectories(a: Run, b: Run, horizon: int = tol.TRAJECTORY_HORIZON,
-                         position_tol: float = tol.POSITION, force_tol: float = tol.TRAJECTORY_FORCE) -> Comparison:
-    """Max position difference (cm) and max wall-force difference (in units of the weight W) over the first
-    ``horizon`` steps of two runs from the same initial state; also reports the whole run (not checked)."""
+def trajectory_differences(a: Run, b: Run) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Differences of two runs from the same initial state: (snapshot steps, max_i |x_A - x_B| in cm, sample
+    steps, max_w |F_A - F_B| / W), each over the steps both runs hold; raises BadInput for different packings or
+    sampling."""
     sa, sb = a.series, b.series
+    # 1e-10 cm: above the 1e-12 cm chaos seed (tolerances.CHAOS_SEED), far below any two settled packings' difference
     if not np.array_equal(sa["radius"], sb["radius"]) or not np.allclose(sa["snap_pos"][0], sb["snap_pos"][0],
-                                                                          rtol=0, atol=1e-12):
+                                                                          rtol=0, atol=1e-10):
         raise BadInput(f"{a.path} and {b.path} do not start from the same packing")
     if not (np.array_equal(sa["step"][:2], sb["step"][:2]) and np.array_equal(sa["snap_step"][:2], sb["snap_step"][:2])):
         raise BadInput("runs are sampled at different steps")
     n_s = min(len(sa["snap_step"]), len(sb["snap_step"]))
     n_t = min(len(sa["step"]), len(sb["step"]))
-    snap_in = sa["snap_step"][:n_s] <= horizon
-    samp_in = sa["step"][:n_t] <= horizon
-    weight = total_weight(a)
     dx = np.abs(sa["snap_pos"][:n_s] - sb["snap_pos"][:n_s]).max(axis=(1, 2))
-    df = np.abs(sa["wall_force"][:n_t] - sb["wall_force"][:n_t]).max(axis=(1, 2)) / weight
+    df = np.abs(sa["wall_force"][:n_t] - sb["wall_force"][:n_t]).max(axis=(1, 2)) / total_weight(a)
+    return sa["snap_step"][:n_s], dx, sa["step"][:n_t], df
+
+
+def compare_trajectories(a: Run, b: Run, horizon: int = tol.TRAJECTORY_HORIZON,
+                         position_tol: float = tol.POSITION, force_tol: float = tol.TRAJECTORY_FORCE) -> Comparison:
+    """Max position difference (cm) and max wall-force difference (in units of the weight W) over the first
+    ``horizon`` steps of two runs from the same initial state; also reports the whole run (not checked)."""
+    snap_step, dx, step, df = trajectory_differences(a, b)
+    snap_in, samp_in = snap_step <= horizon, step <= horizon
+    weight = total_weight(a)
     rows = [
         Row(f"max|dx| (<= step {horizon})", float(dx[snap_in].max()), math.nan, 0.0, math.nan,
             float(dx[snap_in].max()), math.nan, position_tol, bool(dx[snap_in].max() <= position_tol), "cm",
-            f"whole run ({int(sa['snap_step'][n_s - 1])} steps): {dx.max():.2e} cm (not checked)"),
+            f"whole run ({int(snap_step[-1])} steps): {dx.max():.2e} cm (not checked)"),
         Row(f"max|dF|/W (<= step {horizon})", float(df[samp_in].max()), math.nan, 0.0, math.nan,
             float(df[samp_in].max()), math.nan, force_tol, bool(df[samp_in].max() <= force_tol), "W",
             f"W = {weight:.1f} dyn; whole run: {df.max():.2e} W (not checked)"),
     ]
-    contacts = sa["n_contacts"][:n_t][samp_in]
+    contacts = a.series["n_contacts"][:len(step)][samp_in]
     note = (f"contacts in the horizon: {int(contacts.min())}..{int(contacts.max())}"
             if len(contacts) else "no samples in the horizon")
     return Comparison(a.label, b.label, rows, f"steps 0-{horizon}; {note}", differences(a.meta, b.meta))

@@ -209,3 +209,15 @@ def geometric_tolerance(signal: float, eps_engine: float = ENGINE_FORCE_EPSILON,
 
 POSITION = 1e-4          # cm; geometric_tolerance(SIGNAL_POSITION) = 6.9e-5, rounded to 1e-3 of the mean radius
 TRAJECTORY_FORCE = 5e-3  # in W; geometric_tolerance(SIGNAL_FORCE) = 4.2e-3, rounded
+
+CHAOS_SEED = 1e-12       # cm: initial difference (x of one disc) of the two runs that measure a scene's chaotic growth
+CHAOS_GAIN = 1e3         # growth factor allowed within the horizon: the tier-1 box's at H = 1000 (e^(1000/140))
+MAX_HORIZON = 2000       # steps: longest horizon of the full-size table (slowly mixing scenes stop here)
+
+
+def chaotic_horizon(steps, gain, limit: float = CHAOS_GAIN, longest: int = MAX_HORIZON) -> int:
+    """Horizon of one scene: the last sampled step before the chaotic gain (steps (T,), gain (T,)) first
+    exceeds ``limit``, at most ``longest``; within it the tolerances above keep their derivation."""
+    over = [int(s) for s, g in zip(steps, gain) if g > limit or s > longest]
+    ok = [int(s) for s in steps if s < (over[0] if over else longest + 1)]
+    return max(ok) if ok else 0
