@@ -11,7 +11,8 @@ from compare.studies import STUDIES
 from reference.outputs import read_meta
 
 ROOT = Path(__file__).resolve().parents[1]
-SMALL = {"box.n": 30, "box.width": 1.5, "run.steps": 1500, "run.sample_every": 100, "run.snapshot_every": 500}
+SMALL = {"box.n": 30, "box.width": 1.5, "run.steps": 1500, "run.sample_every": 100, "run.snapshot_every": 500,
+         "observables.transient_steps": 500}
 
 
 def test_restart_skips_finished_runs_and_a_diverging_member_fails_alone(tmp_path):
@@ -19,8 +20,8 @@ def test_restart_skips_finished_runs_and_a_diverging_member_fails_alone(tmp_path
     # sphere masses at dt = 5e-5 put the Hertz contacts beyond the Gear corrector's stability: the full
     # 150-disc box of seed 1 blows up within 1000 steps (measured; the reproduction reports it)
     bad = Job.make("reference", "lee1993", "asym-shear", 1, {"options.mass": "sphere", "run.steps": 1500,
-                                                              "run.sample_every": 100, "run.snapshot_every": 500},
-                   label="bad")
+                                                              "run.sample_every": 100, "run.snapshot_every": 500,
+                                                              "observables.transient_steps": 500}, label="bad")
     assert len({j.run_dir(tmp_path) for j in good + [bad]}) == 3
     first = execute(good + [bad], tmp_path)
     assert [o.job for o in first.failed] == [bad]
@@ -34,13 +35,14 @@ def test_restart_skips_finished_runs_and_a_diverging_member_fails_alone(tmp_path
 
 
 def test_both_engines_share_the_packing_of_a_scene_point(tmp_path):
-    ref = Job.make("reference", "lee1993", "asym-shear", 4, {"contact.side.mu": 3.0, "run.steps": 10})
-    yade = Job.make("yade", "hertz-mindlin", "asym-shear", 4, {"contact.side.mu": 3.0, "run.steps": 10})
-    longer = Job.make("reference", "lee1993", "asym-shear", 4, {"contact.side.mu": 3.0, "run.steps": 99})
-    other = Job.make("reference", "lee1993", "asym-shear", 4, {"contact.side.mu": 2.0, "run.steps": 10})
+    short = {"run.steps": 10, "observables.transient_steps": 5}
+    ref = Job.make("reference", "lee1993", "asym-shear", 4, {"contact.side.mu": 3.0, **short})
+    yade = Job.make("yade", "hertz-mindlin", "asym-shear", 4, {"contact.side.mu": 3.0, **short})
+    longer = Job.make("reference", "lee1993", "asym-shear", 4, {"contact.side.mu": 3.0, **short, "run.steps": 99})
+    other = Job.make("reference", "lee1993", "asym-shear", 4, {"contact.side.mu": 2.0, **short})
     assert ref.packing_file(tmp_path) == yade.packing_file(tmp_path) == longer.packing_file(tmp_path)
     assert other.packing_file(tmp_path) != ref.packing_file(tmp_path)
-    assert ref.run_dir(tmp_path) != yade.run_dir(tmp_path) != longer.run_dir(tmp_path)
+    assert len({ref.run_dir(tmp_path), yade.run_dir(tmp_path), longer.run_dir(tmp_path)}) == 3
 
 
 @pytest.mark.yade
