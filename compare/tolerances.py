@@ -194,6 +194,17 @@ def decide(difference: float, se_a: float, se_b: float, dof_a: float, dof_b: flo
     return Decision(se_c, dof, allowed, detectable, floor, "inconclusive", "detectable > floor (more seeds); ")
 
 # -- tier 1 ---------------------------------------------------------------------------------------------
+# At full size (compare/tier1.py, compare/reproduction/TIER1.md) the 30-disc derivation carries over once the
+# engines are identical where the scheme is: the vibrated-bottom divergence (0.14 cm in 1000 steps) came from
+# YADE's first-order turn of shearElastic with the contact (ScGeom::rotate lengthens it by sqrt(1 + dθ²) per
+# step), which the lee1993 hook handed -k_s ds s_{n-1}; every shear force was too large by dθ²/2 (~3e-7 at the
+# plate, dθ ~ 1e-3), amplified by the stiff sidewall springs (k_s = 1e6) near the plate. The hook now hands the
+# law the inverse turn, and lee1993 agrees to round-off (vibrated-bottom seed 1: 8.5e-12 cm at step 390, was
+# 7e-4 cm). hertz-mindlin keeps the turn (native C++; the reference's is exact): ε_e <= 3e-6 as derived above.
+# Rates: a 1e-12 cm displacement of one disc grows x1.3 per 50 steps (disc 0) to x10 per 50 steps in bursts
+# (the disc at the plate-sidewall corner) in vibrated-bottom (reference, lee1993, seed 1); each scene's horizon
+# is chaotic_horizon of that growth, and its tolerance geometric_tolerance of its own 1 % k_n signal, never looser
+# than the box's (compare/tier1.py).
 ENGINE_FORCE_EPSILON = 3e-6     # relative per-step force difference of the engines (bound, see above)
 PARAMETER_EPSILON = 1e-2        # a 1 % parameter change
 TRAJECTORY_HORIZON = 1000       # steps compared (dt = 5e-5 s: 0.05 s, one plate cycle at 20 Hz)

@@ -117,3 +117,54 @@ def test_unperturbed_reference_is_deterministic(tier1):
     a = tier1["reference"]("lee1993")
     b = tier1["reference"]("lee1993", {}, "again")
     assert np.array_equal(a.series["snap_pos"], b.series["snap_pos"])
+
+
+# -- full size: vibrated-bottom (800 discs, W = 10), both laws ------------------------------------------------
+FULL_STEPS = 300     # below the scene's chaotic horizon (compare/reproduction/TIER1.md: H = 2000 at seed 1), and
+#                      long enough for the plate to rise 0.19 cm · sin(2π·0.3) ≈ 0.18 cm into the packing
+FULL_SETS = {"run.steps": FULL_STEPS, "run.sample_every": 10, "run.snapshot_every": 50,
+             "observables.transient_steps": 0}
+
+
+@pytest.fixture(scope="module")
+def full_size(tmp_path_factory):
+    if yade_missing():
+        pytest.skip("Debian's YADE (or yade_scenes) is not installed")
+    base = tmp_path_factory.mktemp("tier1-full")
+    scene = load_scene("vibrated-bottom", FULL_SETS)
+    pack_file = base / "packing.npz"
+    packing.save_packing(pack_file, packing.make_packing(scene, seed=5))
+    start = packing.load_packing(pack_file)
+    sets = [x for k, v in FULL_SETS.items() for x in ("--set", f"{k}={v}")]
+    yade = {}
+    for law in LAWS:
+        out = base / f"yade-{law}"
+        done = subprocess.run([sys.executable, "-m", "yade_scenes", "run", "vibrated-bottom", "--law", law,
+                               "--packing", str(pack_file), "--quiet", "--out", str(out), *sets],
+                              cwd=ROOT, capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stdout + done.stderr
+        yade[law] = comparison.load_runs([out])[0]
+
+    def reference(law, overrides=None, tag="base"):
+        out = base / f"ref-{law}-{tag}"
+        sc = load_scene("vibrated-bottom", {**FULL_SETS, **(overrides or {})})
+        engine.run(sc, start["radius"], start["pos"], start["vel"], out, law, "leapfrog", 5,
+                   packing.packing_info(start))
+        return comparison.load_runs([out])[0]
+    return {"yade": yade, "reference": reference}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("law", LAWS)
+def test_full_size_vibrated_bottom_agrees(full_size, law):
+    c = comparison.compare_trajectories(full_size["reference"](law), full_size["yade"][law], FULL_STEPS)
+    assert c.agree, comparison.format_table(c)
+
+
+@pytest.mark.slow
+def test_full_size_plate_amplitude_change_is_caught(full_size):
+    """The same check, with the reference's plate amplitude 1 % larger (0.1919 cm), fails."""
+    ref = full_size["reference"]("lee1993", {"walls.bottom.amplitude": [0.0, 0.1919]}, "amplitude")
+    c = comparison.compare_trajectories(ref, full_size["yade"]["lee1993"], FULL_STEPS)
+    position, force = c.rows[:2]
+    assert not position.ok and not force.ok, comparison.format_table(c)
