@@ -15,6 +15,10 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
+from compare.observables import heap  # noqa: E402
+from compare.observables.windows import analysis_window  # noqa: E402
+from reference.scenes.drive import drive_frequency, wall_speed  # noqa: E402
+
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
 
 
@@ -34,15 +38,20 @@ def draw_configuration(ax, pos: np.ndarray, radius: np.ndarray, wall_pos: np.nda
     ax.set_xlabel("x (cm)")
 
 
+def as_meta_series(run) -> tuple[dict, dict]:
+    """(meta, series) of a :class:`compare.comparison.Run` or of a (meta, series) pair."""
+    return (run.meta, run.series) if hasattr(run, "series") else run
+
+
 def configurations(runs: list, labels: list[str], path: Path) -> Path:
-    """Final snapshots of several runs side by side, each drawn to scale."""
+    """Final snapshots of several runs side by side, each drawn to scale, with θ of that snapshot."""
     fig, axes = plt.subplots(1, len(runs), figsize=(3.2 * len(runs), 3.2), squeeze=False)
     for ax, run, label in zip(axes[0], runs, labels):
-        s = run.series
-        last_step = int(s["snap_step"][-1])
-        k = int(np.searchsorted(s["step"], last_step))
-        draw_configuration(ax, s["snap_pos"][-1], s["radius"], s["wall_pos"][min(k, len(s["step"]) - 1)],
-                           f"{label}\nstep {last_step}, θ = {s['heap_angle'][min(k, len(s['step']) - 1)]:.1f}°")
+        meta, s = as_meta_series(run)
+        walls = heap.snapshot_walls(s)[-1]
+        theta = heap.heap_angle(s["snap_pos"][-1], s["radius"], walls, meta["scene"])
+        draw_configuration(ax, s["snap_pos"][-1], s["radius"], walls,
+                           f"{label}\nstep {int(s['snap_step'][-1])}, θ = {theta:.1f}°")
     axes[0][0].set_ylabel("y (cm)")
     fig.tight_layout()
     fig.savefig(path, dpi=130)
@@ -50,22 +59,44 @@ def configurations(runs: list, labels: list[str], path: Path) -> Path:
     return path
 
 
-def heap_angle_series(sets: dict, path: Path, transient: int | None = None) -> Path:
-    """θ(t) of every run of every set (one colour per set; seeds as thin lines), with the transient marked.
+def drive_axis(ax, scene: dict) -> None:
+    """A secondary x axis in cm of wall travel (shear) or cycles (vibration) over an axis in seconds."""
+    v, f = wall_speed(scene), drive_frequency(scene)
+    if v:
+        ax.secondary_xaxis("top", functions=(lambda t: t * v, lambda d: d / v)).set_xlabel(
+            "wall travel (cm)", fontsize=7)
+    elif f:
+        ax.secondary_xaxis("top", functions=(lambda t: t * f, lambda c: c / f)).set_xlabel("cycles", fontsize=7)
 
-    sets: label -> list of series dicts (``step``, ``heap_angle``) or of objects with a ``series`` attribute.
+
+def heap_angle_series(sets: dict, path: Path) -> Path:
+    """θ(t) of every run: one panel per set (engine) with shared axes, one colour per seed, time in seconds
+    (wall travel or cycles on the top axis), the transient and the averaging window shaded and named.
+
+    sets: label -> list of runs (:class:`compare.comparison.Run` or (meta, series) pairs).
     """
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    for colour, (label, runs) in zip(COLOURS, sets.items()):
+    fig, axes = plt.subplots(1, len(sets), figsize=(3.6 * len(sets) + 0.6, 3.4), sharex=True, sharey=True,
+                             squeeze=False)
+    for ax, (label, runs) in zip(axes[0], sets.items()):
+        scene = None
         for k, run in enumerate(runs):
-            s = getattr(run, "series", run)
-            ax.plot(s["step"], s["heap_angle"], color=colour, lw=0.8, alpha=0.8, label=label if k == 0 else None)
-    if transient:
-        ax.axvline(transient, color="k", ls=":", lw=1, label="end of transient")
-    ax.axhline(0, color="k", lw=0.5)
-    ax.set_xlabel("step")
-    ax.set_ylabel("heap angle θ (deg)")
-    ax.legend(fontsize=7)
+            meta, s = as_meta_series(run)
+            scene = meta["scene"]
+            steps, theta = heap.theta_series(s, scene)
+            ax.plot(steps * scene["run"]["dt"], theta, color=COLOURS[k % len(COLOURS)], lw=0.8,
+                    label=f"seed {meta.get('seed')}")
+        if scene is not None:
+            _, s = as_meta_series(runs[0])
+            dt = scene["run"]["dt"]
+            first, last = analysis_window(scene, int(s["step"][-1]))
+            ax.axvspan(0, first * dt, color="0.92", zorder=0, label="transient")
+            ax.axvspan(first * dt, last * dt, color="#fdf1d8", zorder=0, label="averaging window")
+            drive_axis(ax, scene)
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_title(label, fontsize=8)
+        ax.set_xlabel("time (s)")
+        ax.legend(fontsize=6)
+    axes[0][0].set_ylabel("heap angle θ (deg)")
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)

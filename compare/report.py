@@ -48,8 +48,7 @@ def write_report(result: dict, out: Path) -> Path:
     labels = {"ref-tier2": "reference lee1993+gear5", "ref-c2c": f"reference {law}+leapfrog", "yade": f"YADE {law}"}
     figs = [figures.configurations([runs[k][0] for k in labels], [labels[k] + f" (seed {runs[k][0].meta.get('seed')})"
                                                                    for k in labels], fig_dir / "configurations.png"),
-            figures.heap_angle_series({labels[k]: runs[k] for k in labels}, fig_dir / "heap_angle.png",
-                                      cfg["transient"])]
+            figures.heap_angle_series({labels[k]: runs[k] for k in labels}, fig_dir / "heap_angle.png")]
     if "c(phi)" in result["tier2"].values_a:
         values = {labels["ref-tier2"]: result["tier2"].values_a, labels["ref-c2c"]: result["engine"].values_a,
                   labels["yade"]: result["tier2"].values_b}

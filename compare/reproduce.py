@@ -94,10 +94,23 @@ def header(args, n_runs: int, run_seconds: float, total_seconds: float, failed: 
         "Engines: the reference solver of Eq. (1) with the paper's Gear predictor–corrector; YADE 2023.02a with "
         "its native Hertz–Mindlin law (parameters mapped from Eq. (1), a different model: radius-dependent "
         "stiffness, δ^1/4 damping, truncated incremental shear spring, F_n ≥ 0); YADE with the exact Eq. (1) "
-        "through per-step overrides (30× slower, so one seed and the single-configuration figures only). "
-        "Options are the defaults unless a section says otherwise: disc mass, literal F_n, total ds.",
-        "Values are mean ± standard error over seeds (n = number of seeds); 'agrees' means the sign the paper "
-        "states holds at two standard errors (for a claimed zero: |value| ≤ max(2 SE, 2°)).",
+        "through per-step overrides (30× slower: one seed, the paper's run lengths, single-configuration figures "
+        "only; the engines' agreement is measured in TIER1.md and XVAL.md). Options are the defaults unless a "
+        "section says otherwise: disc mass, literal F_n, total ds.",
+        "",
+        "Protocol: shear runs last 6 cm of sidewall travel whatever v_s, and their averages start after 3 cm (the "
+        "heap builds over about 2.5 cm); vibrated runs last 40 cycles, averaged over cycles 10–40. Every table "
+        "states its window (steps, seconds, cm or cycles). ⟨θ⟩ comes with its drift over the window (a seed "
+        "'drifts' when the slope of θ(t) differs from 0 by more than 2 standard errors) and with a second surface "
+        "estimator (highest disc vs material per column; vibrated beds use the stroboscopic material surface, "
+        "compare/observables/heap.py). Values are mean ± standard error over seeds (n = seeds; one seed: its own "
+        "blocked error).",
+        "",
+        "Verdicts: **reproduced** (the paper's sign holds at 2 SE; *but weaker/stronger by X* when the paper gives "
+        "a value and ours differs from it by more than 2 SE), **not reproduced** (the opposite sign at 2 SE, or "
+        "zero within 2 SE where 2 SE is below the paper's effect — then the section says whether it is a model "
+        "property and why), **inconclusive** (with the smallest effect, 2 SE, the runs could have detected). A "
+        "claimed zero is reproduced when |value| ≤ 2 SE.",
     ]
     if failed:
         lines += ["", f"**{len(failed)} run(s) failed**; their table cells show '—':"]

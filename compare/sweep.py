@@ -29,8 +29,8 @@ reported without losing other jobs):
   left undone) is resubmitted once by us. A reference batch that is run again resumes from its checkpoint.
   Remote workers must see DIR and this checkout at the same paths (shared filesystem).
 
-Collection (:func:`collect`): per point, over its seeds: ⟨θ⟩ of each seed (``heap_angle`` after the scene's
-``observables.transient_steps``, :func:`compare.observables.stats.heap_angle_average`), the mean over seeds and
+Collection (:func:`collect`): per point, over its seeds: ⟨θ⟩ of each seed (over the scene's analysis window,
+:func:`compare.observables.summary.heap_estimate`), the mean over seeds and
 its standard error from the seed spread (:func:`~compare.observables.stats.seed_mean`; NaN with one seed, then
 ``theta_block_se``, the within-run blocked error, is the only error there is); for vibrated scenes c_down −
 c_up and the net right-wall shear f_s (:func:`compare.observables.phase.vibration_summary`, over the complete
@@ -60,6 +60,7 @@ import numpy as np
 from compare import jobs as jobmod
 from compare.jobs import Job, Outcome, Report
 from reference.scenes import SWEEPS, SceneError, load_sweep
+from reference.scenes.drive import drive_frequency
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 ENGINES = ("reference", "yade")
@@ -475,24 +476,14 @@ def label_params(label: str) -> dict:
     return params
 
 
-def vibration_frequency(scene: dict) -> float | None:
-    """The frequency of the first sinusoidally moving wall (bottom first), or None."""
-    for wall in ("bottom", "left", "right"):
-        w = scene["walls"][wall]
-        if w["motion"] == "sine" and w["frequency"] > 0:
-            return float(w["frequency"])
-    return None
-
-
 def seed_values(meta: dict, series: dict) -> dict:
-    """One run's numbers: theta (Estimate of ⟨θ⟩ after the transient) and, vibrated, c_dmu and fs_net."""
-    from compare.observables import phase, stats
+    """One run's numbers: theta (Estimate of ⟨θ⟩ over the scene's window) and, vibrated, c_dmu and fs_net."""
+    from compare.observables import phase, summary, windows
     scene = meta["scene"]
-    transient = int(scene["observables"]["transient_steps"])
-    out = {"theta": stats.heap_angle_average(series, transient)}
-    frequency = vibration_frequency(scene)
+    out = {"theta": summary.heap_estimate(series, scene)}
+    frequency = drive_frequency(scene)
     if frequency is not None and np.all(np.isfinite(series["phase"])):
-        first = math.ceil(transient * float(meta["dt"]) * frequency - 1e-9)
+        first = windows.first_cycle(scene, windows.analysis_window(scene, int(series["step"][-1]))[0])
         try:
             summary = phase.vibration_summary(series, frequency, n_last=None, first=first)
             out["c_dmu"], out["fs_net"] = summary["c_down_minus_up"], summary["fs_net"]

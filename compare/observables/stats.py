@@ -137,15 +137,6 @@ def time_average(t: np.ndarray, x: np.ndarray, start: float | None = None, end: 
     return Estimate(float(used.mean()), se, n_blocks, (float(tt[0]), float(tt[-1])), reliable)
 
 
-def heap_angle_average(series: dict, transient_steps: int = 0, end_step: int | None = None,
-                       min_blocks: int = 8) -> Estimate:
-    """⟨θ⟩ in degrees of one run's ``heap_angle`` series after ``transient_steps``; window in steps.
-
-    series: the run's arrays (``step`` (T,), ``heap_angle`` (T,) degrees), as from ``load_run``.
-    """
-    return time_average(series["step"], series["heap_angle"], transient_steps, end_step, min_blocks)
-
-
 def autocorrelation(x: np.ndarray) -> np.ndarray:
     """Normalised autocorrelation ρ(k), k = 0 .. n-1, of x (n,) (biased estimator, via FFT); ρ(0) = 1."""
     d = np.asarray(x, float) - np.mean(x)

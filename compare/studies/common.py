@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from compare.jobs import Job
-from compare.observables.stats import Estimate, heap_angle_average, seed_mean
+from compare.observables import diagnostics, heap, summary
+from compare.observables.stats import Estimate, seed_mean, time_average
 from reference.outputs import RunIncomplete, load_run
 
 # engine key -> (engine, law, integrator, label used in tables and figures)
@@ -77,24 +78,31 @@ def single_scene_jobs(scene: str, engines, seeds, common: dict, slow: dict) -> l
             for e in engines for s in (seeds[:1] if e == "yade-lee" else seeds)]
 
 
-def theta_windows(series: dict, scene: dict) -> dict[str, Estimate]:
-    """⟨θ⟩ of one run over the paper's short window (the last 5000 steps) and over everything after the
-    scene's transient (the long window); block-averaged errors, degrees."""
+def theta_windows(series: dict, scene: dict) -> dict:
+    """⟨θ⟩ of one run (degrees) over the paper's short window (the last 5000 steps) and over the scene's analysis
+    window (the long window, :func:`compare.observables.summary.heap_estimate`), the drift of θ over the long
+    window (deg/s, :func:`compare.observables.diagnostics.drift`), and the long-window mean with the scene's
+    other surface estimator ("second")."""
     last = int(series["step"][-1])
-    transient = scene["observables"]["transient_steps"]
-    return {"paper": heap_angle_average(series, max(transient, last - PAPER_WINDOW_STEPS)),
-            "long": heap_angle_average(series, transient)}
+    steps, theta = heap.theta_series(series, scene)
+    long = summary.heap_estimate(series, scene)
+    inside = (steps >= long.window[0]) & (steps <= long.window[1])
+    other = "material" if scene["observables"]["surface"] == "highest" else "highest"
+    return {"paper": time_average(steps, theta, max(scene["observables"]["transient_steps"],
+                                                    last - PAPER_WINDOW_STEPS)),
+            "long": long, "second": summary.heap_estimate(series, scene, other, False),
+            "drift": diagnostics.drift(steps[inside] * scene["run"]["dt"], theta[inside])}
 
 
 def over_seeds(values: list) -> Estimate | None:
-    """Mean over seeds with the seed-to-seed standard error (None without values)."""
-    means = [float(v.mean if isinstance(v, Estimate) else v) for v in values if v is not None]
-    means = [m for m in means if math.isfinite(m)]
-    if not means:
+    """Mean over seeds with the seed-to-seed standard error (None without values; one seed keeps its own error)."""
+    values = [v for v in values if v is not None and math.isfinite(v.mean if isinstance(v, Estimate) else v)]
+    if not values:
         return None
-    if len(means) == 1:
-        return Estimate(means[0], math.nan, 1)
-    return seed_mean(means)
+    if len(values) == 1:  # one seed: its own (block or cycle) error, if it has one
+        v = values[0]
+        return v if isinstance(v, Estimate) else Estimate(float(v), math.nan, 1)
+    return seed_mean([float(v.mean if isinstance(v, Estimate) else v) for v in values])
 
 
 def fmt(est: Estimate | None, digits: int = 1, unit: str = "") -> str:
@@ -105,23 +113,57 @@ def fmt(est: Estimate | None, digits: int = 1, unit: str = "") -> str:
     return f"{est.mean:.{digits}f} ± {est.se:.{digits}f}{unit} (n={est.n})"
 
 
-def sign_verdict(est: Estimate | None, expected: str, z: float = 2.0) -> str:
-    """'agrees' when the estimate has the expected sign ('>0', '<0', '=0') at z standard errors."""
-    if est is None:
+def theta_at(series: dict, scene: dict, step: int) -> float:
+    """θ (degrees) of the last snapshot at or before ``step``."""
+    k = max(int(np.searchsorted(series["snap_step"], step, side="right")) - 1, 0)
+    walls = heap.snapshot_walls(series)[k]
+    return heap.heap_angle(series["snap_pos"][k], series["radius"], walls, scene)
+
+
+def final_snapshot(series: dict, scene: dict) -> tuple[np.ndarray, np.ndarray, float]:
+    """Positions (N, 2) of the last snapshot, the wall positions then (3, 2), and θ there (degrees)."""
+    walls = heap.snapshot_walls(series)[-1]
+    return series["snap_pos"][-1], walls, heap.heap_angle(series["snap_pos"][-1], series["radius"], walls, scene)
+
+
+def verdict(est: Estimate | None, expected: str, paper: float | None = None) -> str:
+    """The verdict vocabulary of the reproduction for one claim about an estimate (mean ± se over seeds).
+
+    expected '>0' / '<0': reproduced when the sign holds at 2 se; not reproduced when the opposite sign holds
+    at 2 se, or when the estimate is within 2 se of zero and 2 se is smaller than ``paper`` (the paper's effect
+    size, when given: the runs could have seen it); inconclusive otherwise, with the smallest effect the runs
+    could have detected (2 se). expected '=0': reproduced when |mean| <= 2 se, not reproduced beyond.
+    With ``paper`` (the paper's value) a reproduced effect that differs from it by more than 2 se is
+    "reproduced but weaker/stronger (by how much)".
+    """
+    if est is None or not math.isfinite(est.mean):
         return "not run"
-    se = est.se if math.isfinite(est.se) else 0.0
-    if expected == ">0":
-        return "agrees" if est.mean - z * se > 0 else "does not agree"
-    if expected == "<0":
-        return "agrees" if est.mean + z * se < 0 else "does not agree"
-    return "agrees" if abs(est.mean) <= max(z * se, 2.0) else "does not agree"
+    se = est.se if math.isfinite(est.se) else math.nan
+    detect = f"smallest detectable effect 2 se = {2 * se:.2g}" if math.isfinite(se) else "1 seed: no error bar"
+    if not math.isfinite(se):
+        return f"inconclusive ({detect})"
+    if expected == "=0":
+        return "reproduced" if abs(est.mean) <= 2 * se else f"not reproduced ({est.mean / se:+.1f} se from 0)"
+    sign = 1.0 if expected == ">0" else -1.0
+    if sign * est.mean - 2 * se > 0:
+        if paper is not None and abs(est.mean - paper) > 2 * se:
+            word = "weaker" if abs(est.mean) < abs(paper) else "stronger"
+            return f"reproduced but {word} (by {abs(est.mean - paper):.2g})"
+        return "reproduced"
+    if sign * est.mean + 2 * se < 0 or (paper is not None and 2 * se < abs(paper)):
+        return "not reproduced"
+    return f"inconclusive ({detect})"
 
 
-def final_snapshot(series: dict) -> tuple[np.ndarray, np.ndarray, float]:
-    """Positions (N, 2) of the last snapshot, the wall positions then (3, 2), and θ there."""
-    step = int(series["snap_step"][-1])
-    k = min(int(np.searchsorted(series["step"], step)), len(series["step"]) - 1)
-    return series["snap_pos"][-1], series["wall_pos"][k], float(series["heap_angle"][k])
+def truncated(series: dict, last_step: int) -> dict:
+    """The series as if the run had stopped at ``last_step`` (samples and snapshots after it dropped)."""
+    keep, keep_snap = series["step"] <= last_step, series["snap_step"] <= last_step
+    out = dict(series)
+    for k in ("t", "step", "phase", "wall_pos", "wall_force", "coordination", "n_contacts", "kinetic_energy"):
+        out[k] = series[k][keep]
+    for k in ("snap_step", "snap_pos", "snap_vel"):
+        out[k] = series[k][keep_snap]
+    return out
 
 
 def table(header: list[str], rows: list[list[str]]) -> str:

@@ -1,19 +1,24 @@
-"""Fig. 1a: the configuration after 80 000 steps of asymmetric shear (v_s = 0.2); the paper: ⟨θ⟩ > 0."""
+"""Fig. 1a: asymmetric shear (v_s = 0.2): the paper shows the configuration after 80 000 steps, with ⟨θ⟩ > 0."""
 from __future__ import annotations
 
 from .common import Context, single_scene_jobs
 from .shear_heap import heap_section
 
-TITLE = "Fig. 1a — asymmetric shear, configuration after 80 000 steps"
+TITLE = "Fig. 1a — asymmetric shear (v_s = 0.2)"
 SCENE = "asym-shear"
 ENGINES = ("reference", "yade-hm", "yade-lee")
+PAPER_STEP = 80000
+# the exact-Eq. (1) YADE hook runs ~80 000 particle-steps/s: it runs the paper's 80 000 steps (one seed),
+# averaged over the second half; the other engines run the preset's 6 cm of wall travel
+SLOW = {"run.steps": PAPER_STEP, "observables.transient_steps": PAPER_STEP // 2}
 
 
 def settings(quick: bool) -> tuple[tuple[int, ...], dict, dict]:
     """Seeds, overrides of every engine, overrides of the slow exact-Eq. (1) YADE hook (one seed)."""
     if quick:
-        return (1,), {"run.steps": 20000}, {"run.steps": 5000}
-    return (1, 2, 3), {}, {}
+        return (1,), {"run.travel": 0.4, "observables.transient_travel": 0.2}, {"run.steps": 5000,
+                                                                                "observables.transient_steps": 2500}
+    return (1, 2, 3, 4), {}, SLOW
 
 
 def jobs(quick: bool) -> list:
@@ -22,5 +27,7 @@ def jobs(quick: bool) -> list:
 
 def analyse(ctx: Context) -> str:
     return heap_section(ctx, "fig1a", SCENE, ENGINES, settings(ctx.quick),
-                        "Paper: after 80 000 steps the surface slope has grown and fluctuates around a non-zero "
-                        "value (θ > 0, rising towards the upward-moving right wall).", "θ > 0?")
+                        "Paper: after 80 000 steps (0.8 cm of wall travel) the surface slope has grown and fluctuates "
+                        "around a non-zero value (θ > 0, rising towards the upward-moving right wall). We read the "
+                        "runs at that step and over the analysis window after the build-up (from 3 cm of travel).",
+                        PAPER_STEP, jam_wall="left")

@@ -1,7 +1,7 @@
 """Fig. 1b: ⟨θ⟩ against the sidewall friction μ_pw (μ_pp = 0.2, v_s = 0.2, bottom μ = 0)."""
 from __future__ import annotations
 
-from .common import Context, fmt, label_of, sign_verdict, table
+from .common import Context, fmt, label_of, table, verdict
 from .plots import estimates_against
 from .sweeps import estimates, sweep_jobs
 
@@ -26,14 +26,17 @@ def analyse(ctx: Context) -> str:
             # "the particles do not move significantly ... a zero angle": no heap builds on the settled surface
             claim = ("no heap builds: ⟨θ⟩ − θ_start ≈ 0", v["built"], "=0") if mu <= 1.0 else \
                 ("θ > 0", v["long"], ">0")
-            rows.append([label_of(e), f"{mu:g}", fmt(v["start"], unit="°"), fmt(v["paper"], unit="°"),
-                         fmt(v["long"], unit="°"),
-                         f"{claim[0]}: {sign_verdict(claim[1], claim[2])}"])
+            rows.append([label_of(e), f"{mu:g}", str(v["seeds"]), fmt(v["start"], unit="°"),
+                         fmt(v["paper"], unit="°"), fmt(v["long"], unit="°"), fmt(v["second"], unit="°"),
+                         f"{v['drifting']} of {v['seeds']}", f"{claim[0]}: {verdict(claim[1], claim[2])}"])
     path = ctx.figure("fig1b_theta_vs_mu_pw.png")
     estimates_against("sidewall friction μ_pw", lines, path)
     return "\n\n".join([
         "Paper: for μ_pw = 0.5 and 1.0 the particles hardly move and ⟨θ⟩ = 0; above a threshold μ_pw^c the "
-        "angle is finite. Windows: *paper* = the last 5000 steps (the paper's ≈5000 points), *long* = all steps "
-        "after the transient; errors from the seed-to-seed spread.",
-        table(["engine", "μ_pw", "θ at the start", "⟨θ⟩ paper window", "⟨θ⟩ long window", "claim"], rows),
+        "angle is finite. Every point: 6 cm of wall travel (600 000 steps, 30 s); windows: *paper* = the last "
+        "5000 steps (the paper's ≈5000 points), *long* = from 3 cm of travel to the end (300 000 steps, 15 s); "
+        "*second* = the long window with the material surface; errors from the seed-to-seed spread; *drifting* = "
+        "seeds whose θ drifts by more than 2 se over the long window.",
+        table(["engine", "μ_pw", "seeds", "θ at the start", "⟨θ⟩ paper window", "⟨θ⟩ long window",
+               "⟨θ⟩ second estimator", "drifting", "claim and verdict"], rows),
         f"![theta vs mu_pw]({ctx.link(path)})"])

@@ -4,12 +4,16 @@ from __future__ import annotations
 from .common import Context, single_scene_jobs
 from .shear_heap import heap_section
 
-TITLE = "Fig. 1c — symmetric shear, configuration after 50 000 steps"
+TITLE = "Fig. 1c — symmetric shear"
 SCENE, ENGINES = "sym-shear", ("reference", "yade-hm", "yade-lee")
+PAPER_STEP = 50000
 
 
 def settings(quick: bool):
-    return ((1,), {"run.steps": 15000}, {"run.steps": 5000}) if quick else ((1, 2, 3), {}, {})
+    if quick:
+        return (1,), {"run.travel": 0.6, "observables.transient_travel": 0.3}, {"run.steps": 5000,
+                                                                                "observables.transient_steps": 2500}
+    return (1, 2, 3, 4), {}, {"run.steps": PAPER_STEP, "observables.transient_steps": PAPER_STEP // 2}
 
 
 def jobs(quick: bool) -> list:
@@ -19,5 +23,5 @@ def jobs(quick: bool) -> list:
 def analyse(ctx: Context) -> str:
     return heap_section(ctx, "fig1c", SCENE, ENGINES, settings(ctx.quick),
                         "Paper: the downward flow along both walls merges in the centre and rises to the top: a heap "
-                        "peaked in the middle. θ here is the peaked-pile angle (atan s_left − atan s_right)/2, "
-                        "> 0 for a heap.", "heap?")
+                        "peaked in the middle, shown after 50 000 steps (2.5 cm of travel). θ here is the peaked-pile "
+                        "angle (atan s_left − atan s_right)/2, > 0 for a heap.", PAPER_STEP)

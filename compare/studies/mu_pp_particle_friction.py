@@ -7,7 +7,7 @@ import numpy as np
 
 from compare.observables.stats import Estimate
 
-from .common import Context, fmt, label_of, sign_verdict, table
+from .common import Context, fmt, label_of, table, verdict
 from .plots import estimates_against
 from .sweeps import estimates, sweep_jobs
 
@@ -45,16 +45,20 @@ def analyse(ctx: Context) -> str:
                 continue
             xs, ests = [x for x, _ in items], [v["long"] for _, v in items]
             lines[f"{label_of(e)}, μ_pw = {mu_pw:g}"] = (xs, ests)
-            rows += [[label_of(e), f"{mu_pw:g}", f"{x:g}", fmt(v["paper"], unit="°"), fmt(v["long"], unit="°")]
+            rows += [[label_of(e), f"{mu_pw:g}", f"{x:g}", str(v["seeds"]), fmt(v["paper"], unit="°"),
+                      fmt(v["long"], unit="°"), fmt(v["second"], unit="°"), f"{v['drifting']} of {v['seeds']}"]
                      for x, v in items]
             b = slope(xs, ests)
-            trend.append([label_of(e), f"{mu_pw:g}", fmt(b, 1, "°"), sign_verdict(b, ">0")])
+            trend.append([label_of(e), f"{mu_pw:g}", fmt(b, 1, "°"), verdict(b, ">0")])
     path = ctx.figure("theta_vs_mu_pp.png")
     estimates_against("particle friction μ_pp", lines, path)
     return "\n\n".join([
         "Paper: with μ_pw = 0.2 (printed) and v_s = 1.0, ⟨θ⟩ grows with μ_pp (averages over ≈1000 points). "
-        "μ_pw = 0.2 is below the Fig. 1b threshold, so we also run the likely intended μ_pw = 5.0.",
-        table(["engine", "μ_pw", "μ_pp", "⟨θ⟩ paper window", "⟨θ⟩ long window"], rows),
+        "μ_pw = 0.2 is below the Fig. 1b threshold, so we also run the likely intended μ_pw = 5.0. Every point: "
+        "6 cm of wall travel (120 000 steps, 6 s); long window from 3 cm of travel; second estimator: the material "
+        "surface over the long window.",
+        table(["engine", "μ_pw", "μ_pp", "seeds", "⟨θ⟩ paper window", "⟨θ⟩ long window", "⟨θ⟩ second estimator",
+               "drifting"], rows),
         "Trend (slope of ⟨θ⟩ in the long window against μ_pp):",
-        table(["engine", "μ_pw", "d⟨θ⟩/dμ_pp", "grows?"], trend),
+        table(["engine", "μ_pw", "d⟨θ⟩/dμ_pp", "verdict: grows"], trend),
         f"![theta vs mu_pp]({ctx.link(path)})"])

@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 from compare.observables import phase
+from compare.observables.windows import analysis_window, first_cycle
 from reference.scenes import SceneError
+from reference.scenes.drive import drive_frequency
 
 from .common import Context, fmt, job, load, over_seeds, table, theta_windows
 from .plots import phase_panels
@@ -11,13 +13,15 @@ TITLE = "Sensitivity to the open points of the paper (mass, normal, shear_histor
 VARIANTS = {"defaults (disc, literal, total)": {}, "mass = sphere": {"options.mass": "sphere"},
             "normal = clamped": {"options.normal": "clamped"},
             "shear_history = truncated": {"options.shear_history": "truncated"}}
-PLATEAU = {"contact.side.mu": 5.0, "contact.bottom.mu": 0.0, "run.steps": 200000,
-           "observables.transient_steps": 100000}
-QUICK_PLATEAU = {**PLATEAU, "run.steps": 40000, "observables.transient_steps": 20000}
+PLATEAU = {"contact.side.mu": 5.0, "contact.bottom.mu": 0.0}  # the preset's 6 cm of travel, window from 3 cm
+QUICK_PLATEAU = {**PLATEAU, "run.travel": 0.4, "observables.transient_travel": 0.2}
 
 
 def settings(quick: bool):
-    return ((1,), QUICK_PLATEAU, {"run.steps": 3000}) if quick else ((1, 2, 3), PLATEAU, {})
+    """Seeds of the plateau runs, their overrides, and the overrides of the vibrated runs (first seed)."""
+    if quick:
+        return (1,), QUICK_PLATEAU, {"run.cycles": 3, "observables.transient_cycles": 1}
+    return (1, 2), PLATEAU, {}
 
 
 def all_jobs(quick: bool) -> list:
@@ -55,19 +59,19 @@ def analyse(ctx: Context) -> str:
         fs_net = fs_cos = None
         if vib_run:
             meta, series = vib_run
-            f = meta["scene"]["walls"]["bottom"]["frequency"]
-            cycles = int(series["step"][-1] * meta["dt"] * f + 1e-9)
-            summary = phase.vibration_summary(series, f, n_last=min(20, cycles))
+            f = drive_frequency(meta["scene"])
+            cycle0 = first_cycle(meta["scene"], analysis_window(meta["scene"], int(series["step"][-1]))[0])
+            summary = phase.vibration_summary(series, f, n_last=None, first=cycle0)
             fs_net, fs_cos = summary["fs_net"], summary["fs_cos"]
-            curves[name] = {"c": phase.coordination_profile(series, f, min(20, cycles)),
-                            "fs": phase.shear_force_profile(series, f, min(20, cycles))}
+            curves[name] = {"c": phase.coordination_profile(series, f, None, cycle0),
+                            "fs": phase.shear_force_profile(series, f, None, cycle0)}
         rows.append([name, fmt(theta, unit="°"), fmt(fs_net, 1), fmt(fs_cos, 1)])
     path = ctx.figure("options_phase.png")
     if curves:
         phase_panels(curves, path)
     return "\n\n".join([
         "Reference engine (Eq. 1, Gear), one option changed at a time. Fig. 1b plateau: μ_pw = 5, bottom μ = 0, "
-        "⟨θ⟩ over the long window; Fig. 2: the net shear (cycle mean of f_s) and its cos-coefficient "
-        "(< 0: opposite to the plate velocity), one seed.",
+        "6 cm of wall travel, ⟨θ⟩ over the window from 3 cm of travel (2 seeds); Fig. 2: the net shear (cycle "
+        "mean of f_s) and its cos-coefficient (< 0: opposite to the plate velocity) over cycles 10–40, one seed.",
         table(["variant", "⟨θ⟩ plateau", "f_s net (dyn)", "f_s cos-coefficient (dyn)"], rows), *notes,
         f"![options]({ctx.link(path)})"])

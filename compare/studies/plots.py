@@ -12,14 +12,14 @@ from compare.figures import COLOURS, draw_configuration  # noqa: E402
 from .common import final_snapshot  # noqa: E402
 
 
-def configurations(panels: list[tuple[str, dict]], path, arrows: list | None = None) -> None:
-    """Final configurations drawn to scale, one panel per (title, series); optional displacement arrows
+def configurations(panels: list[tuple[str, dict, dict]], path, arrows: list | None = None) -> None:
+    """Final configurations drawn to scale, one panel per (title, scene, series); optional displacement arrows
     per panel: (start (N, 2), displacement (N, 2)) or None."""
-    width = max(float(s["wall_pos"][0, 1, 0] - s["wall_pos"][0, 0, 0]) for _, s in panels)
+    width = max(float(s["wall_pos"][0, 1, 0] - s["wall_pos"][0, 0, 0]) for _, _, s in panels)
     fig, axes = plt.subplots(1, len(panels), figsize=(min(4.5, 1.3 * width + 1.2) * len(panels), 3.6),
                              squeeze=False)
-    for k, (ax, (title, s)) in enumerate(zip(axes[0], panels)):
-        pos, wall_pos, theta = final_snapshot(s)
+    for k, (ax, (title, scene, s)) in enumerate(zip(axes[0], panels)):
+        pos, wall_pos, theta = final_snapshot(s, scene)
         draw_configuration(ax, pos, s["radius"], wall_pos, f"{title}\nstep {int(s['snap_step'][-1])}, θ = {theta:.1f}°")
         if arrows and arrows[k] is not None:
             start, d = arrows[k]
@@ -71,6 +71,28 @@ def phase_panels(curves: dict[str, dict], path) -> None:
         ax.set_ylabel(ylabel)
     axes[1].axhline(0, color="k", lw=0.5)
     axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def per_cycle_panels(sets: dict, path) -> None:
+    """Stroboscopic θ and centre-minus-wall height against the cycle number: one column per engine (shared
+    axes), one colour per seed. sets: label -> list of (seed, :class:`compare.observables.heap.Stroboscopic`)."""
+    fig, axes = plt.subplots(2, len(sets), figsize=(3.6 * len(sets) + 0.6, 5.0), sharex=True, sharey="row",
+                             squeeze=False)
+    for j, (label, runs) in enumerate(sets.items()):
+        for k, (seed, strobe) in enumerate(runs):
+            colour = COLOURS[k % len(COLOURS)]
+            axes[0][j].plot(strobe.cycles, strobe.theta, "o-", ms=2, lw=0.8, color=colour, label=f"seed {seed}")
+            axes[1][j].plot(strobe.cycles, strobe.height, "o-", ms=2, lw=0.8, color=colour)
+        axes[0][j].set_title(label, fontsize=8)
+        axes[0][j].axhline(0, color="k", lw=0.5)
+        axes[1][j].axhline(0, color="k", lw=0.5)
+        axes[1][j].set_xlabel("cycle")
+        axes[0][j].legend(fontsize=6)
+    axes[0][0].set_ylabel("stroboscopic θ (deg)")
+    axes[1][0].set_ylabel("centre − wall height (cm)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -1,24 +1,58 @@
-"""Shared analysis of the single-configuration shear figures (Fig. 1a, Fig. 1c): θ table and two figures."""
+"""Shared analysis of the single-configuration shear figures (Fig. 1a, Fig. 1c): θ table and two figures.
+
+Each engine's runs are read twice: at the paper's step (the configuration the paper shows, which lies inside
+the heap's build-up) and over the scene's analysis window (after the build-up, in cm of wall travel), with the
+drift of θ there, the second surface estimator and, for asymmetric shear, the jam fraction of the column at the
+downward-moving wall.
+"""
 from __future__ import annotations
 
-from compare.figures import heap_angle_series
+import numpy as np
 
-from .common import Context, fmt, label_of, over_seeds, runs_by_engine, sign_verdict, table, theta_windows
+from compare.figures import heap_angle_series
+from compare.observables import diagnostics
+from compare.observables.windows import analysis_window
+from reference.scenes.drive import window_text
+
+from .common import (Context, fmt, label_of, over_seeds, runs_by_engine, table, theta_at, theta_windows, truncated,
+                     verdict)
 from .plots import configurations
 
 
-def heap_section(ctx: Context, name: str, scene: str, engines, settings, claim: str, question: str) -> str:
-    """The paper's claim, a table of θ at the end and over the last 5000 steps per engine (seed means, with the
-    verdict on θ > 0), the final configurations side by side and θ(t)."""
+def jam_of(series: dict, scene: dict, wall: str) -> float:
+    """Jam fraction of the column at ``wall`` over the analysis window (NaN if that wall does not move)."""
+    first, last = analysis_window(scene, int(series["step"][-1]))
+    column = diagnostics.wall_columns(series, scene, first, last).get(wall)
+    return column.jam_fraction if column else float("nan")
+
+
+def heap_section(ctx: Context, name: str, scene: str, engines, settings, claim: str, paper_step: int,
+                 jam_wall: str | None = None) -> str:
+    """The paper's claim and a table per engine: θ at the paper's step, ⟨θ⟩ over the analysis window with its
+    window, drift, second estimator and verdict (θ > 0); configurations at the paper's step and θ(t)."""
     runs = runs_by_engine(ctx, scene, engines, *settings)
     rows = []
     for e in engines:
-        final = over_seeds([float(s["heap_angle"][-1]) for _, s in runs[e]])
-        recent = over_seeds([theta_windows(s, m["scene"])["paper"] for m, s in runs[e]])
-        steps = int(runs[e][0][1]["step"][-1]) if runs[e] else 0
-        rows.append([label_of(e), str(steps), fmt(final, unit="°"), fmt(recent, unit="°"), sign_verdict(recent, ">0")])
+        if not runs[e]:
+            rows.append([label_of(e), "not run"] + [""] * 6)
+            continue
+        windows = [theta_windows(s, m["scene"]) for m, s in runs[e]]
+        at_paper = over_seeds([theta_at(s, m["scene"], paper_step) for m, s in runs[e]])
+        long, second = over_seeds([w["long"] for w in windows]), over_seeds([w["second"] for w in windows])
+        drifting = sum(w["drift"].significant for w in windows)
+        m0, s0 = runs[e][0]
+        win = window_text(m0["scene"], *analysis_window(m0["scene"], int(s0["step"][-1])))
+        jam = (f"; {jam_wall} wall jammed in {100 * np.nanmean([jam_of(s, m['scene'], jam_wall) for m, s in runs[e]]):.0f} %"
+               " of the intervals" if jam_wall else "")
+        rows.append([label_of(e), str(len(runs[e])), fmt(at_paper, unit="°"), fmt(long, unit="°"), win,
+                     f"{drifting} of {len(windows)} seeds drift (> 2 se){jam}", fmt(second, unit="°"),
+                     verdict(long, ">0")])
     fig1, fig2 = ctx.figure(f"{name}_configurations.png"), ctx.figure(f"{name}_theta.png")
-    configurations([(label_of(e), runs[e][0][1]) for e in engines if runs[e]], fig1)
-    heap_angle_series({label_of(e): [s for _, s in runs[e]] for e in engines if runs[e]}, fig2)
-    return "\n\n".join([claim, table(["engine", "steps", "θ at the end", "⟨θ⟩ last 5000 steps", question], rows),
-                        f"![configurations]({ctx.link(fig1)})", f"![theta]({ctx.link(fig2)})"])
+    configurations([(f"{label_of(e)} (seed {runs[e][0][0]['seed']})", runs[e][0][0]["scene"],
+                     truncated(runs[e][0][1], paper_step)) for e in engines if runs[e]], fig1)
+    heap_angle_series({label_of(e): runs[e] for e in engines if runs[e]}, fig2)
+    return "\n\n".join([
+        claim, table(["engine", "seeds", f"θ at step {paper_step} (paper's)", "⟨θ⟩ analysis window", "window",
+                      "stationarity", "⟨θ⟩ second estimator", "verdict: θ > 0"], rows),
+        f"Configurations at step {paper_step} (the paper's), first seed of each engine:",
+        f"![configurations]({ctx.link(fig1)})", f"![theta]({ctx.link(fig2)})"])

@@ -1,7 +1,7 @@
 """⟨θ⟩ against the shear velocity v_s (μ_pw = 5, μ_pp = 0.2): the paper finds it insensitive."""
 from __future__ import annotations
 
-from .common import Context, fmt, label_of, table
+from .common import Context, fmt, label_of, table, verdict
 from .plots import estimates_against
 from .sweeps import estimates, sweep_jobs
 
@@ -21,11 +21,15 @@ def analyse(ctx: Context) -> str:
         items = sorted(((v["overrides"]["walls.right.velocity"][1], v) for v in est[e].values()),
                        key=lambda t: t[0])
         lines[label_of(e)] = ([x for x, _ in items], [v["long"] for _, v in items])
-        rows += [[label_of(e), f"{x:g}", f"{PAPER[x]:.1f}°" if x in PAPER else "", fmt(v["paper"], unit="°"),
-                  fmt(v["long"], unit="°")] for x, v in items]
+        rows += [[label_of(e), f"{x:g}", str(v["seeds"]), f"{6.0 / x:g} s", f"{PAPER[x]:.1f}°" if x in PAPER else "",
+                  fmt(v["paper"], unit="°"), fmt(v["long"], unit="°"), fmt(v["second"], unit="°"),
+                  f"{v['drifting']} of {v['seeds']}", verdict(v["long"], ">0", PAPER.get(x))] for x, v in items]
     path = ctx.figure("theta_vs_v_s.png")
     estimates_against("shear velocity v_s (cm/s)", lines, path, PAPER, log_x=True)
     return "\n\n".join([
-        "Paper: ⟨θ⟩ is quite insensitive to v_s: 25.8 at v_s = 0.1 and 23.6 at v_s = 10.",
-        table(["engine", "v_s", "paper", "⟨θ⟩ paper window", "⟨θ⟩ long window"], rows),
+        "Paper: ⟨θ⟩ is quite insensitive to v_s: 25.8 at v_s = 0.1 and 23.6 at v_s = 10. Every v_s runs the same "
+        "6 cm of wall travel (so the run lasts 6 cm / v_s); the long window starts after 3 cm of travel, past the "
+        "build-up at every v_s. Verdict against the paper's value where it gives one.",
+        table(["engine", "v_s", "seeds", "run length", "paper", "⟨θ⟩ paper window", "⟨θ⟩ long window",
+               "⟨θ⟩ second estimator", "drifting", "verdict"], rows),
         f"![theta vs v_s]({ctx.link(path)})"])

@@ -3,21 +3,29 @@ from __future__ import annotations
 
 import numpy as np
 
-from compare.observables import phase
+from compare.observables import heap, phase, summary
 from compare.observables.flow import snapshot_flow
-from compare.observables.stats import Estimate
+from compare.observables.stats import Estimate, blocked_se
+from compare.observables.windows import analysis_window, first_cycle
+from reference.scenes.drive import drive_frequency, window_text
 
-from .common import Context, fmt, label_of, over_seeds, runs_by_engine, sign_verdict, single_scene_jobs, table
-from .plots import configurations, phase_panels
+from .common import (Context, fmt, label_of, over_seeds, runs_by_engine, single_scene_jobs, table, truncated,
+                     verdict)
+from .plots import configurations, per_cycle_panels, phase_panels
 
-CONFIG_CYCLES, FLOW_CYCLES, PHASE_CYCLES = 16, 15, 20
+CONFIG_CYCLES, FLOW_CYCLES = 16, 15  # the paper's configuration after 16 cycles, displacements over 15
 
 
 def settings(quick: bool) -> tuple[tuple[int, ...], dict, dict]:
-    """Seeds, overrides for every engine, overrides for the slow exact-Eq. (1) YADE hook (first seed)."""
+    """Seeds, overrides for every engine, overrides for the slow exact-Eq. (1) YADE hook (first seed).
+
+    Full: the preset's 40 cycles (window: cycles 10–40); the exact hook (~100 steps/s at 800 discs) runs the
+    paper's 20 cycles, averaged over cycles 10–20.
+    """
     if quick:
-        return (1,), {"run.steps": 6000}, {"run.steps": 2000}
-    return (1, 2, 3), {}, {}
+        return (1,), {"run.cycles": 6, "observables.transient_cycles": 2}, {"run.cycles": 2,
+                                                                            "observables.transient_cycles": 1}
+    return (1, 2, 3, 4), {}, {"run.cycles": 20, "observables.transient_cycles": 10}
 
 
 def vibration_jobs(scene: str, engines: tuple[str, ...], quick: bool) -> list:
@@ -25,19 +33,33 @@ def vibration_jobs(scene: str, engines: tuple[str, ...], quick: bool) -> list:
 
 
 def per_run(meta: dict, series: dict) -> dict:
-    """Observables of one vibrated run: θ at the end, flow over up to 15 cycles, phase summaries."""
+    """Observables of one vibrated run over its analysis window (complete cycles after the transient): the
+    stroboscopic material heap, the highest-disc heap on every snapshot, flow up to the configuration,
+    phase summaries and profiles."""
     scene, dt = meta["scene"], meta["dt"]
-    f = scene["walls"]["bottom"]["frequency"] or scene["walls"]["left"]["frequency"]
+    f = drive_frequency(scene)
+    first, last = analysis_window(scene, int(series["step"][-1]))
+    cycle0 = first_cycle(scene, first)
     cycles = int(series["step"][-1] * dt * f + 1e-9)
-    n_last = min(PHASE_CYCLES, cycles)
-    summary = phase.vibration_summary(series, f, n_last=n_last)
-    abs_fs = phase.phase_profile(series["t"], series["phase"], np.abs(phase.shear_force(series)), f, n_last=n_last)
+    summary_ = phase.vibration_summary(series, f, n_last=None, first=cycle0)
+    abs_fs = phase.phase_profile(series["t"], series["phase"], np.abs(phase.shear_force(series)), f, None, cycle0)
     k, per_cycle = min(FLOW_CYCLES, cycles - 1), round(1 / (f * dt))
     end = int(np.searchsorted(series["snap_step"], min(CONFIG_CYCLES, cycles) * per_cycle))
     flow = snapshot_flow(series, dt, f, k_cycles=k, end=min(end, len(series["snap_step"]) - 1)) if k >= 1 else None
-    return {"theta": float(series["heap_angle"][-1]), "summary": summary, "abs_fs": phase.half_contrast(abs_fs),
-            "flow": flow, "cycles": cycles, "steps_per_cycle": per_cycle,
-            "profiles": {"c": phase.coordination_profile(series, f, n_last), "fs": phase.shear_force_profile(series, f, n_last)}}
+    strobe = heap.stroboscopic(series, scene, first, last)
+    return {"theta": summary.heap_estimate(series, scene),
+            "theta_highest": summary.heap_estimate(series, scene, "highest", False),
+            "height": strobe_height(strobe), "strobe": strobe, "summary": summary_,
+            "abs_fs": phase.half_contrast(abs_fs), "flow": flow, "cycles": cycles, "steps_per_cycle": per_cycle,
+            "window": window_text(scene, first, last),
+            "profiles": {"c": phase.coordination_profile(series, f, None, cycle0),
+                         "fs": phase.shear_force_profile(series, f, None, cycle0)}}
+
+
+def strobe_height(strobe) -> Estimate:
+    """Mean centre-minus-wall height (cm) of the stroboscopic surface over the window, blocked error."""
+    se, n, ok = blocked_se(strobe.height, min_blocks=4)
+    return Estimate(float(np.mean(strobe.height)), se, n, None, ok)
 
 
 def flow_estimate(flows) -> Estimate | None:
@@ -53,10 +75,14 @@ def analyse_vibration(ctx: Context, scene: str, engines: tuple[str, ...], expect
         results[e] = [per_run(m, s) for m, s in loaded]
         if loaded:
             meta, series = loaded[0]
-            panels.append((label_of(e), truncated_to_config(series, results[e][0])))
+            last = min(CONFIG_CYCLES, results[e][0]["cycles"]) * results[e][0]["steps_per_cycle"]
+            panels.append((f"{label_of(e)} (seed {meta['seed']})", meta["scene"], truncated(series, last)))
             arrows.append(displacement_arrows(series, results[e][0]))
             curves[label_of(e)] = results[e][0]["profiles"]
-    claims = [("heap: θ at the end", "theta", ">0" if expect_heap else "=0"),
+    heap_claim = ">0" if expect_heap else "=0"
+    claims = [("heap: stroboscopic material surface, ⟨θ⟩ over the window (°)", "theta", heap_claim),
+              ("heap, second estimator: highest disc on every snapshot (°)", "theta_highest", heap_claim),
+              ("heap: centre − wall height of the stroboscopic surface (cm)", "height", heap_claim),
               ("c(φ) lower while the plate moves down: c_down − c_up", "c_down_minus_up", "<0"),
               ("f_s opposite to the plate velocity: cos-coefficient of f_s (dyn)", "fs_cos", "<0"),
               ("|f_s| larger in the upward phase: |f_s|_down − |f_s|_up (dyn)", "abs_fs", "<0"),
@@ -67,41 +93,34 @@ def analyse_vibration(ctx: Context, scene: str, engines: tuple[str, ...], expect
         row = [text, expected.replace("=0", "≈ 0")]
         for e in engines:
             est = claim_estimate(results[e], key)
-            row.append(f"{fmt(est, 2)}; {sign_verdict(est, expected)}")
+            row.append(f"{fmt(est, 2)}; {verdict(est, expected)}")
         rows.append(row)
-    fig1, fig2 = ctx.figure(f"{name}_configurations.png"), ctx.figure(f"{name}_phase.png")
+    fig1, fig2, fig3 = (ctx.figure(f"{name}_{kind}.png") for kind in ("configurations", "phase", "theta_cycles"))
     if panels:
         configurations(panels, fig1, arrows)
         phase_panels(curves, fig2)
-    n_cycles = max((r["cycles"] for rs in results.values() for r in rs), default=0)
+        per_cycle_panels({label_of(e): [(m["seed"], r["strobe"]) for (m, _), r in zip(runs[e], results[e])]
+                          for e in engines if results[e]}, fig3)
+    windows = "; ".join(f"{label_of(e)}: {results[e][0]['window']}, {len(results[e])} seed(s)"
+                        for e in engines if results[e])
     return "\n\n".join([
-        f"Runs of {n_cycles} cycles; phase averages over the last {min(PHASE_CYCLES, n_cycles)} complete cycles "
-        f"(errors from cycle-to-cycle and then seed-to-seed spread); configuration after "
-        f"{min(CONFIG_CYCLES, n_cycles)} cycles with displacements over the {min(FLOW_CYCLES, n_cycles - 1)} "
-        "cycles before (red arrows).",
+        f"Windows (every average, phase profiles included, is over the complete cycles of the window): {windows}. "
+        f"Errors: cycle-to-cycle, then seed-to-seed spread. Configuration after {CONFIG_CYCLES} cycles (the "
+        f"paper's) with displacements over the {FLOW_CYCLES} cycles before (red arrows).",
         table(["claim", "paper"] + [label_of(e) for e in engines], rows),
-        f"![configurations]({ctx.link(fig1)})", f"![c and f_s]({ctx.link(fig2)})"])
+        f"![configurations]({ctx.link(fig1)})", f"![c and f_s]({ctx.link(fig2)})",
+        "Stroboscopic heap angle and centre-minus-wall height against the cycle number (one colour per seed):",
+        f"![theta per cycle]({ctx.link(fig3)})"])
 
 
 def claim_estimate(runs: list[dict], key: str) -> Estimate | None:
-    if key == "theta":
-        return over_seeds([r["theta"] for r in runs])
+    if key in ("theta", "theta_highest", "height"):
+        return over_seeds([r[key] for r in runs])
     if key == "flow":
         return flow_estimate([r["flow"] for r in runs])
     if key == "abs_fs":
         return over_seeds([r["abs_fs"].difference for r in runs])
     return over_seeds([r["summary"][key] for r in runs])
-
-
-def truncated_to_config(series: dict, result: dict) -> dict:
-    """The series as if the run had stopped after CONFIG_CYCLES cycles (for the Fig. 2 configuration)."""
-    last = min(CONFIG_CYCLES, result["cycles"]) * result["steps_per_cycle"]
-    keep, keep_snap = series["step"] <= last, series["snap_step"] <= last
-    out = dict(series)
-    for k in ("step", "wall_pos", "heap_angle"):
-        out[k] = series[k][keep]
-    out["snap_step"], out["snap_pos"] = series["snap_step"][keep_snap], series["snap_pos"][keep_snap]
-    return out
 
 
 def displacement_arrows(series: dict, result: dict):
