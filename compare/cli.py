@@ -110,6 +110,7 @@ MODULE_COMMANDS = {
     "reproduce": ("compare.reproduce", "run every study of the paper in both engines and write the report"),
     "bench": ("compare.bench", "time both engines (and LAMMPS when installed) side by side"),
     "sweep": ("compare.sweep", "run a sweep table with local|yade-batch|dask executors and collect <theta>"),
+    "export": ("compare.export", "write a run's snapshots as a ParaView time series (VTK multiblock files)"),
 }
 
 
