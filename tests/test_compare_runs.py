@@ -139,8 +139,9 @@ def test_trajectory_comparison(runs, tmp_path):
     c = comparison.compare_trajectories(a, same)
     assert c.agree and c.rows[0].a == 0.0
     moved = comparison.load_runs([runs("c", noise=0.0, theta=20.05)])[0]  # tilted by 0.05°: up to 1.3e-3 cm
-    moved.series["snap_pos"][0] = a.series["snap_pos"][0]  # same start
-    assert comparison.compare_trajectories(a, moved).agree  # snapshots every 2000 steps: none but 0 in 1000
+    early = moved.series["snap_step"] <= 1000  # the same trajectory up to the default horizon, tilted after it
+    moved.series["snap_pos"][early] = a.series["snap_pos"][early]
+    assert comparison.compare_trajectories(a, moved).agree
     c = comparison.compare_trajectories(a, moved, horizon=20000)
     assert not c.rows[0].ok and c.rows[0].a == pytest.approx(1.5 * (math.tan(math.radians(20.05))
                                                                    - math.tan(math.radians(20.0))), rel=0.05)
