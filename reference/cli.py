@@ -32,24 +32,25 @@ def scene_arguments(parser: argparse.ArgumentParser) -> None:
 
 def resolve_scene(args) -> dict:
     """The scene named on the command line with --set and --steps applied; raises SceneError."""
-    overrides = dict(parse_override(text) for text in args.overrides)
-    if args.steps is not None:
-        overrides["run.steps"] = args.steps
-    return load_scene(args.scene, overrides)
+    return command_line_scene(args.scene, args.overrides, args.steps)
+
+
+def command_line_scene(name: str, sets: list[str], steps: int | None = None) -> dict:
+    """Scene ``name`` (preset or .toml) with the ``KEY=VALUE`` texts of ``--set`` applied in order, then
+    ``--steps`` (run.steps) when given: the one order of every command line. Raises SceneError."""
+    overrides = dict(parse_override(text) for text in sets)
+    if steps is not None:
+        overrides["run.steps"] = steps
+    return load_scene(name, overrides)
 
 
 def obtain_packing(scene: dict, args, quiet: bool = False) -> dict:
-    """The packing of a run: the --packing file, or a new one (the explicit particle list settled or as given,
-    a lattice, or a random insertion from --seed). Explicit positions with --packing are an error."""
-    if args.packing is not None:
-        if scene["particles"]["radii"] == "explicit":
-            raise SceneError("--packing cannot be combined with explicit positions (particles.radii = 'explicit'): "
-                             "the scene gives the start")
-        return packing.load_packing(args.packing, scene)
+    """The packing of a run (:func:`reference.packing.obtain_packing`: the --packing file, else the scene's
+    own start from --seed), with a line on stderr every 10 000 settling steps unless ``quiet``."""
     label = f"settling {scene['name']} (seed {args.seed})"
     report = None if quiet else (lambda steps, ke: print(f"{label}: {steps} steps, KE/disc {ke:.2e} erg",
                                                          file=sys.stderr, flush=True) if steps % 10000 == 0 else None)
-    return packing.make_packing(scene, args.seed, report)
+    return packing.obtain_packing(scene, args.packing, args.seed, report)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -2,6 +2,11 @@
 
 Data flow: scene (resolved) + packing → :class:`ForceField` + integrator → samples and snapshots in a
 :class:`reference.outputs.Recorder` → ``meta.json`` + ``series.npz``.
+
+State of a :class:`Simulation`, all explicit: the integrator's (positions, velocities, derivatives), the
+contact histories of the last accepted step (``histories``), and the evaluation of that step (``evaluation``,
+read by the blow-up check and the samples). Each step passes ``histories`` to the integrator, which returns its
+evaluation; the Simulation keeps both.
 """
 from __future__ import annotations
 
@@ -40,8 +45,10 @@ class Simulation:
             raise ValueError(f"unknown integrator '{integrator}' (choose from {', '.join(INTEGRATORS)})")
         self.field = ForceField(scenes, radius, law, system)
         self.scene, self.scenes = self.field.scene, self.field.scenes
-        self.integrator = INTEGRATORS[integrator](self.field, np.asarray(pos, float), np.asarray(vel, float),
-                                                  self.scene["gravity"])
+        pos, vel = np.asarray(pos, float), np.asarray(vel, float)
+        self.histories = self.field.no_histories()
+        self.evaluation = self.evaluate_at(pos, vel, 0.0)
+        self.integrator = INTEGRATORS[integrator](self.field, pos, vel, self.scene["gravity"], self.evaluation.force)
         self.step_count = 0
         self.max_overlap_ratio = np.zeros(self.field.n_systems)  # per system: largest overlap / smaller radius
         # seen at the samples
@@ -50,9 +57,16 @@ class Simulation:
     def t(self) -> float:
         return self.step_count * self.field.dt
 
+    def evaluate_at(self, pos: np.ndarray, vel: np.ndarray, t: float):
+        """The forces of a state (pos, vel (N, 2)) at time t with the accepted histories, which it leaves as
+        they are (not a step)."""
+        return self.field.evaluate(pos, vel, self.field.wall_positions(t), self.field.wall_velocities(t),
+                                   self.histories)
+
     def advance(self, steps: int) -> None:
         for _ in range(steps):
-            self.integrator.step(self.t)
+            self.evaluation = self.integrator.step(self.t, self.histories)
+            self.histories = self.evaluation.histories
             self.step_count += 1
 
     def kinetic_energy(self) -> np.ndarray:
@@ -67,7 +81,7 @@ class Simulation:
         if wild.any():
             raise BlowUp(f"non-finite positions or velocities at step {self.step_count}",
                          np.unique(self.field.system[wild]))
-        ratio = self.field.latest.max_overlap_ratio
+        ratio = self.evaluation.max_overlap_ratio
         if ratio.max() > MAX_OVERLAP_RATIO:
             raise BlowUp(f"overlap of {ratio.max():.2f} radii at step {self.step_count} "
                          f"(bound {MAX_OVERLAP_RATIO}); reduce run.dt or check the stiffnesses",
@@ -75,11 +89,11 @@ class Simulation:
 
     def sample(self, recorders: list[Recorder], slices: list[slice]) -> None:
         """One sample of every system into its recorder; ``slices`` select each system's discs."""
-        latest, t = self.field.latest, self.t
+        ev, t = self.evaluation, self.t
         wall_pos, energy = self.field.wall_positions(t), self.kinetic_energy()
         for b, (recorder, part) in enumerate(zip(recorders, slices)):
-            recorder.sample(self.step_count, t, walls.phase(self.scenes[b], t), wall_pos[b], latest.wall_force[b],
-                            int(latest.n_contacts[b]), float(energy[b]))
+            recorder.sample(self.step_count, t, walls.phase(self.scenes[b], t), wall_pos[b], ev.wall_force[b],
+                            int(ev.n_contacts[b]), float(energy[b]))
 
     def snapshot(self, recorders: list[Recorder], slices: list[slice]) -> None:
         for recorder, part in zip(recorders, slices):
@@ -216,15 +230,14 @@ def drive(sim, recorders, slices, progress, checkpoint, last: dict) -> None:
     """
     cfg = sim.scene["run"]
     total, every = cfg["steps"], cfg["sample_every"]
-    if sim.step_count == 0:
-        sim.field.evaluate(sim.integrator.pos, sim.integrator.vel, sim.field.wall_positions(0.0),
-                           sim.field.wall_velocities(0.0))
+    if sim.step_count == 0:  # sample 0: the forces of the integrator's own starting state
+        sim.evaluation = sim.evaluate_at(sim.integrator.pos, sim.integrator.vel, 0.0)
         record(sim, recorders, slices)
     last_checkpoint = sim.step_count
     while sim.step_count < total:
         sim.advance(min(every, total - sim.step_count))
         sim.check()
-        sim.max_overlap_ratio = np.maximum(sim.max_overlap_ratio, sim.field.latest.max_overlap_ratio)
+        sim.max_overlap_ratio = np.maximum(sim.max_overlap_ratio, sim.evaluation.max_overlap_ratio)
         record(sim, recorders, slices)
         if sim.step_count - last_checkpoint >= cfg["checkpoint_every"] and sim.step_count < total:
             last["state"] = checkpoint_state(sim, recorders)
@@ -238,7 +251,7 @@ def drive(sim, recorders, slices, progress, checkpoint, last: dict) -> None:
 def checkpoint_state(sim: Simulation, recorders: list[Recorder]) -> dict:
     """The full state as a flat dict of arrays: integrator (int_*), contacts (ff_*), series of member b (m{b}_*)."""
     return {**{f"int_{k}": v.copy() for k, v in sim.integrator.state().items()},
-            **{f"ff_{k}": np.array(v, copy=True) for k, v in sim.field.state().items()},
+            **{f"ff_{k}": np.array(v, copy=True) for k, v in sim.field.state(sim.histories).items()},
             **{f"m{b}_{k}": v for b, r in enumerate(recorders) for k, v in r.state().items()},
             "step_count": np.array(sim.step_count), "max_overlap_ratio": sim.max_overlap_ratio.copy(),
             "member_counts": np.bincount(sim.field.system, minlength=sim.field.n_systems)}
@@ -281,7 +294,7 @@ def load_checkpoint(path: Path) -> dict:
 
 def restore_checkpoint(sim: Simulation, recorders: list[Recorder], state: dict) -> None:
     sim.integrator.restore({k[4:]: v for k, v in state.items() if k.startswith("int_")})
-    sim.field.restore({k[3:]: v for k, v in state.items() if k.startswith("ff_")})
+    sim.histories = sim.field.restore({k[3:]: v for k, v in state.items() if k.startswith("ff_")})
     for b, r in enumerate(recorders):
         prefix = f"m{b}_"
         r.restore({k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)})

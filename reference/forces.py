@@ -1,14 +1,16 @@
 """Force evaluation, in YADE's pipeline order: neighbour list → contact geometry → law → summed forces.
 
-:class:`ForceField` holds what does not change during a run (radii, masses, parameter sets, law) and the
-contact histories, for one system or for an *ensemble* of B independent systems (seeds, sweep points)
+:class:`ForceField` holds what does not change during a run (radii, masses, parameter sets, law), for one system or for an *ensemble* of B independent systems (seeds, sweep points)
 advanced together: their discs are concatenated, ``system`` (N,) tells which box each disc is in, and each
 system has its own scene (walls, parameters). Systems never interact: the neighbour search sees each box
 shifted along x by more than the contact reach.
 
-``evaluate(pos, vel, wall_pos, wall_vel)`` returns the net contact force on every disc and the force of each
-wall on the particles of each system; ``commit()`` keeps the contact histories of that evaluation, so that an
-integrator can evaluate more than once per step without advancing the history twice.
+``evaluate(pos, vel, wall_pos, wall_vel, histories)`` takes the contact histories of the last accepted step
+(:class:`Histories`) and returns an :class:`Evaluation`: the net contact force on every disc, the force of each
+wall on the particles of each system, and the histories after this evaluation. It never stores histories: the
+caller (:class:`reference.engine.Simulation`) keeps those of the step it accepts, so an evaluation that is not
+a step (the forces at t = 0) cannot advance them. The field itself holds only what follows from the
+positions: the neighbour list and the per-pair parameters of its candidates.
 """
 from __future__ import annotations
 
@@ -44,18 +46,28 @@ class BatchMismatch(ValueError):
     """Systems that cannot share one vectorised step (different time step, law options, gravity, ...)."""
 
 
-@dataclass
+@dataclass(frozen=True)
+class Histories:
+    """Contact histories (the shear displacement ds, cm): ``pair`` (M,) for the candidate pairs whose sorted
+    keys i*N + j are ``keys`` (M,) int64, ``wall`` (N, 3) for each disc at each wall."""
+
+    keys: np.ndarray
+    pair: np.ndarray
+    wall: np.ndarray
+
+
+@dataclass(frozen=True)
 class Evaluation:
     """Result of one force evaluation, for B systems. force (N, 2) dyn on each disc; wall_force (B, 3, 2) dyn,
     force of each wall on the particles; n_contacts (B,) particle–particle contacts; max_overlap_ratio (B,): the
-    largest overlap / smaller radius of the contacts of each system."""
+    largest overlap / smaller radius of the contacts of each system; histories: the contact histories after
+    this evaluation (those of the next step, if the step is accepted)."""
 
     force: np.ndarray
     wall_force: np.ndarray
     n_contacts: np.ndarray
     max_overlap_ratio: np.ndarray
-    pair_history: np.ndarray
-    wall_history: np.ndarray
+    histories: Histories
 
 
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -97,11 +109,11 @@ class ForceField:
         self.neighbours = NeighbourList(self.radius, min(s["run"]["skin"] for s in self.scenes))
         self.x_offset = self.box_offsets()
         self.wall_motion = walls.WallMotion(self.scenes)
-        self.pair_history = np.zeros(0)
-        self.pair_keys = np.zeros(0, np.int64)
-        self.wall_history = np.zeros((self.n, 3))
         self.wall_params = self.parameters_for_walls()
-        self.latest: Evaluation | None = None
+
+    def no_histories(self) -> Histories:
+        """The histories before any contact: no candidate pairs, every wall ds 0."""
+        return Histories(np.zeros(0, np.int64), np.zeros(0), np.zeros((self.n, 3)))
 
     def per_system(self, values_of) -> np.ndarray:
         """Concatenate ``values_of(scene, radii of its discs)`` over the systems, in disc order (N, ...)."""
@@ -163,18 +175,22 @@ class ForceField:
         return out
 
     # -- pipeline ---------------------------------------------------------------------------------
-    def evaluate(self, pos: np.ndarray, vel: np.ndarray, wall_pos: np.ndarray, wall_vel: np.ndarray) -> Evaluation:
-        """Contact forces for positions and velocities (N, 2); wall_pos and wall_vel (B, 3, 2)."""
+    def evaluate(self, pos: np.ndarray, vel: np.ndarray, wall_pos: np.ndarray, wall_vel: np.ndarray,
+                 histories: Histories) -> Evaluation:
+        """Contact forces for positions and velocities (N, 2); wall_pos and wall_vel (B, 3, 2); ``histories``
+        those of the last accepted step (left unchanged; the new ones are in the result)."""
         search = pos if self.x_offset is None else np.column_stack((pos[:, 0] + self.x_offset, pos[:, 1]))
         if self.neighbours.update(search):
             wild = ~np.all(np.abs(search) < MAX_COORDINATE, axis=1)  # also catches NaN
             if wild.any():
                 raise BlowUp(f"positions beyond {MAX_COORDINATE:g} cm (or non-finite) at a neighbour-list rebuild",
                              np.unique(self.system[wild]))
-            self.pair_history = self.neighbours.carry(self.pair_keys, self.pair_history)
             self.adopt_neighbours()
-        ci, cj, (px, py), ratio_pp, pair_history = self.pair_forces(pos, vel)
-        cw, wall, (wx, wy), ratio_w, wall_history = self.wall_forces(pos, vel, wall_pos, wall_vel)
+        pair_history = histories.pair
+        if histories.keys is not self.pair_keys:  # made for another candidate list: map ds onto this one
+            pair_history = self.neighbours.carry(histories.keys, histories.pair)
+        ci, cj, (px, py), ratio_pp, pair_history = self.pair_forces(pos, vel, pair_history)
+        cw, wall, (wx, wy), ratio_w, wall_history = self.wall_forces(pos, vel, wall_pos, wall_vel, histories.wall)
         # one scatter for every contact: +f on i, -f on j, +f on the disc at a wall
         on = np.concatenate((ci, cj, cw))
         force = np.column_stack((np.bincount(on, np.concatenate((px, -px, wx)), self.n),
@@ -182,10 +198,9 @@ class ForceField:
         slot, bins = self.system[cw] * 3 + wall, 3 * self.n_systems
         wall_force = np.column_stack((np.bincount(slot, wx, bins), np.bincount(slot, wy, bins)))
         n_contacts = np.bincount(self.system[ci], minlength=self.n_systems)
-        self.latest = Evaluation(force, wall_force.reshape(self.n_systems, 3, 2), n_contacts,
-                                 np.maximum(self.max_per_system(ratio_pp, ci), self.max_per_system(ratio_w, cw)),
-                                 pair_history, wall_history)
-        return self.latest
+        return Evaluation(force, wall_force.reshape(self.n_systems, 3, 2), n_contacts,
+                          np.maximum(self.max_per_system(ratio_pp, ci), self.max_per_system(ratio_w, cw)),
+                          Histories(self.pair_keys, pair_history, wall_history))
 
     def max_per_system(self, values: np.ndarray, disc: np.ndarray) -> np.ndarray:
         """Largest of ``values`` (C,) per system (B,), 0 where a system has none; ``disc`` (C,) must be
@@ -218,22 +233,23 @@ class ForceField:
         disc, wall = np.nonzero(near)
         return disc, wall
 
-    def state(self) -> dict:
-        """Everything a checkpoint needs to continue bit-identically (arrays only)."""
+    def state(self, histories: Histories) -> dict:
+        """Everything a checkpoint needs to continue bit-identically (arrays only): the neighbour list and
+        ``histories``, which must belong to it (those of the last accepted step)."""
         nl = self.neighbours
-        return {"pair_keys": self.pair_keys, "pair_history": self.pair_history, "wall_history": self.wall_history,
+        return {"pair_keys": histories.keys, "pair_history": histories.pair, "wall_history": histories.wall,
                 "nl_pos_at_build": nl.pos_at_build if nl.pos_at_build is not None else np.zeros((0, 2)),
                 "nl_builds": np.array(nl.builds)}
 
-    def restore(self, state: dict) -> None:
+    def restore(self, state: dict) -> Histories:
+        """Take the neighbour list of a :meth:`state`; returns its histories."""
         nl = self.neighbours
         nl.keys = state["pair_keys"].astype(np.int64)
         nl.i, nl.j = nl.keys // self.n, nl.keys % self.n
         nl.pos_at_build = state["nl_pos_at_build"] if len(state["nl_pos_at_build"]) else None
         nl.builds = int(state["nl_builds"])
         self.adopt_neighbours()
-        self.pair_history = state["pair_history"].copy()
-        self.wall_history = state["wall_history"].copy()
+        return Histories(self.pair_keys, state["pair_history"].copy(), state["wall_history"].copy())
 
     @staticmethod
     def select_state(state: dict, keep: np.ndarray) -> dict:
@@ -251,13 +267,9 @@ class ForceField:
                 "pair_history": state["pair_history"][pairs], "wall_history": state["wall_history"][keep],
                 "nl_pos_at_build": at_build[keep] if len(at_build) else at_build, "nl_builds": state["nl_builds"]}
 
-    def commit(self) -> None:
-        """Keep the contact histories of the latest evaluation (call once per accepted step)."""
-        self.pair_history = self.latest.pair_history
-        self.wall_history = self.latest.wall_history
-
-    def pair_forces(self, pos, vel):
-        """Particle–particle contacts: (i, j, (fx, fy) on i, overlap / smaller radius, each (C,), history (M,)).
+    def pair_forces(self, pos, vel, history):
+        """Particle–particle contacts, given the ds ``history`` (M,) of the candidate pairs: (i, j, (fx, fy) on
+        i, overlap / smaller radius, each (C,), new history (M,)).
 
         Real arithmetic only: numpy's SIMD kernels for complex abs/division differ from its scalar ones in the
         last bit, which would make runs depend on memory alignment.
@@ -274,13 +286,14 @@ class ForceField:
         params = {k: (p[touching] if isinstance(p, np.ndarray) else p) for k, p in self.pair_params.items()}
         # s = (ny, -nx): v·s = vx ny - vy nx
         fn, fs, new = self.law(ov, vx * nx + vy * ny, vx * ny - vy * nx, mi * mj / (mi + mj),
-                               self.pair_history[touching], params, self.dt, **self.law_options)
-        history = np.zeros(len(i))
-        history[touching] = new
-        return ci, cj, (fn * nx + fs * ny, fn * ny - fs * nx), ov / self.radius_min[touching], history
+                               history[touching], params, self.dt, **self.law_options)
+        out = np.zeros(len(i))
+        out[touching] = new
+        return ci, cj, (fn * nx + fs * ny, fn * ny - fs * nx), ov / self.radius_min[touching], out
 
-    def wall_forces(self, pos, vel, wall_pos, wall_vel):
-        """Disc–wall contacts: (disc, wall, (fx, fy) on the disc, overlap / radius, each (C,), history (N, 3))."""
+    def wall_forces(self, pos, vel, wall_pos, wall_vel, history):
+        """Disc–wall contacts, given the ds ``history`` (N, 3): (disc, wall, (fx, fy) on the disc,
+        overlap / radius, each (C,), new history (N, 3))."""
         near, near_wall = self.wall_candidates
         axis, sign = walls.AXIS[near_wall], walls.NORMALS[near_wall, walls.AXIS[near_wall]]
         system = self.system[near]
@@ -293,7 +306,7 @@ class ForceField:
         flat = disc * 3 + wall  # one flat index instead of 2-D fancy indexing (N, 3) arrays
         params = {k: p.ravel()[flat] for k, p in self.wall_params.items()}
         fn, fs, new = self.law(ov, dot(v, n), dot(v, s), self.mass[disc],
-                               self.wall_history.ravel()[flat], params, self.dt, **self.law_options)
-        history = np.zeros((self.n, 3))
-        history.ravel()[flat] = new
-        return disc, wall, (fn * n[:, 0] + fs * s[:, 0], fn * n[:, 1] + fs * s[:, 1]), ov / self.radius[disc], history
+                               history.ravel()[flat], params, self.dt, **self.law_options)
+        out = np.zeros((self.n, 3))
+        out.ravel()[flat] = new
+        return disc, wall, (fn * n[:, 0] + fs * s[:, 0], fn * n[:, 1] + fs * s[:, 1]), ov / self.radius[disc], out

@@ -9,6 +9,10 @@ Both advance positions and velocities (N, 2) of the discs by one step of ``dt`` 
   velocity-dependent forces). Shear histories advance once per step, with the predicted velocity.
 * ``leapfrog``: forces from x_n and v_{n-1/2} with the wall velocity (x_w(t_n) − x_w(t_n − dt))/dt, then
   v += dt a, x += dt v — YADE's ``NewtonIntegrator``.
+
+Each is built from the field, the starting positions and velocities (N, 2), gravity g (cm/s²) and the contact
+forces at t = 0 (N, 2, dyn); ``step(t, histories)`` evaluates the field once, with the contact histories of the
+last accepted step, and returns that :class:`reference.forces.Evaluation`, which holds the new histories.
 """
 from __future__ import annotations
 
@@ -38,17 +42,16 @@ class Gear5:
 
     name = "gear5"
 
-    def __init__(self, field, pos, vel, gravity, corrector=GEAR_CORRECTOR, derivatives=None):
+    def __init__(self, field, pos, vel, gravity, force, corrector=GEAR_CORRECTOR, derivatives=None):
         """``derivatives``: optional (a, x''', x'''', x''''') arrays (N, 2) for a consistent start;
-        by default a comes from the forces at t = 0 and the higher derivatives are 0."""
+        by default a comes from ``force``, the contact forces at t = 0, and the higher derivatives are 0."""
         self.field, self.dt = field, field.dt
         self.gravity = np.array([0.0, -gravity])
         self.c = np.asarray(corrector, float)
         self.r = np.zeros((6,) + np.shape(pos))
         self.r[0], self.r[1] = pos, np.asarray(vel) * self.dt
         if derivatives is None:
-            field.evaluate(self.r[0], vel, field.wall_positions(0.0), field.wall_velocities(0.0))
-            derivatives = (self.acceleration(field.latest.force), 0.0, 0.0, 0.0)
+            derivatives = (self.acceleration(force), 0.0, 0.0, 0.0)
         for k, d in enumerate(derivatives, start=2):
             self.r[k] = d * self.dt ** k / math.factorial(k)
 
@@ -66,15 +69,15 @@ class Gear5:
     def vel(self):
         return self.r[1] / self.dt
 
-    def step(self, t: float) -> None:
-        """Advance from t to t + dt."""
+    def step(self, t: float, histories):
+        """Advance from t to t + dt; returns the evaluation at the predicted state."""
         predicted = taylor_predict(self.r)
         t1 = t + self.dt
         ev = self.field.evaluate(predicted[0], predicted[1] / self.dt, self.field.wall_positions(t1),
-                                 self.field.wall_velocities(t1))
+                                 self.field.wall_velocities(t1), histories)
         delta = 0.5 * self.dt ** 2 * self.acceleration(ev.force) - predicted[2]
         predicted += self.c[:, None, None] * delta
-        self.field.commit()
+        return ev
 
     def state(self) -> dict:
         return {"r": self.r.copy()}
@@ -88,7 +91,8 @@ class Leapfrog:
 
     name = "leapfrog"
 
-    def __init__(self, field, pos, vel, gravity):
+    def __init__(self, field, pos, vel, gravity, force=None):
+        """``force`` is not used: every step begins with its own evaluation at x_n."""
         self.field, self.dt = field, field.dt
         self.gravity = np.array([0.0, -gravity])
         self.pos, self.vel = np.array(pos, float), np.array(vel, float)
@@ -96,11 +100,13 @@ class Leapfrog:
     def metadata(self) -> dict:
         return {"name": self.name, "order": "velocity then position (YADE NewtonIntegrator)"}
 
-    def step(self, t: float) -> None:
-        ev = self.field.evaluate(self.pos, self.vel, self.field.wall_positions(t), self.field.wall_step_velocities(t))
+    def step(self, t: float, histories):
+        """Advance from t to t + dt; returns the evaluation at x_n."""
+        ev = self.field.evaluate(self.pos, self.vel, self.field.wall_positions(t), self.field.wall_step_velocities(t),
+                                 histories)
         self.vel = self.vel + self.dt * (ev.force / self.field.mass[:, None] + self.gravity)
         self.pos = self.pos + self.dt * self.vel
-        self.field.commit()
+        return ev
 
     def state(self) -> dict:
         return {"pos": self.pos.copy(), "vel": self.vel.copy()}

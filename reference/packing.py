@@ -13,6 +13,14 @@ W = 3.1, a = 0.1: m = 15, s = 0.2071 cm, gaps of 0.0071 cm), so that both walls 
 start. ``square``: columns, rows 2a apart. ``hexagonal``: every other row holds m − 1 sites offset by s/2
 (a radius when W fits), rows sqrt((2a)² − (s/2)²) apart so that each disc rests on the two below it. A partly
 filled top row takes the sites nearest the box centre. Without jitter a lattice does not depend on the seed.
+
+Benchmark starts (:func:`rows_packing`): the scene's discs (any size distribution) in rows across the box
+with small random gaps, settled to rest or for a fixed number of steps; quick to make at any N.
+
+Which packing a run starts from (:func:`obtain_packing`, the one order for every command): a packing file when
+one is given (never with explicit positions, whose scene gives the start), else the scene's own start — the
+explicit list (as given or settled, :func:`explicit_packing`), a lattice, or a random insertion drawn from
+the seed — settled by :func:`settle`.
 """
 from __future__ import annotations
 
@@ -116,16 +124,22 @@ SETTLE_SHEAR_HISTORY = "truncated"
 SETTLE_INTEGRATOR = "leapfrog"
 
 
-def settle(scene: dict, radius, pos, progress=None) -> tuple[np.ndarray, np.ndarray, int, float]:
-    """Let the discs fall and settle with fixed walls until kinetic energy per disc < threshold.
-
-    Uses the scene's parameters and ``normal`` option with ``lee1993``, the truncated shear spring
-    (:data:`SETTLE_SHEAR_HISTORY`) and :data:`SETTLE_INTEGRATOR`. Returns pos, vel, steps, ke.
-    """
+def settling_simulation(scene: dict, radius, pos) -> Simulation:
+    """The discs (radius (N,), pos (N, 2), at rest) in the scene's box with fixed walls, under ``lee1993``
+    with the scene's parameters and ``normal`` option, the truncated shear spring
+    (:data:`SETTLE_SHEAR_HISTORY`) and :data:`SETTLE_INTEGRATOR`."""
     fixed = {**scene, "walls": {name: {**w, "motion": "fixed"} for name, w in scene["walls"].items()},
              "options": {**scene["options"], "shear_history": SETTLE_SHEAR_HISTORY}}
+    return Simulation(fixed, radius, pos, np.zeros_like(pos), integrator=SETTLE_INTEGRATOR)
+
+
+def settle(scene: dict, radius, pos, progress=None) -> tuple[np.ndarray, np.ndarray, int, float]:
+    """Let the discs fall and settle (:func:`settling_simulation`) until kinetic energy per disc < threshold.
+
+    Returns pos, vel (N, 2), steps, kinetic energy per disc (erg); ``progress(steps, ke)`` at every check.
+    """
     cfg = scene["packing"]
-    sim = Simulation(fixed, radius, pos, np.zeros_like(pos), integrator=SETTLE_INTEGRATOR)
+    sim = settling_simulation(scene, radius, pos)
     ke = np.inf
     while sim.step_count < cfg["max_steps"]:
         sim.advance(cfg["check_every"])
@@ -137,6 +151,55 @@ def settle(scene: dict, radius, pos, progress=None) -> tuple[np.ndarray, np.ndar
             return sim.integrator.pos.copy(), sim.integrator.vel.copy(), sim.step_count, ke
     raise PackingError(f"packing did not settle in {cfg['max_steps']} steps (kinetic energy per disc {ke:.3g} erg "
                        f"> packing.ke_per_particle = {cfg['ke_per_particle']:.3g})")
+
+
+def row_positions(scene: dict, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """The scene's discs (radii drawn as for a random start) in rows across the box, left to right, with
+    random gaps of 0–0.01 cm and heights jittered by 0–0.005 cm; rows 2 a_max + 0.01 cm apart, so no two
+    discs overlap. Returns radius (N,) and pos (N, 2), cm."""
+    n, width = scene["box"]["n"], scene["box"]["width"]
+    radius = draw_radii(scene["particles"], n, rng)
+    rmax, pos = float(radius.max()), np.empty((n, 2))
+    x, row = 0.0, 0
+    for k, a in enumerate(radius):
+        gap = rng.uniform(0.0, 0.01)
+        if x + gap + 2 * a > width - 1e-3:
+            x, row = 0.0, row + 1
+        pos[k] = (x + gap + a, rmax + 0.005 + row * (2 * rmax + 0.01) + rng.uniform(0.0, 0.005))
+        x += gap + 2 * a
+    return radius, pos
+
+
+def rows_packing(scene: dict, seed: int, settle_steps: int | None = None) -> dict:
+    """A benchmark start: :func:`row_positions` from ``seed``, settled to the scene's kinetic-energy
+    threshold (``settle_steps`` None, :func:`settle`) or for exactly ``settle_steps`` steps (not to rest).
+    Returns the packing dict (as :func:`make_packing`; ``start`` = 'rows')."""
+    radius, pos = row_positions(scene, np.random.default_rng(seed))
+    if settle_steps is None:
+        pos, vel, steps, ke = settle(scene, radius, pos)
+        threshold = scene["packing"]["ke_per_particle"]
+    else:
+        sim = settling_simulation(scene, radius, pos)
+        sim.advance(settle_steps)
+        sim.check()
+        pos, vel, steps = sim.integrator.pos.copy(), sim.integrator.vel.copy(), settle_steps
+        ke, threshold = float(sim.kinetic_energy()[0]) / len(radius), float("nan")
+    return {"radius": radius, "pos": pos, "vel": vel, "seed": seed, "scene_hash": scene_hash(scene),
+            "scene_name": scene["name"], "start": "rows", "jitter": 0.0, "as_given": "", "settle_steps": steps,
+            "ke_per_particle": ke, "ke_threshold": threshold, "settle_shear_history": SETTLE_SHEAR_HISTORY,
+            "settle_integrator": SETTLE_INTEGRATOR}
+
+
+def obtain_packing(scene: dict, path=None, seed: int | None = 1, progress=None) -> dict:
+    """The packing a run of ``scene`` starts from, in the one order of the module docstring: the file
+    ``path`` when given (checked against the scene), else :func:`make_packing` with ``seed``. Raises
+    :class:`PackingError` for a file combined with explicit positions, or a file that does not fit."""
+    if path is not None:
+        if start_of(scene) == "explicit":
+            raise PackingError("a packing file cannot be combined with explicit positions "
+                               "(particles.radii = 'explicit'): the scene gives the start")
+        return load_packing(path, scene)
+    return make_packing(scene, seed, progress)
 
 
 def make_packing(scene: dict, seed: int | None, progress=None) -> dict:

@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from .scenes import WALLS
+from .scenes.drive import drive_frequency
 
 # Unit normal of each wall, pointing into the box (towards the particles it touches).
 NORMALS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]])
@@ -67,24 +68,6 @@ def rest_positions(width: float) -> np.ndarray:
 def positions(scene: dict, t: float) -> np.ndarray:
     """Reference point of each wall of one scene at time t, shape (3, 2), cm (the ``wall_pos`` series)."""
     return WallMotion([scene]).positions(t)[0]
-
-
-def velocities(scene: dict, t: float) -> np.ndarray:
-    """Velocity of each wall of one scene at time t, shape (3, 2), cm/s."""
-    return WallMotion([scene]).velocities(t)[0]
-
-
-def step_velocities(scene: dict, t: float, dt: float) -> np.ndarray:
-    """Mean wall velocities of one scene over the step that ends at t, shape (3, 2)."""
-    return WallMotion([scene]).step_velocities(t, dt)[0]
-
-
-def drive_frequency(scene: dict) -> float | None:
-    """Frequency of the first vibrating wall (bottom first), or None when nothing vibrates."""
-    for name in ("bottom", "left", "right"):
-        if scene["walls"][name]["motion"] == "sine":
-            return scene["walls"][name]["frequency"]
-    return None
 
 
 def phase(scene: dict, t: float) -> float:

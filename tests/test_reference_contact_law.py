@@ -28,7 +28,7 @@ def impact_series(scene, integrator="gear5", steps=4000):
         sim.advance(1)
         t.append(sim.t)
         overlap.append(A - sim.integrator.pos[0, 1])
-        force.append(sim.field.latest.wall_force[0, 2, 1])
+        force.append(sim.evaluation.wall_force[0, 2, 1])
     return np.array(t), np.array(overlap), np.array(force), sim
 
 
@@ -72,7 +72,7 @@ def test_hertz_impact_of_two_discs(make_scene):
         x = sim.integrator.pos
         t.append(sim.t)
         overlap.append(2 * A - (x[1, 0] - x[0, 0]))
-        force.append(-sim.field.latest.force[0, 0])
+        force.append(-sim.evaluation.force[0, 0])
     t, overlap, force = map(np.array, (t, overlap, force))
     m_e = M / 2
     d_max = (5 * m_e * v0 ** 2 / (4 * k)) ** 0.4

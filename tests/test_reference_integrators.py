@@ -33,12 +33,8 @@ class HarmonicField:
         self.scene, self.dt, self.mass = scene, dt, np.ones(1)
         self.omega2 = omega ** 2
 
-    def evaluate(self, pos, vel, wall_pos, wall_vel):
-        self.latest = type("E", (), {"force": -self.omega2 * pos})()
-        return self.latest
-
-    def commit(self):
-        pass
+    def evaluate(self, pos, vel, wall_pos, wall_vel, histories):
+        return type("E", (), {"force": -self.omega2 * pos, "histories": histories})()
 
     def wall_positions(self, t):
         return np.zeros((1, 3, 2))
@@ -53,10 +49,10 @@ def oscillator_error(scene, dt, periods=2.0, consistent=True):
     fourth = omega ** 4 * x0 if consistent else np.zeros_like(x0)
     derivs = (-omega ** 2 * x0, np.zeros_like(x0), fourth, np.zeros_like(x0))  # x'', x''', x'''', x'''''
     corrector = np.array([GEAR_CORRECTOR_POSITION_ONLY_C0, *GEAR_CORRECTOR[1:]])
-    gear = Gear5(field, x0, np.zeros_like(x0), 0.0, corrector=corrector, derivatives=derivs)
+    gear = Gear5(field, x0, np.zeros_like(x0), 0.0, -omega ** 2 * x0, corrector=corrector, derivatives=derivs)
     steps = int(round(periods / dt))
     for k in range(steps):
-        gear.step(k * dt)
+        gear.step(k * dt, None)
     return abs(gear.pos[0, 0] - math.cos(omega * steps * dt))
 
 
@@ -80,7 +76,7 @@ def test_momentum_conserved_in_an_oblique_pair_collision(make_scene):
     touched = 0
     for _ in range(600):
         sim.advance(1)
-        touched += int(sim.field.latest.n_contacts[0])
+        touched += int(sim.evaluation.n_contacts[0])
         assert np.allclose((mass * sim.integrator.vel).sum(axis=0), p0, rtol=0, atol=1e-12 * np.abs(p0).max())
     assert touched > 10  # the discs did collide
     assert not np.allclose(sim.integrator.vel[0], [10.0, 3.0])

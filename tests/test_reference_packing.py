@@ -97,5 +97,5 @@ def test_explicit_positions_with_a_packing_file_are_an_error(tmp_path):
     pk = tmp_path / "p.npz"
     assert cli("pack", str(scene), "--out", str(pk)).returncode == 0
     result = cli("run", str(scene), "--packing", str(pk), "--steps", "100", "--out", str(tmp_path / "r"))
-    assert result.returncode == 2 and "--packing cannot be combined" in result.stderr
+    assert result.returncode == 2 and "cannot be combined with explicit positions" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1 and not (tmp_path / "r").exists()
