@@ -1,32 +1,72 @@
-"""Command line: ``/usr/bin/python3 -m yade_scenes {run,list,batch-table,batch} ...`` (see ``--help``)."""
+"""Command line: ``/usr/bin/python3 -m yade_scenes {run,script,list,batch-table,batch} ...`` (see ``--help``)."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+NO_INTEGRATOR = ("There is no --integrator: YADE's NewtonIntegrator is leapfrog (the reference's 'leapfrog'); "
+                 "the reference's gear5 has no YADE counterpart.")
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with bad usage reported in one line (exit 2), like every other bad input."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"error: {message} (see {self.prog} --help)\n")
+
+
+def seed_number(text: str) -> int:
+    """A packing seed: an integer >= 0 (numpy's generators take no negative seed)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"--seed must be an integer >= 0, not {text!r}")
+    return value
+
+
+def scene_options(cmd: argparse.ArgumentParser) -> None:
+    """SCENE, --law, --set, --packing, --seed: the options that choose a run (run and script)."""
+    cmd.add_argument("--law", choices=("hertz-mindlin", "lee1993"),
+                     help="hertz-mindlin (default): YADE's native law with the documented mapping; lee1993: exact "
+                          "Eq. (1) through per-step Python overrides (about 30x slower)")
+    cmd.add_argument("--seed", type=seed_number, help="packing seed when no --packing is given (default 1)")
+    cmd.add_argument("--set", action="append", metavar="KEY=VALUE",
+                     help="override a scene key, e.g. --set contact.side.mu=3.0 (repeatable)")
+    cmd.add_argument("--packing", help="start from this packing file (.npz) instead of settling a new one")
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python3 -m yade_scenes",
+    p = Parser(prog="python3 -m yade_scenes",
                                 description="Lee (1993) heap-formation scenes in YADE 2023.02a (module mode: "
                                             "no launcher, no network servers).")
     sub = p.add_subparsers(dest="command", required=True)
 
-    run = sub.add_parser("run", help="run a preset or scene file in YADE and write a run directory")
-    run.add_argument("scene", help="preset name (see 'list') or a .toml scene file")
-    run.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="hertz-mindlin",
-                     help="hertz-mindlin: YADE's native law with the documented mapping; lee1993: exact Eq. (1) "
-                          "through per-step Python overrides (about 30x slower)")
+    run = sub.add_parser("run", help="run a preset or scene file in YADE and write a run directory",
+                         description="Run a scene in YADE (module mode, in a child process) and write a run "
+                                     "directory; the reference's options where they mean the same. " + NO_INTEGRATOR,
+                         epilog="Exit status: 0 complete, 1 failed or killed (the run stays resumable when killed), "
+                                "2 bad input (nothing written), 130 Ctrl-C (resumable).")
+    run.add_argument("scene", nargs="?", help="preset name (see 'list') or a .toml scene file")
+    scene_options(run)
     run.add_argument("--steps", type=int, help="driven steps (default: the scene's run.steps)")
-    run.add_argument("--seed", type=int, default=1, help="packing seed when no --packing is given (default 1)")
-    run.add_argument("--set", action="append", metavar="KEY=VALUE",
-                     help="override a scene key, e.g. --set contact.side.mu=3.0 (repeatable)")
-    run.add_argument("--packing", help="start from this packing file (.npz) instead of settling a new one")
     run.add_argument("--threads", type=int, default=1, help="OpenMP threads for YADE (default 1)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
-    run.add_argument("--out", required=True, help="run directory to write")
+    run.add_argument("--out", help="run directory to write")
+    run.add_argument("--resume", metavar="DIR", help="continue the killed or failed run in DIR from its last "
+                     "checkpoint (run.checkpoint_every); its scene, law, seed and packing come from DIR/meta.json")
+
+    script = sub.add_parser("script", help="write a standalone YADE script of a scene (runs with 'yade -n -x')",
+                            description="Write a plain YADE script with every parameter inlined (and the packing "
+                                        "in a sibling .npz) that writes a run directory when run.")
+    script.add_argument("scene", help="preset name (see 'list') or a .toml scene file")
+    scene_options(script)
+    script.add_argument("--out", required=True, help="script to write (e.g. scene.py)")
 
     sub.add_parser("list", help="list the preset scenes and sweeps")
 
@@ -85,16 +125,32 @@ def batch_command(args) -> int:
         return EXIT_BAD_INPUT
 
 
-def main(argv=None) -> int:
-    args = parser().parse_args(argv)
+def dispatch(args) -> int:
     if args.command == "run":
         from .runner import run_command
         return run_command(args)
+    if args.command == "script":
+        from .script import script_command
+        return script_command(args)
     if args.command == "list":
         return list_command()
     if args.command == "batch-table":
         return table_command(args)
     return batch_command(args)
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        status = dispatch(args)
+        sys.stdout.flush()
+        return status
+    except BrokenPipeError:         # e.g. 'list | head -n 1': the reader has all it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except KeyboardInterrupt:       # before the worker started (e.g. settling the packing): nothing written
+        sys.stderr.write("interrupted\n")
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .layout import FIRST_PARTICLE, WALL_AXIS, WALL_KIND
 from .yadeimport import vector3
 
@@ -64,6 +66,35 @@ class LeeHook:
     def reset(self) -> None:
         """Forget every contact's shear history (after the step-0 force evaluation)."""
         self.ds = {}
+
+    def state(self) -> dict:
+        """The per-contact shear history as arrays, for a checkpoint between steps (after step n-1, O.iter = n).
+
+        ``lee_keys`` (K, 2) body ids; ``lee_entries`` (K, 5) [iterMadeReal, ds (cm), last step in ds, k_s, C],
+        NaN where an entry has only its first three (a contact that fix() made in step n-1). The increment of
+        step n-1, which pre() of step n would read from ``geom.shearInc``, is folded into ds here, with the
+        same arithmetic: YADE does not save ``shearInc`` (it is 0 after ``O.load``).
+        """
+        n = self.O.iter
+        for I in self.O.interactions:
+            entry = self.ds.get((I.id1, I.id2))
+            if self.total and entry is not None and len(entry) == 5 and entry[0] == I.iterMadeReal \
+                    and entry[2] == n - 2:
+                nrm, inc = I.geom.normal, I.geom.shearInc
+                entry[1] += inc[0] * nrm[1] + inc[1] * -nrm[0]     # s_{n-1} = (n_y, -n_x), as in pre()
+                entry[2] = n - 1
+        keys = sorted(self.ds)
+        rows = [list(self.ds[k]) + [math.nan] * (5 - len(self.ds[k])) for k in keys]
+        return {"lee_keys": np.array(keys, np.int64).reshape(-1, 2), "lee_entries": np.array(rows, float).reshape(-1, 5),
+                "lee_corrections": np.array(self.corrections)}
+
+    def restore(self, state: dict) -> None:
+        """Continue from :meth:`state` (Python ints and floats again, as pre() and fix() left them)."""
+        self.ds = {}
+        for (id1, id2), row in zip(state["lee_keys"].tolist(), state["lee_entries"].tolist()):
+            entry = [int(row[0]), row[1], int(row[2])]
+            self.ds[(id1, id2)] = entry if math.isnan(row[3]) else entry + [row[3], row[4]]
+        self.corrections = int(state["lee_corrections"])
 
     def contact_params(self, id1: int, id2: int) -> tuple:
         """(k_n, k_s, γ_n, γ_s, μ, m_e) of the contact between bodies id1 < id2."""

@@ -6,7 +6,9 @@ parameters; all before anything is written, so that bad input exits 2 with nothi
 ``DIR/packing.npz`` (when made here), start ``python3 -m yade_scenes.worker`` with the job on stdin, show its
 progress, and keep its log in ``DIR/yade.log``. A worker that dies (a C++ abort: rc 134 / SIGABRT, a kill, a
 Python error) is reported with its exit status and the tail of its log, and the run directory is marked
-failed (``status: failed`` in meta.json), so it never looks complete.
+failed (``status: failed`` in meta.json), so it never looks complete. A run that is killed (the parent or the
+worker by a signal, or Ctrl-C, which exits 130) stays ``running`` and continues with ``--resume DIR`` from its
+last checkpoint (:mod:`.checkpoint`), as a reference run does.
 """
 from __future__ import annotations
 
@@ -16,20 +18,26 @@ import signal
 import subprocess
 import sys
 import time
+import zipfile
 from collections import deque
 from pathlib import Path
 
 from reference.outputs import RunIncomplete, load_run, read_meta, write_json_atomic
-from reference.packing import PackingError, explicit_packing, load_packing, make_packing, save_packing
+from reference.packing import (PackingError, explicit_packing, file_hash, load_packing, make_packing,
+                               save_packing)
 from reference.scenes import SceneError, load_scene, parse_override
 
 from .build import LAWS
+
+DEFAULT_LAW = "hertz-mindlin"
 from .worker import MARK
 
 REPO = Path(__file__).resolve().parents[1]
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 1
+EXIT_INTERRUPTED = 130          # 128 + SIGINT, as a shell reports a Ctrl-C
 LOG_TAIL_LINES = 25
+KILLS = (signal.SIGKILL, signal.SIGTERM, signal.SIGINT, signal.SIGHUP)   # a worker stopped from outside
 
 
 class BadInput(ValueError):
@@ -38,6 +46,14 @@ class BadInput(ValueError):
 
 class RunFailed(RuntimeError):
     """The YADE worker did not produce a complete run."""
+
+
+class RunKilled(RuntimeError):
+    """The worker was stopped from outside by a signal; the run stays resumable."""
+
+
+class Interrupted(RunKilled):
+    """Ctrl-C (SIGINT) here: the worker was stopped; the run stays resumable."""
 
 
 # -- input ------------------------------------------------------------------------------------------------
@@ -55,6 +71,9 @@ def resolve_scene(name: str, sets: list[str], steps: int | None) -> dict:
 def obtain_packing(scene: dict, packing_file: str | None, seed: int, progress=None) -> tuple[dict, bool]:
     """(packing, made_here): read ``packing_file``, or the explicit list, or settle a new one."""
     try:
+        if packing_file and scene["particles"]["radii"] == "explicit":
+            raise PackingError("--packing cannot be combined with explicit positions (particles.radii = "
+                               "'explicit'): the scene gives the start")
         if packing_file:
             return load_packing(packing_file, scene), False
         if scene["particles"]["radii"] == "explicit":
@@ -62,6 +81,8 @@ def obtain_packing(scene: dict, packing_file: str | None, seed: int, progress=No
         return make_packing(scene, seed, progress), True
     except PackingError as err:
         raise BadInput(str(err)) from None
+    except (zipfile.BadZipFile, EOFError) as err:       # a truncated or corrupt .npz
+        raise BadInput(f"{packing_file}: not a packing file ({err})") from None
 
 
 def check_law(scene: dict, law: str) -> None:
@@ -80,6 +101,9 @@ def check_out_dir(out: Path) -> None:
     """Refuse a directory that already holds a complete run, or a path that is a file."""
     if out.exists() and not out.is_dir():
         raise BadInput(f"--out {out} exists and is not a directory")
+    parent = next(p for p in [out, *out.absolute().parents] if p.exists())
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise BadInput(f"--out {out}: cannot write in {parent}")
     if (out / "meta.json").exists():
         try:
             status = read_meta(out).get("status")
@@ -164,7 +188,8 @@ def run_worker(job: dict, out: Path, label: str, quiet: bool = False) -> None:
     tail: deque[str] = deque(maxlen=LOG_TAIL_LINES)
     bar = None if quiet else Progress(job["scene"]["run"]["steps"], label)
     done_seen = False
-    with open(log_path, "w") as log:
+    failure = None
+    with open(log_path, "a" if job.get("resume") else "w") as log:
         proc = subprocess.Popen([sys.executable, "-m", "yade_scenes.worker"], cwd=str(REPO), env=env,
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
@@ -177,19 +202,25 @@ def run_worker(job: dict, out: Path, label: str, quiet: bool = False) -> None:
                         bar.update(int(words[2]))
                     elif words[1] == "done":
                         done_seen = True
+                    elif words[1] == "failed":
+                        failure = line.split(None, 2)[2].strip()
                     continue
                 log.write(line)
                 log.flush()
                 tail.append(line.rstrip("\n"))
             rc = proc.wait()
         except KeyboardInterrupt:
-            proc.kill()
+            proc.kill()             # checkpoints are written atomically: any moment will do
             proc.wait()
-            mark_failed(out, "interrupted (KeyboardInterrupt)", job)
-            raise
+            raise Interrupted("interrupted") from None
         finally:
             if bar is not None:
                 bar.close()
+    if rc < 0 and -rc in KILLS:
+        raise RunKilled(f"the YADE worker was killed by {signal.Signals(-rc).name}")
+    if failure is not None:
+        kept = read_meta(out).get("checkpoint_step")
+        raise RunFailed(f"run failed: {failure}" + (f" (last checkpoint: step {kept}, kept)" if kept else ""))
     if rc == 0 and done_seen:
         try:
             load_run(out)
@@ -204,32 +235,76 @@ def run_worker(job: dict, out: Path, label: str, quiet: bool = False) -> None:
 
 
 # -- the command ------------------------------------------------------------------------------------------------
-def run_command(args) -> int:
-    """``run``: returns the exit status."""
+def new_job(args) -> tuple[dict, Path]:
+    """Validate a new run's input, write its packing when made here; returns (job, out). Raises BadInput."""
+    if args.scene is None or args.out is None:
+        raise BadInput("run needs a SCENE and --out DIR (or --resume DIR)")
+    law, seed = args.law or DEFAULT_LAW, 1 if args.seed is None else args.seed
+    scene = resolve_scene(args.scene, args.set or [], args.steps)
+    check_law(scene, law)
+    out = Path(args.out)
+    check_out_dir(out)
+    packing, made = obtain_packing(scene, args.packing, seed, None if args.quiet else settle_progress())
+    if made and not args.quiet and scene["particles"]["radii"] != "explicit":
+        sys.stderr.write("\n")
     try:
-        scene = resolve_scene(args.scene, args.set or [], args.steps)
-        check_law(scene, args.law)
-        out = Path(args.out)
-        check_out_dir(out)
-        packing, made = obtain_packing(scene, args.packing, args.seed,
-                                       None if args.quiet else settle_progress())
-        if made and not args.quiet and scene["particles"]["radii"] != "explicit":
-            sys.stderr.write("\n")
-    except BadInput as err:
-        sys.stderr.write(f"error: {err}\n")
-        return EXIT_BAD_INPUT
-    out.mkdir(parents=True, exist_ok=True)
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise BadInput(f"--out {out}: {err.strerror}") from None
     if made:
         save_packing(out / "packing.npz", packing)
         packing_file = str((out / "packing.npz").resolve())
     else:
         packing_file = str(Path(args.packing).resolve())
-    job = {"scene": scene, "packing": packing_file, "law": args.law, "out": str(out.resolve()),
-           "seed": packing.get("seed") if not made or scene["particles"]["radii"] == "explicit" else args.seed,
+    job = {"scene": scene, "packing": packing_file, "law": law, "out": str(out.resolve()),
+           "seed": packing.get("seed") if not made or scene["particles"]["radii"] == "explicit" else seed,
            "threads": args.threads, "extra_meta": {"cli": " ".join(sys.argv)}}
-    label = f"{scene['name']} yade/{args.law}"
+    return job, out
+
+
+def resume_job(args) -> tuple[dict, Path]:
+    """The job that continues the run in ``args.resume`` (its own scene, law, seed, packing). Raises BadInput."""
+    given = [name for name, value in (("SCENE", args.scene), ("--steps", args.steps), ("--set", args.set),
+                                      ("--packing", args.packing), ("--seed", args.seed), ("--law", args.law),
+                                      ("--out", args.out)) if value is not None]
+    if given:
+        raise BadInput(f"--resume continues the run with its own settings; drop {', '.join(given)}")
+    out = Path(args.resume)
+    try:
+        meta = read_meta(out)
+    except RunIncomplete as err:
+        raise BadInput(str(err)) from None
+    if meta.get("status") == "complete":
+        raise BadInput(f"{out} is already complete; nothing to resume")
+    if meta.get("engine") != "yade" or "packing" not in meta:
+        raise BadInput(f"{out} is not a run of yade_scenes (engine '{meta.get('engine')}')")
+    packing_file, digest = meta["packing"].get("file"), meta["packing"].get("hash")
+    try:
+        same = file_hash(packing_file) == digest
+    except (OSError, TypeError):
+        raise BadInput(f"{out}: its packing file {packing_file} is missing") from None
+    if not same:
+        raise BadInput(f"{out}: its packing file {packing_file} has changed since the run started")
+    extra = {"cli": meta.get("cli", ""), "resume_cli": " ".join(sys.argv)}
+    job = {"scene": meta["scene"], "packing": packing_file, "law": meta["law"], "out": str(out.resolve()),
+           "seed": meta["seed"], "threads": meta.get("threads", args.threads), "extra_meta": extra, "resume": True}
+    return job, out
+
+
+def run_command(args) -> int:
+    """``run``: returns the exit status."""
+    try:
+        job, out = resume_job(args) if args.resume is not None else new_job(args)
+    except BadInput as err:
+        sys.stderr.write(f"error: {err}\n")
+        return EXIT_BAD_INPUT
+    job["parent"] = os.getpid()
+    label = f"{job['scene']['name']} yade/{job['law']}"
     try:
         run_worker(job, out, label, quiet=args.quiet)
+    except RunKilled as err:
+        sys.stderr.write(f"{err}: {out} stays resumable (python3 -m yade_scenes run --resume {out})\n")
+        return EXIT_INTERRUPTED if isinstance(err, Interrupted) else EXIT_RUN_FAILED
     except RunFailed as err:
         sys.stderr.write(f"error: {err}\n")
         return EXIT_RUN_FAILED

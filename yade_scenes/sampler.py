@@ -17,12 +17,14 @@ import time
 
 import numpy as np
 
+from reference.engine import MAX_OVERLAP_RATIO   # the reference's blow-up bound, and why 0.9
+
 from .build import BuiltScene, register_callable
 from .layout import FIRST_PARTICLE
 
 
 class BlowUp(RuntimeError):
-    """Non-finite particle positions or velocities."""
+    """The run failed its check at a sample: non-finite state or an overlap beyond the bound."""
 
 
 def wall_forces(O) -> np.ndarray:
@@ -69,23 +71,46 @@ def positions_velocities(states) -> tuple[np.ndarray, np.ndarray]:
 
 
 class Sampler:
-    """Records samples and snapshots into a Recorder; ``progress(k, total)`` is called at most every 0.5 s."""
+    """Records samples and snapshots into a Recorder; ``progress(k, total)`` is called at most every 0.5 s.
+
+    At every sample it also checks the run as the reference engine does (non-finite state, an overlap beyond
+    :data:`MAX_OVERLAP_RATIO` of the smaller radius); a failed check is kept in ``failure`` and pauses YADE, so
+    that the run stops after this step (an exception inside a PyRunner would only surface as "PyRunner error").
+    """
 
     def __init__(self, built: BuiltScene, recorder, total_steps: int, progress=None):
         self.built, self.O, self.scene = built, built.O, built.scene
         self.recorder, self.total, self.progress = recorder, total_steps, progress
         run = self.scene["run"]
         self.dt, self.every, self.snap_every = run["dt"], run["sample_every"], run["snapshot_every"]
-        self.states = [built.O.bodies[i].state for i in built.particle_ids]
+        self.radius = [math.inf] * FIRST_PARTICLE + [float(a) for a in built.radius]   # per body id, cm
         self.mass = np.asarray(built.mass, float)
-        self.iter0 = built.O.iter
+        self.refresh()
         self.last_progress = 0.0
         self.samples = 0
         self.seconds = 0.0                  # time spent in record(), s
+        self.failure = None                 # why the run stopped, or None
+        self.max_overlap_ratio = 0.0        # largest overlap / smaller radius seen at the samples
+
+    def refresh(self) -> None:
+        """Take the discs' State objects from YADE's current scene (again after ``O.load``)."""
+        self.states = [self.O.bodies[i].state for i in self.built.particle_ids]
+
+    def state(self) -> dict:
+        """Series so far and counters, for a checkpoint."""
+        return {**self.recorder.state(), "sampler_counts": np.array([self.samples, self.seconds,
+                                                                     self.max_overlap_ratio])}
+
+    def restore(self, state: dict) -> None:
+        """Continue from :meth:`state` in YADE's reloaded scene."""
+        self.refresh()
+        self.recorder.restore(state)
+        samples, self.seconds, self.max_overlap_ratio = state["sampler_counts"].tolist()
+        self.samples = int(samples)
 
     def steps_done(self) -> int:
         """Steps completed in the driven phase when called from the end of a step (PyRunner after Newton)."""
-        return self.O.iter - self.iter0 + 1
+        return self.O.iter + 1
 
     def record(self, k: int) -> None:
         """Take sample k (after k steps) and, at the snapshot interval, a snapshot."""
@@ -96,7 +121,14 @@ class Sampler:
     def measure(self, k: int) -> None:
         pos, vel = positions_velocities(self.states)
         if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
-            raise BlowUp(f"non-finite positions or velocities at step {k}")
+            self.stop(f"non-finite positions or velocities at step {k}")
+            return
+        ratio = max_overlap_ratio(self.O, self.radius)
+        self.max_overlap_ratio = max(self.max_overlap_ratio, ratio)
+        if ratio > MAX_OVERLAP_RATIO:
+            self.stop(f"overlap of {ratio:.2f} radii at step {k} (bound {MAX_OVERLAP_RATIO}); "
+                      "reduce run.dt or check the stiffnesses")
+            return
         t = k * self.dt
         ke = float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", vel, vel)))
         self.recorder.sample(k, t, drive_phase(self.scene, t), wall_positions(self.O), wall_forces(self.O),
@@ -109,6 +141,11 @@ class Sampler:
             if now - self.last_progress > 0.5 or k >= self.total:
                 self.last_progress = now
                 self.progress(k, self.total)
+
+    def stop(self, why: str) -> None:
+        """Record the failure and let YADE stop after this step."""
+        self.failure = why
+        self.O.pause()
 
     def __call__(self) -> None:
         self.record(self.steps_done())
@@ -128,10 +165,10 @@ def attach_sampler(yade, built: BuiltScene, sampler: Sampler) -> None:
     built.engines["sampler"] = engine
 
 
-def max_overlap_ratio(O) -> float:
-    """Largest overlap / smaller radius over the real contacts (diagnostic; loops over all contacts)."""
+def max_overlap_ratio(O, radius: list) -> float:
+    """Largest overlap / smaller radius over the real contacts (inf when not finite); ``radius`` per body id
+    (cm, inf for the walls)."""
     worst = 0.0
     for i in O.interactions:
-        a = [O.bodies[j].shape.radius for j in (i.id1, i.id2) if j >= FIRST_PARTICLE]
-        worst = max(worst, i.geom.penetrationDepth / min(a))
+        worst = max(worst, i.geom.penetrationDepth / min(radius[i.id1], radius[i.id2]))
     return worst if math.isfinite(worst) else math.inf

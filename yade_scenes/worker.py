@@ -6,52 +6,90 @@ like) kills only the child and is reported by the parent. The job is a JSON obje
     {"scene": resolved scene, "packing": packing file, "law": "hertz-mindlin" | "lee1993", "out": run dir,
      "seed": int | null, "threads": int, "extra_meta": {...}}
 
-Protocol lines on stdout start with :data:`MARK`: ``progress DONE TOTAL`` while running and ``done`` at the
-end; everything else (YADE's own messages) is log. Exit status 0 = complete run, 1 = Python error (the run is
-marked failed by the Recorder). Test hook: ``YADE_SCENES_TEST_ABORT=K`` calls ``os.abort()`` once step K is
-sampled, to exercise the parent's crash handling.
+With ``"resume": true`` the run continues from ``out/checkpoint.npz`` when there is one.
+
+Protocol lines on stdout start with :data:`MARK`: ``progress DONE TOTAL`` while running, ``failed WHY`` when the
+run fails its check (blow-up) and ``done`` at the end; everything else (YADE's own messages) is log. Exit status
+0 = complete run, 1 = failed run or Python error (the run is marked failed by the Recorder).
+
+The worker belongs to its parent: it ignores SIGINT (a Ctrl-C reaches the whole process group; the parent stops
+the worker and keeps the run resumable) and dies with the parent (``PR_SET_PDEATHSIG``), so that a killed
+``run`` leaves its run directory ``running``, resumable from its last checkpoint, as a killed reference run does. Test hook: ``YADE_SCENES_TEST_ABORT=K`` calls ``os.abort()`` once step K is
+sampled, to exercise the parent's crash handling; ``YADE_SCENES_TEST_KILL_PARENT=K`` sends SIGKILL to the parent
+once step K is sampled (``kill -9`` of a run at a known step; the worker then dies with it).
 """
 from __future__ import annotations
 
+import ctypes
 import json
 import os
+import signal
 import sys
 import traceback
 
 MARK = "@@yade_scenes"
 ABORT_ENV = "YADE_SCENES_TEST_ABORT"
+KILL_ENV = "YADE_SCENES_TEST_KILL_PARENT"
+PR_SET_PDEATHSIG = 1            # linux/prctl.h
 
 
 def emit(*words) -> None:
-    """One protocol line on stdout."""
-    sys.stdout.write(" ".join([MARK, *map(str, words)]) + "\n")
-    sys.stdout.flush()
+    """One protocol line on stdout; when the parent is gone (broken pipe), end here without a word."""
+    try:
+        sys.stdout.write(" ".join([MARK, *map(str, words)]) + "\n")
+        sys.stdout.flush()
+    except BrokenPipeError:
+        os._exit(1)             # leaves the run 'running', resumable, like a kill
 
 
-def progress_reporter(abort_at: int | None):
-    """progress(done, total) callback: a protocol line, and the abort test hook."""
+def follow_parent(parent: int) -> None:
+    """Die with the parent process (SIGKILL on its death) and let it handle Ctrl-C."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):
+        pass                    # not Linux: the broken pipe of emit() still ends the worker
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+def progress_reporter(abort_at: int | None, kill_at: int | None):
+    """progress(done, total) callback: a protocol line, and the abort and kill test hooks."""
     def progress(done: int, total: int) -> None:
         emit("progress", done, total)
         if abort_at is not None and done >= abort_at:
             sys.stderr.write(f"{ABORT_ENV}={abort_at}: aborting at step {done}\n")
             sys.stderr.flush()
             os.abort()
+        if kill_at is not None and done >= kill_at:
+            os.kill(os.getppid(), signal.SIGKILL)
+            signal.pause()          # PR_SET_PDEATHSIG ends this process
     return progress
+
+
+def step_from_env(name: str) -> int | None:
+    """The step given in a test hook's environment variable, or None."""
+    value = os.environ.get(name)
+    return int(value) if value else None
 
 
 def main() -> int:
     job = json.load(sys.stdin)
+    follow_parent(job.get("parent", os.getppid()))
     from .yadeimport import import_yade
     yade = import_yade(job.get("threads", 1))
     from reference.packing import load_packing
+    from .sampler import BlowUp
     from .simulate import run_simulation
 
-    abort_at = os.environ.get(ABORT_ENV)
-    abort_at = int(abort_at) if abort_at else None
     try:
         packing = load_packing(job["packing"], job["scene"])
         run_simulation(yade, job["scene"], packing, job["law"], job["out"], seed=job.get("seed"),
-                       progress=progress_reporter(abort_at), extra_meta=job.get("extra_meta"))
+                       progress=progress_reporter(step_from_env(ABORT_ENV), step_from_env(KILL_ENV)), extra_meta=job.get("extra_meta"),
+                       resume=job.get("resume", False))
+    except BlowUp as err:
+        emit("failed", err)
+        return 1
     except Exception:
         traceback.print_exc()
         return 1
