@@ -4,7 +4,10 @@ YADE's ``Ip2_FrictMat_FrictMat_MindlinPhys`` derives each contact's stiffness fr
 ratio ν and the radii: kno = 4/3 E* sqrt(R*), kso = 8 G* sqrt(R*), with R* = a_i a_j/(a_i + a_j) between discs
 and R* ≈ a (``hertzian=True``) at a wall. Its damping is cn = 2 β sqrt(m_e · 1.5 kno sqrt δ). The choices:
 
-* **E** so that kno equals Lee's k_n for the mean pair (two discs of the mean radius; one at a wall).
+* **E** so that kno equals Lee's k_n for the mean pair (two discs of the scene's mean radius; one at a wall).
+  The mean radius is that of the discs the scene actually holds (:func:`reference_radius`): the mean of an
+  explicit list, else ``particles.mean`` (the mean of the Gaussian, symmetric in its redraw interval, or the
+  mono radius). A scene of two 1 cm discs is then exact Hertz with Lee's k_n, not ~3× stiffer.
   The particle material is fixed by the particle–particle k_n, each wall material by its own k_n.
 * **ν = 0.5** for every material: the smallest kso/kno that YADE allows (kso = kno for like materials).
   Lee's shear spring is linear (k_s = 1e4 dyn/cm); Mindlin's is kso sqrt(δ) ≈ 5e4 dyn/cm at a typical
@@ -45,9 +48,17 @@ def shear_modulus(e: float, nu: float = NU) -> float:
     return e / (2.0 * (1.0 + nu))
 
 
+def reference_radius(scene: dict) -> float:
+    """The radius of the mean pair (cm): the mean of an explicit radius list, else ``particles.mean``."""
+    p = scene["particles"]
+    if p["radii"] == "explicit":
+        return float(np.mean(p["radius"]))
+    return float(p["mean"])
+
+
 def young_moduli(scene: dict) -> dict:
     """Young's modulus of the particle material and of each wall material (dyn/cm²), keyed by pair kind."""
-    a = scene["particles"]["mean"]
+    a = reference_radius(scene)
     c = scene["contact"]
     e_star_pp = c["particle"]["kn"] / (4.0 / 3.0 * math.sqrt(a / 2.0))
     e_p = 2.0 * (1.0 - NU ** 2) * e_star_pp
@@ -71,7 +82,7 @@ def effective_moduli(e1: float, e2: float) -> tuple[float, float]:
 
 def mean_pair(scene: dict, kind: str) -> tuple[float, float]:
     """Effective mass (g) and k_n of the mean pair of a kind: two mean discs, or one mean disc at a wall."""
-    m = float(disc_masses(np.array([scene["particles"]["mean"]]), scene["particles"]["density"],
+    m = float(disc_masses(np.array([reference_radius(scene)]), scene["particles"]["density"],
                           scene["options"]["mass"])[0])
     return (m / 2.0 if kind == "particle" else m), scene["contact"][kind]["kn"]
 
@@ -101,7 +112,8 @@ def mindlin_materials(scene: dict) -> dict:
         d_ref, _ = hertz_scale(m_e, kn, V_REF)
         e_other = young["particle" if kind == "particle" else kind]
         _, g_star = effective_moduli(young["particle"], e_other)
-        r_star = scene["particles"]["mean"] / 2.0 if kind == "particle" else wall_reduced_radius(scene["particles"]["mean"])
+        a = reference_radius(scene)
+        r_star = a / 2.0 if kind == "particle" else wall_reduced_radius(a)
         ks_ref = 8.0 * g_star * math.sqrt(r_star) * math.sqrt(d_ref)
         betas[kind] = c["gs"] * m_e / (2.0 * math.sqrt(m_e * ks_ref)) if c["gs"] > 0 else 0.0
     return {"nu": NU, "young": young, "betan": betan, "betas": betas,

@@ -81,3 +81,94 @@ def test_mindlin_shear_force_is_incremental_and_truncated():
     clipped = hertz_mindlin(np.array([1e-5]), np.array([5.0]), np.zeros(1), np.ones(1), np.zeros(1),
                             dict(p, betan=0.5), 1e-4)[0]
     assert clipped[0] == 0.0  # no attraction
+
+
+# -- the mapping at the scene's actual radii: with damping and friction off the native law is exact Hertz --------
+HERTZ_CONTACT_TIME = 2.9432752  # t_c = C δ_max / v0 for F = k δ^1.5 (shared/notes/verification.md)
+
+
+def hertz_expectation(m_e, k, v0):
+    """δ_max (cm), F_max (dyn) and contact time (s) of an undamped Hertz impact at relative speed v0."""
+    d = (5 * m_e * v0 ** 2 / (4 * k)) ** 0.4
+    return d, k * d ** 1.5, HERTZ_CONTACT_TIME * d / v0
+
+
+def impact_scene(pos, radius, vel, width, dt, steps, contact):
+    """An explicit scene given as such (no settling), without gravity; ``particles.mean`` left at the schema's
+    default, as in any scene file that lists its discs."""
+    from reference.scenes import resolve
+    raw = {"name": "impact", "box": {"width": width, "n": len(radius)}, "gravity": 0.0,
+           "particles": {"radii": "explicit", "pos": pos, "radius": radius, "vel": vel, "min": min(radius),
+                         "max": max(radius)},
+           "packing": {"as_given": "an impact starts from the given velocities"},
+           "run": {"dt": dt, "steps": steps, "sample_every": 1, "snapshot_every": 1}, "contact": contact}
+    return resolve(raw)
+
+
+def undamped(kind, kn=2e6):
+    """Every pair kind without damping or friction (the mapping matches β for each kind), ``kind`` with k_n."""
+    return {k: {"kn": kn if k == kind else 2e6, "gn": 0.0, "gs": 0.0, "mu": 0.0} for k in ("particle", "side", "bottom")}
+
+
+def track_impact(scene, law="hertz-mindlin"):
+    """Step the reference one step at a time; returns (max overlap, contact steps, final velocities (N, 2))."""
+    from reference.packing import explicit_packing
+    packing = explicit_packing(scene)
+    sim = Simulation(scene, packing["radius"], packing["pos"], packing["vel"], law=law, integrator="leapfrog")
+    radius, overlaps = packing["radius"], []
+    for _ in range(scene["run"]["steps"]):
+        pos = sim.integrator.pos
+        overlaps.append(radius[0] - pos[0, 1] if len(radius) == 1
+                        else radius.sum() - float(np.linalg.norm(pos[1] - pos[0])))
+        sim.advance(1)
+    overlaps = np.array(overlaps)
+    return overlaps.max(), int((overlaps > 0).sum()), np.array(sim.integrator.vel)
+
+
+def impact_dt(m_e, kn, v0, per_contact=2000):
+    return hertz_expectation(m_e, kn, v0)[2] / per_contact
+
+
+@pytest.mark.parametrize("a", [0.05, 0.12, 1.0])
+def test_native_wall_impact_is_exact_hertz_at_any_radius(a):
+    """One disc onto the bottom wall: kno = Lee's kn at the scene's own radius, so δ_max, t_c and e = 1 are
+    Hertz's. With the mapping taken from particles.mean (0.1) a = 1 cm runs ~3x too stiff (δ_max 35 % low)."""
+    v0, kn = 20.0, 2e6
+    m = math.pi * 0.5 * a * a
+    dt = impact_dt(m, kn, v0)
+    d_max, _, t_c = hertz_expectation(m, kn, v0)
+    scene = impact_scene([[0.5 * 3 * a, a + 20 * v0 * dt]], [a], [[0.0, -v0]], 3 * a, dt, int(1.6 * t_c / dt) + 40,
+                         undamped("bottom", kn))
+    p = mindlin_contact_parameters(scene, "bottom", np.array([a]))
+    assert p["kno"][0] == pytest.approx(kn, rel=1e-9) and p["betan"] == 0.0
+    d, contact_steps, vel = track_impact(scene)
+    assert d == pytest.approx(d_max, rel=5e-3)
+    assert contact_steps * dt == pytest.approx(t_c, rel=5e-3)
+    assert vel[0, 1] / v0 == pytest.approx(1.0, abs=2e-3)
+
+
+@pytest.mark.parametrize("a", [0.07, 1.0])
+def test_native_pair_impact_is_exact_hertz_at_any_radius(a):
+    """Two equal discs head-on at relative speed v0: m_e = m/2, kno = Lee's k_n for the scene's own pair."""
+    v0, kn = 20.0, 2e6
+    m_e = 0.5 * math.pi * 0.5 * a * a
+    dt = impact_dt(m_e, kn, v0)
+    d_max, _, t_c = hertz_expectation(m_e, kn, v0)
+    gap = 20 * v0 * dt
+    pos = [[2 * a, 3 * a], [4 * a + gap, 3 * a]]
+    scene = impact_scene(pos, [a, a], [[v0 / 2, 0.0], [-v0 / 2, 0.0]], 7 * a, dt, int(1.6 * t_c / dt) + 40,
+                         undamped("particle", kn))
+    p = mindlin_contact_parameters(scene, "particle", np.array([a]), np.array([a]))
+    assert p["kno"][0] == pytest.approx(kn, rel=1e-9)
+    d, contact_steps, vel = track_impact(scene)
+    assert d == pytest.approx(d_max, rel=5e-3)
+    assert contact_steps * dt == pytest.approx(t_c, rel=5e-3)
+    assert (vel[1, 0] - vel[0, 0]) / v0 == pytest.approx(1.0, abs=2e-3)
+
+
+def test_mapping_takes_the_mean_of_explicit_radii():
+    from reference.mapping import reference_radius
+    scene = impact_scene([[0.3, 0.3], [0.7, 0.3]], [0.1, 0.2], [], 1.0, 1e-6, 10, {})
+    assert scene["particles"]["mean"] != pytest.approx(0.15)  # the schema's default, not the discs' mean
+    assert reference_radius(scene) == pytest.approx(0.15)
+    assert reference_radius(load_scene("asym-shear")) == load_scene("asym-shear")["particles"]["mean"]
