@@ -5,26 +5,29 @@ follow from that spec alone, so a sweep or a reproduction that is interrupted an
 runs it already finished (``status: complete``) and skips them. Both engines start from the same packing
 file for the same (scene parameters, seed). Reference jobs that can share a vectorised step are batched.
 
-Execution: :func:`execute` makes the missing packings, then runs reference batches (``python3 -m reference
-batch``) and YADE runs (``python3 -m yade_scenes run``) as subprocesses, ``workers`` at a time; a failed job is
-retried once, and failures are reported without losing the other jobs.
+Execution: :func:`execute` makes the missing packings, then runs the subprocess tasks of :func:`tasks` —
+reference batches (``python3 -m reference batch``) and YADE runs (``python3 -m yade_scenes run``) — ``workers``
+at a time; a failed job is retried once, and failures are reported without losing the other jobs. The sweep
+executors (:mod:`compare.executors`) run the same tasks elsewhere (dask, yade-batch).
 """
 from __future__ import annotations
 
 import hashlib
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 from reference.outputs import RunIncomplete, read_meta
 from reference.scenes import load_scene
 
-PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable
+PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable  # Debian's, with YADE
 ROOT = Path(__file__).resolve().parents[1]
 MAX_BATCH_PARTICLES = 6000
 # Scene parts that shape the settled packing (walls are fixed while settling; run length does not matter).
@@ -54,8 +57,13 @@ class Job:
     def override_dict(self) -> dict:
         return {k: json.loads(v) for k, v in self.overrides}
 
-    def resolved(self) -> dict:
+    @cached_property
+    def _scene(self) -> dict:
         return load_scene(self.scene, self.override_dict)
+
+    def resolved(self) -> dict:
+        """The resolved scene (read once per Job; shared, so callers must not modify it). Raises SceneError."""
+        return self._scene
 
     def key(self) -> str:
         spec = json.dumps([self.engine, self.law, self.integrator, self.scene, self.seed, self.overrides])
@@ -91,6 +99,7 @@ class Outcome:
 @dataclass
 class Report:
     outcomes: list = field(default_factory=list)
+    tasks_run: int = 0  # subprocess tasks started, retries included
 
     @property
     def failed(self) -> list:
@@ -106,8 +115,10 @@ def batch_signature(job: Job) -> tuple:
             scene["gravity"])
 
 
-def reference_batches(jobs: list[Job]) -> list[list[Job]]:
-    """Group reference jobs into batches of equal signature, at most MAX_BATCH_PARTICLES discs each."""
+def reference_batches(jobs: list[Job], batch_size: int | None = None) -> list[list[Job]]:
+    """Group reference jobs into batches of equal signature, at most MAX_BATCH_PARTICLES discs each, and at
+    most ``batch_size`` runs each when given (a run that blows up fails its whole batch, so small batches
+    confine a failure to its own point)."""
     groups: dict = {}
     for job in jobs:
         groups.setdefault(batch_signature(job), []).append(job)
@@ -122,7 +133,26 @@ def reference_batches(jobs: list[Job]) -> list[list[Job]]:
             current.append(job)
             size += n
         batches.append(current)
+    if batch_size:
+        batches = [b[k:k + batch_size] for b in batches for k in range(0, len(b), batch_size)]
     return batches
+
+
+def tasks(todo: list[Job], root: Path, batch_size: int | None = None) -> list[tuple[list[Job], list[str]]]:
+    """The subprocess tasks that run ``todo``: (jobs, command), reference batches and one per YADE job,
+    longest first (keeps every worker busy to the end)."""
+    out = [(batch, batch_command(batch, root))
+           for batch in reference_batches([j for j in todo if j.engine == "reference"], batch_size)]
+    out += [([j], yade_command(j, root)) for j in todo if j.engine == "yade"]
+    out.sort(key=lambda t: -task_cost(t[0]))
+    return out
+
+
+def split_done(jobs: list[Job], root: Path) -> tuple[list[Job], Report]:
+    """(the distinct jobs not done yet, a Report of those already complete)."""
+    unique = list(dict.fromkeys(jobs))
+    todo = [j for j in unique if not j.done(root)]
+    return todo, Report([Outcome(j, True, 0, "already complete") for j in unique if j not in todo])
 
 
 def batch_command(batch: list[Job], root: Path) -> list[str]:
@@ -140,11 +170,20 @@ def batch_command(batch: list[Job], root: Path) -> list[str]:
 
 
 def yade_command(job: Job, root: Path) -> list[str]:
-    cmd = [PYTHON, "-m", "yade_scenes", "run", job.scene, "--law", job.law, "--seed", str(job.seed),
-           "--packing", str(job.packing_file(root)), "--out", str(job.run_dir(root)), "--quiet"]
-    for key, value in job.override_dict.items():
-        cmd += ["--set", f"{key}={toml_value(value)}"]
-    return cmd
+    """The command that runs one YADE job from its packing file."""
+    return [PYTHON, "-m", "yade_scenes", "run", job.scene, "--law", job.law, "--seed", str(job.seed),
+            "--packing", str(job.packing_file(root)), "--out", str(job.run_dir(root)), "--quiet"] + set_options(job)
+
+
+def pack_command(job: Job, root: Path) -> list[str]:
+    """The command that settles ``job``'s packing file."""
+    return [PYTHON, "-m", "reference", "pack", job.scene, "--seed", str(job.seed), "--out",
+            str(job.packing_file(root))] + set_options(job)
+
+
+def set_options(job: Job) -> list[str]:
+    """``--set KEY=VALUE`` for each of the job's overrides."""
+    return [word for key, value in job.override_dict.items() for word in ("--set", f"{key}={toml_value(value)}")]
 
 
 def toml_value(value) -> str:
@@ -191,7 +230,6 @@ def run_logged(command: list[str], log: Path) -> tuple[int, Path]:
 def clear_failed(jobs: list[Job], root: Path) -> None:
     """Before a retry: remove the incomplete run directories of these jobs (the YADE runner refuses to
     overwrite a run directory)."""
-    import shutil
     for j in jobs:
         d = j.run_dir(root)
         if d.exists() and not j.done(root):
@@ -205,11 +243,12 @@ def tail(path: Path, lines: int = 5) -> str:
         return ""
 
 
-def execute(jobs: list[Job], root: Path, workers: int = 2, progress=None) -> Report:
-    """Run every job that is not done yet; returns a :class:`Report` (finished jobs count as ok)."""
+def execute(jobs: list[Job], root: Path, workers: int = 2, progress=None, batch_size: int | None = None) -> Report:
+    """Run every job that is not done yet, ``workers`` tasks at a time (reference batches of at most
+    ``batch_size`` runs when given); returns a :class:`Report` (finished jobs count as ok). ``progress(text)``
+    is told of each packing and task."""
     root = Path(root)
-    todo = [j for j in dict.fromkeys(jobs) if not j.done(root)]
-    report = Report([Outcome(j, True, 0, "already complete") for j in dict.fromkeys(jobs) if j.done(root)])
+    todo, report = split_done(jobs, root)
     if not todo:
         return report
     log_dir = root / "logs"
@@ -219,19 +258,18 @@ def execute(jobs: list[Job], root: Path, workers: int = 2, progress=None) -> Rep
         for path in pool.map(lambda j: pack_in_subprocess(j, root, log_dir), packing_jobs):
             if progress:
                 progress(f"packing ready: {path}")
-    tasks = [(batch, batch_command(batch, root)) for batch in reference_batches(
-        [j for j in todo if j.engine == "reference"])]
-    tasks += [([j], yade_command(j, root)) for j in todo if j.engine == "yade"]
-    tasks.sort(key=lambda t: -task_cost(t[0]))  # longest first keeps both cores busy to the end
+    todo_tasks = tasks(todo, root, batch_size)
     with ThreadPoolExecutor(workers) as pool:
-        futures = [pool.submit(run_task, batch, cmd, root, log_dir) for batch, cmd in tasks]
+        futures = [pool.submit(run_task, batch, cmd, root, log_dir) for batch, cmd in todo_tasks]
         for k, future in enumerate(as_completed(futures), 1):
             outcomes = future.result()
             report.outcomes += outcomes
             if progress:
                 bad = sum(not o.ok for o in outcomes)
-                progress(f"[{k}/{len(tasks)}] {outcomes[0].job.engine} {outcomes[0].job.scene} "
+                first = outcomes[0].job
+                progress(f"[{k}/{len(todo_tasks)}] {first.engine} {first.label} s{first.seed} "
                          f"{len(outcomes)} run(s) in {outcomes[0].seconds:.0f} s" + (f", {bad} FAILED" if bad else ""))
+    report.tasks_run = len(todo_tasks) + sum(1 for o in report.outcomes if o.attempts == 2)
     return report
 
 
@@ -248,8 +286,5 @@ def pack_in_subprocess(job: Job, root: Path, log_dir: Path) -> Path:
     if path.exists():
         return path
     path.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [PYTHON, "-m", "reference", "pack", job.scene, "--seed", str(job.seed), "--out", str(path)]
-    for key, value in job.override_dict.items():
-        cmd += ["--set", f"{key}={toml_value(value)}"]
-    run_logged(cmd, log_dir / f"pack-{path.stem}.log")
+    run_logged(pack_command(job, root), log_dir / f"pack-{path.stem}.log")
     return path

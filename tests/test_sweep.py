@@ -1,4 +1,4 @@
-"""Sweeps (compare/sweep.py): table → jobs → executor (local pool, dask LocalCluster, yade-batch) → results.
+"""Sweeps (compare/sweep.py and its parts): table → jobs → executor (local pool, dask LocalCluster, yade-batch) → results.
 
 Small and deterministic: 40 discs sheared by the sidewalls, 4 points of a few hundred steps, one seed. The
 points differ in ``run.steps`` as well as in v_s, so that every point is its own batched task under both
@@ -15,8 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from compare import executors as ex
 from compare import jobs as jobmod
 from compare import sweep as sw
+from compare import sweep_jobs as sj
+from compare import sweep_results as sr
+from yade_scenes.batch.tables import read_table
 
 SCENE = """\
 name = "sweep-test"
@@ -65,7 +69,7 @@ def files(tmp_path_factory):
     bad = d / "sweep-fail.toml"
     bad.write_text(sweep_text(scene, [(0.5, 300)], BAD_POINT).replace('"sweep-test"', '"sweep-fail"'))
     shared = d / "shared"
-    job = sw.build_sweep([str(good)], "reference").jobs[0]
+    job = sj.build_sweep([str(good)], "reference").jobs[0]
     (shared / "logs").mkdir(parents=True)
     assert jobmod.pack_in_subprocess(job, shared, shared / "logs").exists()
     return {"dir": d, "sweep": good, "fail": bad, "packings": shared / "packings"}
@@ -79,7 +83,7 @@ def fresh_root(files, name) -> Path:
 
 def table_of(results):
     """The results table without the run directories (which name the root)."""
-    cols = sw.result_columns(results)
+    cols = sr.result_columns(results)
     cols.pop("run_dirs")
     return cols
 
@@ -96,24 +100,24 @@ def assert_same_table(a, b):
 @pytest.fixture(scope="module")
 def local(files):
     root = fresh_root(files, "local")
-    sweep = sw.build_sweep([str(files["sweep"])], "reference", out_dir=root)
-    execution = sw.run_sweep(sweep, root, "local", workers=2)
-    return root, sweep, execution, sw.collect(sweep, root, execution.report)
+    sweep = sj.build_sweep([str(files["sweep"])], "reference", out_dir=root)
+    execution = ex.run_sweep(sweep, root, "local", workers=2)
+    return root, sweep, execution, sr.collect(sweep, root, execution.report)
 
 
 def test_table_round_trip(files, tmp_path):
     """TOML → table file → the same jobs; the yade-batch column format is what tables.py writes."""
-    rows, table = sw.sweep_table(str(files["sweep"]), "lee1993", out_dir=tmp_path)
-    assert table.exists() and len(sw.read_table(table)) == 4
-    from_toml = sw.build_sweep([str(files["sweep"])], "reference").jobs
-    from_table = sw.build_sweep([str(table)], "reference").jobs
+    rows, table = sj.sweep_table(str(files["sweep"]), "lee1993", out_dir=tmp_path)
+    assert table.exists() and len(read_table(table)) == 4
+    from_toml = sj.build_sweep([str(files["sweep"])], "reference").jobs
+    from_table = sj.build_sweep([str(table)], "reference").jobs
     assert from_toml == from_table and len(set(from_table)) == 4
     assert [j.label for j in from_table] == ["v_s=0.2", "v_s=0.5", "v_s=1.0", "v_s=2.0"]
-    assert sw.label_params("Gamma=2,f=20") == {"Gamma": 2.0, "f": 20.0}
+    assert sr.label_params("Gamma=2,f=20") == {"Gamma": 2.0, "f": 20.0}
     stale = tmp_path / "stale.table"
     stale.write_text(table.read_text().replace("'v_s=0.2'", "'v_s=9.9'"))
-    with pytest.raises(sw.SweepError, match="regenerate"):
-        sw.build_sweep([str(stale)], "reference")
+    with pytest.raises(sj.SweepError, match="regenerate"):
+        sj.build_sweep([str(stale)], "reference")
 
 
 def test_local_sweep_results(local):
@@ -121,7 +125,8 @@ def test_local_sweep_results(local):
     assert execution.tasks_run == 4 and not execution.report.failed
     assert [r.status for r in results] == ["complete"] * 4
     assert all(r.n_done == 1 and np.isfinite(r.theta.mean) and np.isfinite(r.theta_block_se) for r in results)
-    assert all(r.window == (100.0, float(300 + 20 * k)) for k, r in enumerate(results))
+    # θ comes from the snapshots (every 100 steps): the window runs from the transient to the last snapshot
+    assert all(r.window == (100.0, float(100 * ((300 + 20 * k) // 100))) for k, r in enumerate(results))
     assert all(r.c_dmu is None for r in results)  # no vibration
 
 
@@ -147,26 +152,26 @@ def own_processes() -> list[int]:
 def test_dask_matches_local_and_reports_failures(files, local):
     """A 2-worker loopback LocalCluster gives the local pool's table; a failing point is retried once and
     reported, the other point of its sweep completes."""
-    client, cluster = sw.dask_client(None, 2)
+    client, cluster = ex.dask_client(None, 2)
     try:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         assert len(client.scheduler_info()["workers"]) == 2
         assert all(a.startswith("tcp://127.0.0.1:") for a in client.scheduler_info()["workers"])
         assert loopback_only(own_processes()) == []
         root = fresh_root(files, "dask")
-        sweep = sw.build_sweep([str(files["sweep"])], "reference")
-        execution = sw.run_sweep(sweep, root, "dask", address=client)
+        sweep = sj.build_sweep([str(files["sweep"])], "reference")
+        execution = ex.run_sweep(sweep, root, "dask", address=client)
         assert execution.tasks_run == 4 and not execution.report.failed
-        assert_same_table(table_of(sw.collect(sweep, root)), table_of(local[3]))
+        assert_same_table(table_of(sr.collect(sweep, root)), table_of(local[3]))
         assert loopback_only(own_processes()) == []
 
-        bad = sw.build_sweep([str(files["fail"])], "reference")
-        execution = sw.run_sweep(bad, root, "dask", address=client)
+        bad = sj.build_sweep([str(files["fail"])], "reference")
+        execution = ex.run_sweep(bad, root, "dask", address=client)
         failed = execution.report.failed
         assert [o.job.label for o in failed] == ["v_b=2000"] and failed[0].attempts == 2
         assert "overlap" in failed[0].message or "exit 1" in failed[0].message
         assert execution.tasks_run == 3  # good point, bad point, its retry
-        statuses = [r.status for r in sw.collect(bad, root, execution.report)]
+        statuses = [r.status for r in sr.collect(bad, root, execution.report)]
         assert statuses[0] == "complete" and statuses[1].startswith("failed")
     finally:
         client.close()
@@ -177,8 +182,8 @@ def test_killed_worker_loses_nothing(files, local):
     """Kill one worker process while it runs a task, after another point finished: the sweep completes,
     the finished point is not run again, and the table equals the local pool's."""
     root = fresh_root(files, "killed")
-    sweep = sw.build_sweep([str(files["sweep"])], "reference")
-    client, cluster = sw.dask_client(None, 2)
+    sweep = sj.build_sweep([str(files["sweep"])], "reference")
+    client, cluster = ex.dask_client(None, 2)
     killed, before = {}, {}
 
     def killer():
@@ -199,7 +204,7 @@ def test_killed_worker_loses_nothing(files, local):
     thread = threading.Thread(target=killer)
     try:
         thread.start()
-        execution = sw.run_sweep(sweep, root, "dask", address=client)
+        execution = ex.run_sweep(sweep, root, "dask", address=client)
         thread.join()
     finally:
         client.close()
@@ -209,23 +214,23 @@ def test_killed_worker_loses_nothing(files, local):
     assert not execution.report.failed and all(j.done(root) for j in sweep.jobs)
     for job, mtime in before.items():  # finished before the kill: untouched since
         assert (job.run_dir(root) / "meta.json").stat().st_mtime_ns == mtime
-    assert_same_table(table_of(sw.collect(sweep, root)), table_of(local[3]))
+    assert_same_table(table_of(sr.collect(sweep, root)), table_of(local[3]))
 
 
 def test_restart_skips_finished_points(files, local, capsys):
     """Run again: nothing is executed (no cluster either); with one run removed, exactly that one is run."""
     root, sweep, _, results = local
-    again = sw.run_sweep(sweep, root, "dask")
+    again = ex.run_sweep(sweep, root, "dask")
     assert again.tasks_run == 0 and all(o.attempts == 0 for o in again.report.outcomes)
-    assert sw.run_sweep(sweep, root, "local").tasks_run == 0
+    assert ex.run_sweep(sweep, root, "local").tasks_run == 0
     victim = sweep.jobs[2]
     mtimes = {j: (j.run_dir(root) / "meta.json").stat().st_mtime_ns for j in sweep.jobs}
     shutil.rmtree(victim.run_dir(root))
-    execution = sw.run_sweep(sweep, root, "local")
+    execution = ex.run_sweep(sweep, root, "local")
     assert execution.tasks_run == 1
     assert [o.job for o in execution.report.outcomes if o.attempts > 0] == [victim]
     assert all((j.run_dir(root) / "meta.json").stat().st_mtime_ns == mtimes[j] for j in sweep.jobs if j != victim)
-    assert_same_table(table_of(sw.collect(sweep, root)), table_of(results))
+    assert_same_table(table_of(sr.collect(sweep, root)), table_of(results))
 
 
 def test_cli_writes_table_and_plot(files, local, capsys):
@@ -264,10 +269,10 @@ def test_windows_sweeps_resolve():
     import math
     from reference.scenes import load_scene
     for name, moving in (("windows-vibrated-bottom", ("bottom",)), ("windows-vibrated-box", ("bottom", "left", "right"))):
-        sweep = sw.build_sweep([name], "reference")
+        sweep = sj.build_sweep([name], "reference")
         assert len(sweep.points()) == 8 and len(sweep.jobs) == 16
         for job in sweep.jobs[::2]:
-            scene, p = load_scene(job.scene, job.override_dict), sw.label_params(job.label)
+            scene, p = load_scene(job.scene, job.override_dict), sr.label_params(job.label)
             for wall in ("bottom", "left", "right"):
                 w = scene["walls"][wall]
                 if wall in moving:
@@ -284,17 +289,42 @@ def test_yade_local_sweep(files, local):
     if shutil.which("yade") is None:
         pytest.skip("YADE not installed")
     root = fresh_root(files, "yade")
-    sweep = sw.build_sweep([str(files["sweep"])], "yade", "hertz-mindlin", points=[0, 1])
-    execution = sw.run_sweep(sweep, root, "local")
+    sweep = sj.build_sweep([str(files["sweep"])], "yade", "hertz-mindlin", points=[0, 1])
+    execution = ex.run_sweep(sweep, root, "local")
     assert not execution.report.failed
-    results = sw.collect(sweep, root)
+    results = sr.collect(sweep, root)
     assert [r.status for r in results] == ["complete"] * 2
     assert all(r.engine == "yade" and np.isfinite(r.theta.mean) for r in results)
 
 
 def test_batch_size_splits_reference_batches():
     """--batch-size K cuts the vectorised batches (a blow-up fails its whole batch) into pieces of <= K runs."""
-    jobs = sw.build_sweep(["windows-vibrated-bottom"], "reference").jobs
-    assert [len(b) for b in sw.reference_batches(jobs)] == [7, 7, 2]  # 6000 discs at most, 800 each
-    assert [len(b) for b in sw.reference_batches(jobs, 3)] == [3, 3, 1, 3, 3, 1, 2]
-    assert len(sw.reference_batches(jobs, 1)) == 16
+    jobs = sj.build_sweep(["windows-vibrated-bottom"], "reference").jobs
+    assert [len(b) for b in jobmod.reference_batches(jobs)] == [7, 7, 2]  # 6000 discs at most, 800 each
+    assert [len(b) for b in jobmod.reference_batches(jobs, 3)] == [3, 3, 1, 3, 3, 1, 2]
+    assert len(jobmod.reference_batches(jobs, 1)) == 16
+
+
+def test_table_values_are_literals_never_evaluated(tmp_path):
+    """The one table reader (also the yade-batch launcher's) parses literals; an expression is refused."""
+    from yade_scenes.batch.launch import BatchUnavailable, table_out_dirs
+    marker = tmp_path / "evaluated"
+    table = tmp_path / "t.table"
+    table.write_text(f"sweep point seed out\n'sweep-mu-pw' 0 1 __import__('pathlib').Path('{marker}').touch()\n")
+    with pytest.raises(BatchUnavailable, match="not a literal"):
+        table_out_dirs(table)
+    assert not marker.exists()
+    table.write_text("sweep point seed out\n'sweep-mu-pw' 0 1 'runs/a'\n")
+    assert table_out_dirs(table, tmp_path) == [tmp_path / "runs" / "a"]
+
+
+def test_a_job_resolves_its_scene_once(files, monkeypatch):
+    """Packing file, batch signature and cost all read the one resolved scene of the Job."""
+    calls = []
+    real = jobmod.load_scene
+    monkeypatch.setattr(jobmod, "load_scene", lambda *a: calls.append(a) or real(*a))
+    job = jobmod.Job.make("reference", "lee1993", str(files["dir"] / "scene.toml"), 1, {"run.steps": 200})
+    job.packing_file(files["dir"])
+    jobmod.batch_signature(job)
+    jobmod.task_cost([job, job])
+    assert job.resolved()["run"]["steps"] == 200 and len(calls) == 1

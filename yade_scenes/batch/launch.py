@@ -15,13 +15,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+from .tables import TableError, read_table
+
 SCRIPT = Path(__file__).with_name("sweep_job.py")
 REPO = Path(__file__).resolve().parents[2]
 INNER = 'ip link set lo up 2>/dev/null || true; exec "$@"'
 
 
 class BatchUnavailable(RuntimeError):
-    """yade-batch or the network sandbox is missing."""
+    """The batch cannot run: yade-batch or the network sandbox is missing, or the table is unreadable."""
 
 
 def sandbox_available() -> bool:
@@ -49,17 +51,16 @@ def batch_command(table, jobs: int = 2, log_dir=None, script=SCRIPT, sandbox: bo
 
 
 def table_out_dirs(table, cwd=None) -> list[Path]:
-    """The ``out`` directory of every job line of a table (relative ones resolved against ``cwd``)."""
-    import math
-    from yade_scenes.batch.tables import COLUMNS  # noqa: F401  (documents the expected columns)
-    lines = [line.split("#", 1)[0].split() for line in Path(table).read_text().splitlines()]
-    lines = [f for f in lines if f]
-    head, rows = lines[0], lines[1:]
-    if "out" not in head:
+    """The ``out`` directory of every job line of a table (relative ones resolved against ``cwd``); raises
+    :class:`BatchUnavailable` for a table that cannot be read or lacks the column."""
+    try:
+        rows = read_table(table)
+    except TableError as err:
+        raise BatchUnavailable(str(err)) from None
+    if any("out" not in row for row in rows):
         raise BatchUnavailable(f"table {table} has no 'out' column")
-    k = head.index("out")
     base = Path(cwd or REPO)
-    return [base / Path(eval(row[k], dict(vars(math)))) for row in rows]
+    return [base / Path(row["out"]) for row in rows]
 
 
 def incomplete_runs(table, cwd=None) -> list[str]:
@@ -78,6 +79,7 @@ def run_batch(table, jobs: int = 2, log_dir=None, allow_network: bool = False, c
     """Run the batch (blocking); returns 0 when every job left a complete run directory, 1 otherwise
     (yade-batch itself exits 0 even when jobs fail). Jobs run with ``cwd`` (default: the repository root),
     against which the table's relative ``out`` paths resolve."""
+    table_out_dirs(table, cwd)  # an unreadable table is refused before anything runs
     sandbox = sandbox_available()
     if not sandbox and not allow_network:
         raise BatchUnavailable("'unshare -rn' is not permitted here, so yade-batch would listen on 0.0.0.0 "

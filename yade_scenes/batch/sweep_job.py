@@ -4,8 +4,9 @@ Run by ``yade-batch TABLE yade_scenes/batch/sweep_job.py`` (better: ``python3 -m
 which isolates the network), i.e. under the ``yade`` launcher with ``YADE_BATCH=TABLE:LINE``. Parameters come
 from ``utils.readParamsFromTable`` (columns of :mod:`yade_scenes.batch.tables`): sweep, point, label, seed,
 law, steps (0 = the sweep's run.steps) and out. The scene is the sweep's base with the sweep's and the point's
-overrides; the packing is made with the reference's settling for that scene and seed and saved as
-``out/packing.npz`` (reused if it is already there). The run uses the same build/sampler/Recorder code as the
+overrides (:func:`yade_scenes.batch.tables.point_overrides`); the packing is ``out/packing.npz`` when it is
+already there (``compare sweep`` puts the shared one there), else it is made by
+:func:`reference.packing.obtain_packing` for that scene and seed and saved there. The run uses the same build/sampler/Recorder code as the
 CLI. Exit status 0 = complete run, 1 = error (the run directory is then marked failed).
 """
 import os
@@ -51,22 +52,20 @@ def tag(name: str) -> str:
 
 def run_job(p: dict) -> dict:
     """Resolve the scene of the table line, make or reuse the packing, run; returns the run's meta."""
-    from reference.packing import load_packing, make_packing, save_packing
+    from reference.packing import load_packing, obtain_packing, save_packing
     from reference.scenes import load_scene, load_sweep
+    from yade_scenes.batch.tables import point_overrides
     from yade_scenes.simulate import run_simulation
 
     if not p["out"]:
         raise ValueError("the table line has no 'out' directory")
     sweep = load_sweep(p["sweep"])
     point = sweep["points"][int(p["point"])]
-    overrides = {**sweep.get("set", {}), **point.get("set", {})}
-    if int(p["steps"]) > 0:
-        overrides["run.steps"] = int(p["steps"])
-    scene = load_scene(sweep["base"], overrides)
+    scene = load_scene(sweep["base"], point_overrides(sweep, int(p["point"]), int(p["steps"])))
     out = Path(p["out"])
     packing_file = out / "packing.npz"
     if not packing_file.exists():
-        save_packing(packing_file, make_packing(scene, int(p["seed"])))
+        save_packing(packing_file, obtain_packing(scene, None, int(p["seed"])))
     packing = load_packing(packing_file, scene)
     extra = {"batch": {"sweep": p["sweep"], "point": int(p["point"]), "label": point["label"],
                        "table_line": tag("line"), "description": tag("description"),

@@ -1,7 +1,10 @@
-"""Generate a yade-batch parameter table from a sweep definition (``reference/scenes/sweeps/*.toml``).
+"""The yade-batch table format: generated from a sweep definition (``reference/scenes/sweeps/*.toml``) by
+:func:`format_table` / :func:`write_table`, read back by :func:`read_table` (the one reader, used by the
+launcher and by ``compare sweep``).
 
 Table format (yade-batch): ``#`` comments, a header line of column names, then one job per line, values
-separated by blanks and read by ``eval`` (so strings are quoted). Columns:
+separated by blanks. yade-batch evaluates each value as Python; we write only literals (strings quoted,
+numbers as they are) and read them with :func:`ast.literal_eval`, never ``eval``. Columns:
 
 ``description`` job name (log file name; letters, digits, ``._-`` only), ``sweep`` sweep name,
 ``point`` index into the sweep's ``points``, ``label`` that point's label (for the record), ``seed`` packing seed,
@@ -10,12 +13,14 @@ separated by blanks and read by ``eval`` (so strings are quoted). Columns:
 """
 from __future__ import annotations
 
+import ast
 import re
 from pathlib import Path
 
 from reference.scenes import load_scene, load_sweep, sweep_runs
 
 COLUMNS = ("description", "sweep", "point", "label", "seed", "law", "steps", "out")
+REQUIRED_COLUMNS = ("sweep", "point", "seed")  # what a hand-written table must have at least
 TABLE_DIR = Path(__file__).parent
 DEFAULT_OUT_ROOT = "runs/yade"
 
@@ -43,6 +48,15 @@ def table_rows(sweep_name: str, law: str = "hertz-mindlin", steps: int = 0,
                      "label": run["label"], "seed": run["seed"], "law": law, "steps": steps,
                      "out": f"{out_root}/{safe_name(name)}/{law}/{tag}"})
     return rows
+
+
+def point_overrides(sweep: dict, point: int, steps: int = 0) -> dict:
+    """The overrides of one table line: the sweep's ``set``, then its point's ``set``, then ``run.steps`` when
+    ``steps`` > 0 (the line's ``steps`` column). Raises IndexError for a point the sweep does not have."""
+    overrides = {**sweep.get("set", {}), **sweep["points"][point].get("set", {})}
+    if steps > 0:
+        overrides["run.steps"] = steps
+    return overrides
 
 
 def format_value(column: str, value) -> str:
@@ -81,6 +95,50 @@ def write_table(sweep_name: str, out_path, law: str = "hertz-mindlin", steps: in
     tmp.write_text(text)
     tmp.replace(out_path)
     return len(rows)
+
+
+class TableError(ValueError):
+    """A table that cannot be read; the message names the file and the line."""
+
+
+def read_table(path) -> list[dict]:
+    """The job lines of a table as dicts (column → value), in file order.
+
+    ``#`` starts a comment; the first remaining line names the columns; values are Python literals (strings
+    quoted), except ``description``, which is verbatim. Raises :class:`TableError` naming file and line.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise TableError(f"cannot read table {path}: {err.strerror}") from None
+    lines = [(k, line.split("#", 1)[0].split()) for k, line in enumerate(text.splitlines(), 1)]
+    lines = [(k, words) for k, words in lines if words]
+    if not lines:
+        raise TableError(f"table {path} is empty")
+    head = lines[0][1]
+    missing = [c for c in REQUIRED_COLUMNS if c not in head]
+    if missing:
+        raise TableError(f"table {path} lacks column '{missing[0]}' (header: {' '.join(head)})")
+    rows = []
+    for k, values in lines[1:]:
+        if len(values) != len(head):
+            raise TableError(f"{path}:{k}: {len(values)} values for {len(head)} columns")
+        rows.append({column: read_value(path, k, column, text) for column, text in zip(head, values)})
+    if not rows:
+        raise TableError(f"table {path} has no job lines")
+    return rows
+
+
+def read_value(path: Path, line: int, column: str, text: str):
+    """One cell: ``description`` verbatim, any other column a Python literal."""
+    if column == "description":
+        return text
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        raise TableError(f"{path}:{line}: column '{column}': {text!r} is not a literal "
+                         "(strings must be quoted)") from None
 
 
 def committed_tables() -> dict[str, Path]:
