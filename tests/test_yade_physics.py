@@ -53,12 +53,12 @@ def test_lee1993_hertz_impact_matches_analytic(yade, tmp_path):
 
 
 def test_hertz_mindlin_impact_follows_its_own_kno(yade, tmp_path):
-    a, v0 = 0.12, 20.0      # not the mean radius: kno = 4/3 E* sqrt(R*) differs from Lee's kn
+    a, v0 = 0.12, 20.0      # not particles.mean: the mapping takes the scene's own disc, so kno = Lee's kn
     scene = impact_scene(v0=v0, a=a, gn=0.0)
     _, s = run_in_process(yade, scene, "hertz-mindlin", tmp_path / "run")
     p = mindlin_contact_parameters(scene, "bottom", np.array([a]))
     kno = float(p["kno"][0])
-    assert p["betan"] == 0.0 and abs(kno / scene["contact"]["bottom"]["kn"] - 1) > 0.01
+    assert p["betan"] == 0.0 and kno == pytest.approx(scene["contact"]["bottom"]["kn"], rel=1e-9)
     overlap = a - s["snap_pos"][:-1, 0, 1]
     k = int(np.argmax(s["wall_force"][1:, 2, 1]))
     assert s["wall_force"][k + 1, 2, 1] == pytest.approx(kno * overlap[k] ** 1.5, rel=1e-9)
