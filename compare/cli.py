@@ -5,8 +5,10 @@
   reference and in YADE from them, compare, print the tables and write a report with figures.
 * ``demo``: a quick cross-validation of the asymmetric-shear scene (a minute or two) and its table.
 
-Exit status: 0 all observables agree, 1 any disagrees (or a run failed), 2 bad or incomplete input.
-Progress goes to stderr, tables to stdout.
+Exit status of ``runs`` and ``xval``: 0 every row agrees (each could have detected a difference of its floor),
+1 any row disagrees (or a run failed), 2 bad or incomplete input, 3 inconclusive (none disagrees, some rows'
+errors are too large or unreliable to decide; more seeds or longer windows decide them). Progress goes to
+stderr, tables to stdout.
 """
 from __future__ import annotations
 
@@ -21,11 +23,14 @@ from reference.outputs import RunIncomplete
 from reference.packing import PackingError
 from reference.scenes import SceneError, parse_override
 
-EXIT_OK, EXIT_DISAGREE, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_DISAGREE, EXIT_BAD_INPUT, EXIT_INCONCLUSIVE = 0, 1, 2, 3
+EXIT_OF = {"agree": EXIT_OK, "disagree": EXIT_DISAGREE, "inconclusive": EXIT_INCONCLUSIVE}
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python3 -m compare", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python3 -m compare", description=__doc__.splitlines()[0],
+                                epilog="exit status (runs, xval, demo): 0 all agree, 1 any disagrees, 2 bad input, "
+                                       "3 inconclusive (none disagrees, some rows undecided)")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("runs", help="compare two runs, or two sets of runs (--a ... --b ...)")
     r.add_argument("pair", nargs="*", metavar="RUN", help="two run directories A B")
@@ -71,7 +76,7 @@ def command_runs(args) -> int:
     else:
         c = comparison.compare_sets(a, b, args.transient)
     print(comparison.format_table(c))
-    return EXIT_OK if c.agree else EXIT_DISAGREE
+    return EXIT_OF[c.verdict]
 
 
 def print_xval(result: dict) -> None:
@@ -85,13 +90,19 @@ def print_xval(result: dict) -> None:
     print(f"\nreport: {result['report']}")
 
 
+def xval_exit(result: dict) -> int:
+    """Exit status of a cross-validation: the worse verdict of its engine and tier-2 tables."""
+    verdicts = {result["engine"].verdict, result["tier2"].verdict}
+    return EXIT_OF[next((v for v in ("disagree", "inconclusive") if v in verdicts), "agree")]
+
+
 def command_xval(args) -> int:
     from compare import xval
     overrides = dict(parse_override(t) for t in args.overrides)
     out = args.out or Path(f"xval-{Path(args.scene).stem}-{args.law}")
     result = xval.cross_validate(args.scene, out, args.law, args.seeds, args.quick, args.steps, overrides)
     print_xval(result)
-    return EXIT_OK if result["engine"].agree and result["tier2"].agree else EXIT_DISAGREE
+    return xval_exit(result)
 
 
 def command_demo(args) -> int:
@@ -101,7 +112,7 @@ def command_demo(args) -> int:
           file=sys.stderr)
     result = xval.cross_validate("asym-shear", out, args.law, quick=True)
     print_xval(result)
-    return EXIT_OK if result["engine"].agree and result["tier2"].agree else EXIT_DISAGREE
+    return xval_exit(result)
 
 
 COMMANDS = {"runs": command_runs, "xval": command_xval, "demo": command_demo}

@@ -143,10 +143,8 @@ TOLERANCES = {t.name: t for t in (HEAP_ANGLE, COORDINATION, WALL_FORCE, COORDINA
 
 def welch_dof(se_a: float, se_b: float, dof_a: float, dof_b: float) -> float:
     """Welch–Satterthwaite degrees of freedom of se_c = sqrt(se_a² + se_b²); a side with se = 0 adds none."""
-    terms = [s ** 4 / d for s, d in ((se_a, dof_a), (se_b, dof_b)) if s > 0]
-    if not terms:
-        return math.inf
-    return (se_a ** 2 + se_b ** 2) ** 2 / sum(terms)
+    total = sum(s ** 4 / d for s, d in ((se_a, dof_a), (se_b, dof_b)) if s > 0)
+    return math.inf if total == 0 else (se_a ** 2 + se_b ** 2) ** 2 / total
 
 
 def t_threshold(k: float, dof: float) -> float:
