@@ -51,9 +51,9 @@ def test_identical_runs_agree(runs, capsys):
     assert "heap_angle" in out and "all agree" in out
 
 
-def test_recorded_theta_is_the_constructed_slope(runs):
+def test_observed_theta_is_the_constructed_slope(runs):
     (run,) = comparison.load_runs([runs("a", noise=0.0)])
-    assert np.allclose(run.series["heap_angle"], 20.0)
+    assert comparison.observe_run(run)["heap_angle"].mean == pytest.approx(20.0, abs=1e-6)
 
 
 def test_theta_shifted_by_five_degrees_disagrees(runs, capsys):
@@ -94,17 +94,25 @@ def test_failed_and_missing_runs_exit_2(runs, tmp_path, capsys):
     assert cli.main(["runs", runs("c")]) == 2
 
 
-def test_sets_of_seeds_agree_and_a_shifted_set_disagrees(runs):
+def test_sets_of_seeds_inconclusive_agree_and_disagree(runs, capsys):
+    """3 seeds spread by 0.8°: se_c = 0.65° with ~4 dof, detectable 4.9° > the 2° floor: inconclusive (exit 3),
+    though a set 7° away disagrees (exit 1). 6 seeds spread by 0.1°: every row decided, agree (exit 0)."""
     a = [runs(f"a{k}", theta=20.0 + 0.8 * (k - 1), seed=k) for k in range(3)]
     b = [runs(f"b{k}", theta=20.5 + 0.8 * (k - 1), seed=10 + k) for k in range(3)]
     c = [runs(f"c{k}", theta=27.0 + 0.8 * (k - 1), seed=20 + k) for k in range(3)]
-    assert cli.main(["runs", "--a", *a, "--b", *b]) == 0
+    assert cli.main(["runs", "--a", *a, "--b", *b]) == 3
+    assert "INCONCLUSIVE in heap_angle" in capsys.readouterr().out
     assert cli.main(["runs", "--a", *a, "--b", *c]) == 1
     cmp = comparison.compare_paths(a, b)
     theta = next(r for r in cmp.rows if r.name == "heap_angle")
     # seed mean 20 ± se from the spread 0.8: s/√3
     assert theta.a == pytest.approx(20.0, abs=0.1)
     assert theta.a_se == pytest.approx(0.8 / math.sqrt(3), rel=0.15)
+    assert theta.verdict == "inconclusive" and theta.detectable > tol.HEAP_ANGLE.floor
+    # 6 seeds a side: the wall forces' noise (5 dyn per sample) is then decided against 0.02 W = 2.3 dyn too
+    tight_a = [runs(f"ta{k}", theta=20.0 + 0.1 * (k - 2.5), seed=30 + k) for k in range(6)]
+    tight_b = [runs(f"tb{k}", theta=20.5 + 0.1 * (k - 2.5), seed=40 + k) for k in range(6)]
+    assert cli.main(["runs", "--a", *tight_a, "--b", *tight_b]) == 0
 
 
 def test_wall_force_difference_is_caught(runs):
@@ -152,16 +160,14 @@ def test_trajectory_comparison(runs, tmp_path):
 
 def test_tolerance_rule():
     t = tol.HEAP_ANGLE
-    assert t.allowed(0.1) == 2.0            # floor
-    assert t.allowed(1.0) == 3.0            # 3 se
-    assert t.allowed(5.0) == 6.0            # cap
-    assert t.underpowered(5.0) and not t.underpowered(1.0)
-    assert t.allowed(math.nan) == 2.0
-    assert tol.WALL_FORCE.allowed(0.0, weight=1000.0) == pytest.approx(20.0)
+    d = tol.decide(2.5, 0.3, 0.4, math.inf, math.inf, t)
+    assert d.se_combined == pytest.approx(0.5) and d.allowed == 2.0 and d.verdict == "disagree"
+    assert d.detectable == pytest.approx((3.0 + 0.8416) * 0.5, rel=1e-3)
+    assert tol.decide(0.0, 1.0, 1.0, math.inf, math.inf, t).allowed == pytest.approx(3 * math.sqrt(2))  # k se
+    assert tol.WALL_FORCE.threshold(weight=1000.0) == pytest.approx(20.0)
+    assert tol.KINETIC_ENERGY.threshold(magnitude=5.0) == pytest.approx(0.5)
     with pytest.raises(ValueError):
-        tol.WALL_FORCE.allowed(1.0)
-    se_c, allowed, ok = tol.statistical_verdict(2.5, 0.3, 0.4, t)
-    assert se_c == pytest.approx(0.5) and allowed == 2.0 and not ok
+        tol.WALL_FORCE.threshold()
 
 
 def test_trajectory_tolerances_sit_between_engine_and_parameter_signals():

@@ -35,10 +35,23 @@ class Profile:
     reliable: bool
 
 
+EXACT = 1e-12  # relative spread below which a windowed series is constant: its mean is exact (se 0, reliable)
+
+
+def average(t: np.ndarray, x: np.ndarray, start: int, end: int | None) -> stats.Estimate:
+    """stats.time_average of x (T,) over [start, end]; a constant series (spread <= EXACT of its size, e.g. a
+    disc layer at rest) has an exact mean, which the blocking test alone would call unreliable."""
+    e = stats.time_average(t, x, start, end)
+    used = x[stats.window_mask(t, start, end) & np.isfinite(x)]
+    if len(used) > 1 and np.ptp(used) <= EXACT * max(abs(e.mean), 1e-300):
+        return stats.Estimate(e.mean, 0.0, e.n, e.window, True)
+    return e
+
+
 def kinetic_energy_per_disc(series: dict, start: int, end: int | None) -> stats.Estimate:
     """Mean kinetic energy per disc (erg) over steps [start, end]."""
     n = len(series["radius"])
-    return stats.time_average(series["step"], np.asarray(series["kinetic_energy"], float) / n, start, end)
+    return average(np.asarray(series["step"], float), np.asarray(series["kinetic_energy"], float) / n, start, end)
 
 
 def bottom_at_snapshots(series: dict) -> np.ndarray:
@@ -49,7 +62,7 @@ def bottom_at_snapshots(series: dict) -> np.ndarray:
 def com_height(series: dict, masses: np.ndarray, start: int, end: int | None) -> stats.Estimate:
     """Centre-of-mass height above the bottom wall (cm), masses (N,) in g, over the snapshots in [start, end]."""
     y = np.asarray(series["snap_pos"], float)[:, :, 1] - bottom_at_snapshots(series)[:, None]
-    return stats.time_average(series["snap_step"], y @ masses / masses.sum(), start, end)
+    return average(np.asarray(series["snap_step"], float), y @ masses / masses.sum(), start, end)
 
 
 def slab_edges(scene: dict) -> np.ndarray:
@@ -82,7 +95,8 @@ def packing_profile(series: dict, scene: dict, start: int, end: int | None) -> P
     """Time-averaged packing fraction per slab of :func:`slab_edges`, each bin with its blocking error."""
     edges = slab_edges(scene)
     phi = packing_fractions(series, edges, scene["box"]["width"])
-    per_bin = [stats.time_average(series["snap_step"], phi[:, k], start, end) for k in range(phi.shape[1])]
+    steps = np.asarray(series["snap_step"], float)
+    per_bin = [average(steps, phi[:, k], start, end) for k in range(phi.shape[1])]
     return Profile(0.5 * (edges[1:] + edges[:-1]), np.array([e.mean for e in per_bin]),
                    np.array([e.se for e in per_bin]), min(e.n for e in per_bin),
-                   all(e.reliable or e.se == 0 for e in per_bin))
+                   all(e.reliable for e in per_bin))
