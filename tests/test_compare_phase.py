@@ -43,7 +43,7 @@ def test_identical_vibrated_runs_agree_and_hold_profiles(tmp_path):
     c = comparison.compare_paths([a], [b])
     names = [r.name for r in c.rows]
     assert {"c(phi)", "f_s(phi)", "c_down_minus_up", "fs_net", "fs_cos"} <= set(names)
-    assert c.agree, comparison.format_table(c)
+    assert c.verdict != "disagree", comparison.format_table(c)  # one run each: some rows undecided
     values = c.values_a
     centres, mean, se = values["c(phi)"].profile
     assert len(centres) == 20 and np.all(np.isfinite(se))
@@ -57,14 +57,14 @@ def test_shifted_downward_contacts_disagree(tmp_path, capsys):
     b = write_vibrated(tmp_path / "b", seed=1, contact_shift=-10.0)  # c lower by 0.5 in the downward half
     assert cli.main(["runs", a, b]) == 1
     c = comparison.compare_paths([a], [b])
-    bad = {r.name for r in c.rows if not r.ok}
+    bad = {r.name for r in c.rows if r.verdict == "disagree"}
     assert {"c(phi)", "c_down_minus_up"} <= bad and "f_s(phi)" not in bad
 
 
 def test_shifted_shear_force_disagrees(tmp_path):
     a = write_vibrated(tmp_path / "a")
     b = write_vibrated(tmp_path / "b", seed=1, fs_shift=20.0)  # 20 dyn with W = 40 m g = 24.6 dyn
-    bad = {r.name for r in comparison.compare_paths([a], [b]).rows if not r.ok}
+    bad = {r.name for r in comparison.compare_paths([a], [b]).rows if r.verdict == "disagree"}
     assert {"f_s(phi)", "fs_net", "F_right_y"} <= bad and "c(phi)" not in bad
 
 
