@@ -122,6 +122,8 @@ MODULE_COMMANDS = {
     "bench": ("compare.bench", "time both engines (and LAMMPS when installed) side by side"),
     "sweep": ("compare.sweep", "run a sweep table with local|yade-batch|dask executors and collect <theta>"),
     "export": ("compare.export", "write a run's snapshots as a ParaView time series (VTK multiblock files)"),
+    "movie": ("compare.movie", "render a run (or two side by side) as an MP4 or GIF movie"),
+    "export": ("compare.export", "write a run's snapshots as a ParaView time series (VTK multiblock files)"),
 }
 
 
