@@ -123,7 +123,6 @@ MODULE_COMMANDS = {
     "sweep": ("compare.sweep", "run a sweep table with local|yade-batch|dask executors and collect <theta>"),
     "export": ("compare.export", "write a run's snapshots as a ParaView time series (VTK multiblock files)"),
     "movie": ("compare.movie", "render a run (or two side by side) as an MP4 or GIF movie"),
-    "export": ("compare.export", "write a run's snapshots as a ParaView time series (VTK multiblock files)"),
 }
 
 
