@@ -1,0 +1,138 @@
+"""The benchmark's report: ratios between cases, the speed targets, and ``bench.md``.
+
+Reads the case entries written by :mod:`compare.bench_cases` (``case``, ``scene``, ``particle_steps_per_s``,
+``wall_clock_s``, ...); SCENES and SWEEP name the scenes the cases run on.
+"""
+from __future__ import annotations
+
+import os
+import platform
+from pathlib import Path
+
+import numpy as np
+
+SCENES = ("asym-shear", "vibrated-bottom")
+SWEEP = "sweep-mu-pw"
+TARGETS = (
+    ("ref/yade-native (vibrated-bottom)", ">=", 1.0),
+    ("ref-batch per core/lammps (N=150)", ">=", 1.0),
+    ("sweep wall-clock ref/yade-batch", "<=", 0.5),
+    ("ref/yade-lee (asym-shear)", ">=", 30.0),
+    ("ref/yade-lee (vibrated-bottom)", ">=", 30.0),
+)
+
+
+# -- ratios and report ----------------------------------------------------------------------------------------
+def find(cases, name, scene=None):
+    for c in cases:
+        if c["case"] == name and (scene is None or c["scene"] == scene):
+            return c
+    return None
+
+
+def ratios(cases: list[dict]) -> list[dict]:
+    out = []
+
+    def rate(name, scene):
+        c = find(cases, name, scene)
+        return None if c is None else c["particle_steps_per_s"]
+
+    def add(label, num, den, what):
+        if num is not None and den is not None and den > 0:
+            out.append({"ratio": label, "value": num / den, "what": what})
+
+    for scene in SCENES:
+        add(f"ref/yade-native ({scene})", rate("ref-single", scene), rate("yade-native", scene),
+            "particle-steps/s, one core each")
+        add(f"ref/yade-lee ({scene})", rate("ref-single", scene), rate("yade-lee", scene),
+            "particle-steps/s, same law")
+        add(f"ref/lammps ({scene})", rate("ref-single", scene), rate("lammps", scene), "particle-steps/s")
+    batch = rate("ref-batch", SWEEP)
+    add("ref-batch per core/lammps (N=150)", batch, rate("lammps", "asym-shear"), "particle-steps/s per core")
+    add("ref-batch per core/lammps (N=800)", batch, rate("lammps", "vibrated-bottom"), "particle-steps/s per core")
+    add("ref-batch per core/yade-native (N=150)", batch, rate("yade-native", "asym-shear"), "particle-steps/s")
+    sr, sy = find(cases, "sweep-ref", SWEEP), find(cases, "sweep-yade-batch", SWEEP)
+    if sr and sy:
+        out.append({"ratio": "sweep wall-clock ref/yade-batch", "value": sr["wall_clock_s"] / sy["wall_clock_s"],
+                    "what": f"{sr['B']} runs x {sr['steps']} steps, both cores, wall-clock"})
+    return out
+
+
+def targets(rat: list[dict]) -> list[dict]:
+    by = {r["ratio"]: r["value"] for r in rat}
+    out = []
+    for label, op, goal in TARGETS:
+        if label not in by:
+            out.append({"target": f"{label} {op} {goal}", "value": None, "met": None, "margin": None})
+            continue
+        v = by[label]
+        met = v >= goal if op == ">=" else v <= goal
+        margin = v / goal if op == ">=" else goal / v
+        out.append({"target": f"{label} {op} {goal}", "value": v, "met": met, "margin": margin})
+    return out
+
+
+def fmt_rate(x: float) -> str:
+    return f"{x / 1e6:.3f} M" if x >= 1e5 else f"{x / 1e3:.1f} k"
+
+
+def markdown(result: dict) -> str:
+    lines = ["# Benchmark results", "",
+             f"Machine: {result['machine']['cpu']}, {result['machine']['cores']} cores, load average "
+             f"{result['machine']['loadavg_start']} at start, {result['machine']['loadavg_end']} at end; "
+             f"{result['machine']['numpy']}; {result['machine'].get('lammps', '')}. "
+             f"Mode: {'quick' if result['config']['quick'] else 'full'}, best of {result['config']['repeat']}; "
+             f"packings: {result['config']['packing_mode']}. Total {result['elapsed_s']:.0f} s.", "",
+             "## Cases", "",
+             "| case | scene | engine | law | N | B | steps | wall-clock s (best) | particle-steps/s | timing |",
+             "|---|---|---|---|---:|---:|---:|---:|---:|---|"]
+    for c in result["cases"]:
+        if c["case"] == "scaling":
+            continue
+        lines.append(f"| {c['case']} | {c['scene']} | {c['engine']} | {c['law']} | {c['N']} | {c['B']} | "
+                     f"{c['steps']} | {c['wall_clock_s']:.3f} | {fmt_rate(c['particle_steps_per_s'])} | "
+                     f"{c['timing']}{'; ' + c['note'] if c['note'] else ''} |")
+    lines += ["", "## Ratios", "", "| ratio | value | measure |", "|---|---:|---|"]
+    lines += [f"| {r['ratio']} | {r['value']:.3g} | {r['what']} |" for r in result["ratios"]]
+    lines += ["", "## Targets", "", "| target | measured | met | margin |", "|---|---:|---|---:|"]
+    for t in result["targets"]:
+        if t["value"] is None:
+            lines.append(f"| {t['target']} | not measured | – | – |")
+        else:
+            lines.append(f"| {t['target']} | {t['value']:.3g} | {'yes' if t['met'] else 'NO'} | "
+                         f"{t['margin']:.2f}x |")
+    scaling = result["extra"].get("scaling")
+    if scaling:
+        lines += ["", "## Scaling (reference lee1993 + gear5, asym-shear walls, lattice packing settled briefly)", "",
+                  "| N | W cm | steps timed | µs / particle-step | relative | particle-steps/s | contacts/disc | "
+                  "candidates/disc | ru_maxrss MB | RSS after import MB | tracemalloc peak per step MB |",
+                  "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        for r in scaling:
+            lines.append(f"| {r['N']} | {r['width']:g} | {r['steps']} | {r['us_per_particle_step']:.3f} | "
+                         f"{r['relative_cost']:.2f} | {fmt_rate(r['particle_steps_per_s'])} | "
+                         f"{r['contacts_per_disc']:.2f} | {r['candidates_per_disc']:.2f} | {r['maxrss_mb']:.0f} | "
+                         f"{r['rss_after_import_mb']:.0f} | {r['tracemalloc_step_peak_mb']:.2f} |")
+    prof = result["extra"].get("profile")
+    if prof:
+        for name, p in prof.items():
+            lines += ["", f"## Profile: {name}, N = {p['N']}, {p['steps']} steps "
+                          f"({p['us_per_step']:.0f} µs/step under cProfile)", "",
+                      "| function | calls | own s | cumulative s | own share |", "|---|---:|---:|---:|---:|"]
+            lines += [f"| `{r['function']}` | {r['calls']} | {r['tottime_s']:.3f} | {r['cumtime_s']:.3f} | "
+                      f"{100 * r['share']:.1f} % |" for r in p["top"]]
+    if result["errors"]:
+        lines += ["", "## Errors", ""] + [f"* {e}" for e in result["errors"]]
+    return "\n".join(lines) + "\n"
+
+
+def machine_info() -> dict:
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "numpy": f"numpy {np.__version__}", "loadavg_start": [round(x, 2) for x in os.getloadavg()]}
