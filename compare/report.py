@@ -5,22 +5,29 @@ import math
 from pathlib import Path
 
 from compare import figures
-from compare.comparison import Comparison, fmt
+from compare.comparison import Comparison, VERDICT_TEXT, fmt, overall_text
 from compare.tolerances import TRAJECTORY_HORIZON
 
 
 def markdown_table(c: Comparison) -> str:
     lines = [f"A = `{c.label_a}`, B = `{c.label_b}`; window: {c.window}", "",
-             "| observable | A ± se | B ± se | A − B | se_c | allowed | verdict | note |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| observable | A ± se | B ± se | A − B | se_c | allowed | detectable | floor | verdict | note |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in c.rows:
-        a = fmt(r.a, 0) + ("" if not math.isfinite(r.a_se) else f" ± {fmt(r.a_se, 0)}")
-        b = fmt(r.b, 0) + ("" if not math.isfinite(r.b_se) else f" ± {fmt(r.b_se, 0)}")
-        lines.append(f"| {r.name} [{r.unit}] | {a} | {b} | {fmt(r.difference, 0)} | {fmt(r.se_combined, 0)} | "
-                     f"{fmt(r.allowed, 0)} | {'agree' if r.ok else '**DISAGREE**'} | {r.note} |")
+        lines.append(f"| {r.name} [{r.unit}] | {with_se(r.a, r.a_se)} | {with_se(r.b, r.b_se)} | "
+                     f"{fmt(r.difference, 0)} | {fmt(r.se_combined, 0)} | {fmt(r.allowed, 0)} | "
+                     f"{fmt(r.detectable, 0)} | {fmt(r.threshold, 0)} | {verdict_cell(r.verdict)} | {r.note} |")
     lines.append("")
-    lines.append(f"Overall: **{'all agree' if c.agree else 'disagree'}**.")
+    lines.append(f"Overall: **{overall_text(c)}**.")
     return "\n".join(lines)
+
+
+def with_se(x: float, se: float) -> str:
+    return fmt(x, 0) + ("" if not math.isfinite(se) else f" ± {fmt(se, 0)}")
+
+
+def verdict_cell(verdict: str) -> str:
+    return f"**{VERDICT_TEXT[verdict]}**" if verdict == "disagree" else VERDICT_TEXT[verdict]
 
 
 def classification(c: Comparison) -> str:
@@ -66,6 +73,12 @@ def write_report(result: dict, out: Path) -> Path:
              classification(result["engine"]), "",
              "## Tier 2: reference Eq. (1) + Gear vs YADE", "", markdown_table(result["tier2"]), "",
              classification(result["tier2"]), ""]
+    if result.get("power"):
+        lines += ["## Seeds chosen by power", "", "| seeds per engine | minutes | rows still inconclusive |", "|---|---|---|"]
+        lines += [f"| {h['seeds']} | {h['minutes']:.1f} | {', '.join(h['undecided']) or 'none'} |"
+                  for h in result["power"]]
+        lines += ["", f"Every engine (reference lee1993+gear5, reference {law}+leapfrog, YADE {law}) ran the same "
+                  f"{len(cfg['seeds'])} seeds from the same packings.", ""]
     if law == "hertz-mindlin":
         lines += ["The native Hertz-Mindlin law is a different model from Eq. (1) (radius-dependent kno, damping ∝ "
                   "δ^¼, kso·sqrt(δ), truncated incremental shear, F_n ≥ 0): differences in the tier-2 table beyond "
@@ -79,5 +92,62 @@ def write_report(result: dict, out: Path) -> Path:
                   markdown_table(traj), ""]
     lines += ["## Figures", ""] + [f"![{p.stem}](figures/{p.name})" for p in figs] + [""]
     path = out / "report.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+# -- the tier-2 table of every preset (compare/reproduction/XVAL.md) -------------------------------------------
+MODEL_CAUSES = ("radius-dependent stiffness (kno ∝ sqrt(R*): ±20 % over the radii), damping ∝ δ^¼ (restitution "
+                "matched at 20 cm/s only), incremental truncated shear with kso·sqrt(δ) ≈ 5× Lee's k_s, F_n ≥ 0")
+
+
+def xval_rows(c: Comparison) -> list[str]:
+    """One markdown line per row: observable, A, B, A − B, se_c, detectable, floor, verdict."""
+    return [f"| {r.name} [{r.unit}] | {fmt(r.a, 0)} | {fmt(r.b, 0)} | {fmt(r.difference, 0)} | "
+            f"{fmt(r.se_combined, 0)} | {fmt(r.detectable, 0)} | {fmt(r.threshold, 0)} | {verdict_cell(r.verdict)} |"
+            for r in c.rows]
+
+
+def native_distance(results: list[dict]) -> list[str]:
+    """Where YADE's native law agrees with / differs from the reference Eq. (1), per preset (tier-2 rows)."""
+    lines = []
+    for r in results:
+        if r["law"] != "hertz-mindlin":
+            continue
+        c = r["tier2"]
+        bad = [row for row in c.rows if row.verdict == "disagree"]
+        good, open_ = c.names("agree"), c.names("inconclusive")
+        text = "; ".join(f"{row.name} by {fmt(row.difference, 0).strip()} {row.unit} (± {fmt(row.se_combined, 0).strip()})"
+                         for row in bad) or "nothing"
+        lines.append(f"- **{r['label']}**: disagrees in {text}; agrees in {', '.join(good) or 'nothing'}; "
+                     f"undecided: {', '.join(open_) or 'nothing'}.")
+    return lines
+
+
+def write_xval_table(results: list[dict], report_dir: Path, command: str) -> Path:
+    """Write REPORT_DIR/XVAL.md: per preset and YADE law the tier-2 rows, the engine verdict, seeds, time."""
+    report_dir = Path(report_dir)
+    report_dir.mkdir(parents=True, exist_ok=True)
+    total = sum(r["minutes"] for r in results)
+    lines = ["# Tier 2 on every preset: reference Eq. (1) + Gear against YADE (both laws)", "",
+             f"Generated by `{command}` ({total:.0f} min on this 2-core machine). A = reference lee1993+gear5, "
+             "B = YADE. Verdicts (compare/tolerances.py): *agree* only when the detectable difference (flagged with "
+             "80 % probability) is at most the physical floor; *inconclusive* when the errors cannot decide; "
+             "*disagree* when |A − B| exceeds both k_ν·se_c and the floor. Errors from the seed spread (t with "
+             "seeds − 1 dof).", ""]
+    for r in results:
+        cfg = r["settings"]
+        lines += [f"## {r['label']} — YADE {r['law']}", "",
+                  f"{len(cfg['seeds'])} seeds, {cfg['n']} discs, {cfg['steps']} steps; {r['note']}; "
+                  f"window: {r['tier2'].window}; {r['minutes']:.1f} min. Engine table (same law, both leapfrog): "
+                  f"**{overall_text(r['engine'])}**.", "",
+                  "| observable | A | B | A − B | se_c | detectable | floor | verdict |",
+                  "|---|---|---|---|---|---|---|---|"] + xval_rows(r["tier2"]) + [
+                  "", f"Tier 2: **{overall_text(r['tier2'])}**.", ""]
+    lines += ["## The native law's distance from Eq. (1)", "",
+              "From the tier-2 tables of YADE hertz-mindlin above (the engine tables separate the engines' own "
+              "differences from the model's):", ""] + native_distance(results) + [
+              "", f"The native model differs from Eq. (1) by: {MODEL_CAUSES}.", ""]
+    path = report_dir / "XVAL.md"
     path.write_text("\n".join(lines))
     return path

@@ -88,41 +88,117 @@ def short_vibration(scene_name: str, cfg: dict) -> bool:
     return f > 0 and cfg["steps"] * scene["run"]["dt"] * f < HEAP_CYCLES
 
 
+def seed_jobs(scene_name: str, law: str, seeds: list[int], over: dict) -> dict:
+    """The jobs of every run set for these seeds: key -> [Job] (see :func:`run_sets`)."""
+    return {key: [Job.make(engine, run_law, scene_name, s, over, integ or "leapfrog", key) for s in seeds]
+            for key, (engine, run_law, integ) in run_sets(law).items()}
+
+
+def run_and_compare(scene_name: str, law: str, seeds: list[int], over: dict, root: Path, skip: tuple,
+                    parallel: int) -> tuple[dict, dict, comparison.Comparison, comparison.Comparison]:
+    """Run (or find complete) every set for these seeds under ``root``; (dirs, runs, engine, tier 2)."""
+    sets = seed_jobs(scene_name, law, seeds, over)
+    outcome = execute([j for js in sets.values() for j in js], root, parallel, log)
+    if outcome.failed:
+        first = outcome.failed[0]
+        raise JobFailed(f"{len(outcome.failed)} run(s) failed; first: {first.job.engine} {first.job.law} seed "
+                        f"{first.job.seed}: {first.message}", 1)
+    dirs = {key: [j.run_dir(root) for j in js] for key, js in sets.items()}
+    loaded = {k: comparison.load_runs(v) for k, v in dirs.items()}
+    return (dirs, loaded, comparison.compare_sets(loaded["ref-c2c"], loaded["yade"], skip=skip),
+            comparison.compare_sets(loaded["ref-tier2"], loaded["yade"], skip=skip))
+
+
+def undecided(*tables: comparison.Comparison) -> list[str]:
+    """Names of the rows still inconclusive in any of the tables."""
+    return sorted({name for c in tables for name in c.names("inconclusive")})
+
+
 def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int | None = None,
                    quick: bool = False, steps: int | None = None, overrides: dict | None = None,
-                   parallel: int = 2) -> dict:
-    """Run everything and return {'settings', 'dirs', 'engine': Comparison, 'tier2': Comparison, 'trajectory'}."""
+                   parallel: int = 2, power: dict | None = None, runs_root: Path | None = None) -> dict:
+    """Run everything and return {'settings', 'dirs', 'engine': Comparison, 'tier2': Comparison, 'trajectory'}.
+
+    power: None (the given seeds), or {'max_seeds': K, 'minutes': M}: after the first batch, add batches of as
+    many seeds again until no row of either table is inconclusive, K seeds are reached, or M minutes have
+    passed; ``result['power']`` records each batch (seeds, undecided rows). runs_root: where packings and runs
+    go (default ``out``; several cross-validations can share one root, and so the reference's tier-2 runs).
+    """
     cfg = settings(scene_name, quick, seeds, steps, overrides or {})
     out = Path(out)
+    root = Path(runs_root) if runs_root is not None else out
     if (out / "report.md").exists():
         raise FileExistsError(f"{out} already holds a cross-validation; choose another --out")
     log(f"{scene_name}: {cfg['n']} discs, {cfg['steps']} steps, seeds {cfg['seeds']}, transient {cfg['transient']}"
         f", law {law}; output {out}")
     t_start = time.perf_counter()
     over = {**cfg["overrides"], "run.steps": cfg["steps"]}
-    sets = {key: [Job.make(engine, run_law, scene_name, s, over, integ or "leapfrog", key) for s in cfg["seeds"]]
-            for key, (engine, run_law, integ) in run_sets(law).items()}
-    outcome = execute([j for js in sets.values() for j in js], out, parallel, log)
-    if outcome.failed:
-        first = outcome.failed[0]
-        raise JobFailed(f"{len(outcome.failed)} run(s) failed; first: {first.job.engine} {first.job.law} seed "
-                        f"{first.job.seed}: {first.message}", 1)
-    t_runs = time.perf_counter() - t_start
-    dirs = {key: [j.run_dir(out) for j in js] for key, js in sets.items()}
-    loaded = {k: comparison.load_runs(v) for k, v in dirs.items()}
     skip = ("heap_angle",) if short_vibration(scene_name, cfg) else ()
-    engine_cmp = comparison.compare_sets(loaded["ref-c2c"], loaded["yade"], skip=skip)
-    tier2_cmp = comparison.compare_sets(loaded["ref-tier2"], loaded["yade"], skip=skip)
+    seeds_now, batch, history = list(cfg["seeds"]), len(cfg["seeds"]), []
+    while True:
+        dirs, loaded, engine_cmp, tier2_cmp = run_and_compare(scene_name, law, seeds_now, over, root, skip, parallel)
+        open_rows = undecided(engine_cmp, tier2_cmp)
+        history.append({"seeds": len(seeds_now), "undecided": open_rows,
+                        "minutes": (time.perf_counter() - t_start) / 60})
+        if power is None or not open_rows:
+            break
+        if len(seeds_now) + batch > power["max_seeds"] or history[-1]["minutes"] >= power["minutes"]:
+            log(f"power budget spent at {len(seeds_now)} seeds; undecided: {', '.join(open_rows)}")
+            break
+        seeds_now += list(range(seeds_now[-1] + 1, seeds_now[-1] + 1 + batch))
+        log(f"undecided: {', '.join(open_rows)}; adding seeds up to {seeds_now[-1]}")
+    cfg["seeds"] = seeds_now
+    t_runs = time.perf_counter() - t_start
     try:
         traj = comparison.compare_trajectories(loaded["ref-c2c"][0], loaded["yade"][0])
     except comparison.BadInput as err:
         traj = None
         log(f"trajectory comparison skipped: {err}")
     result = {"scene": scene_name, "law": law, "settings": cfg, "dirs": dirs, "runs": loaded, "engine": engine_cmp,
-              "tier2": tier2_cmp, "trajectory": traj, "quick": quick,
+              "tier2": tier2_cmp, "trajectory": traj, "quick": quick, "power": history if power else None,
               "timing": {"runs_s": t_runs}}
     from compare import report  # late import: matplotlib only when a report is written
     result["report"] = report.write_report(result, out)
     result["timing"]["total_s"] = time.perf_counter() - t_start
     log(f"report {result['report']} (total {result['timing']['total_s']:.0f} s)")
     return result
+
+
+# -- tier 2 on every preset ------------------------------------------------------------------------------------
+SHEAR_FAST = {"walls.left.velocity": [0.0, -10.0], "walls.right.velocity": [0.0, 10.0]}
+SMALL_VIBRATED = {"box.width": 4.0, "box.n": 240, "run.cycles": 16, "observables.transient_cycles": 4}
+BOTH_LAWS = ("lee1993", "hertz-mindlin")
+# (label, preset, overrides, seeds, YADE laws, what was cut and why). Windows come from the scenes' own keys
+# (cm of wall travel, cycles); shortened runs override those keys, never steps. Budget: <= 25 min on 2 cores.
+ALL_PRESETS = (
+    ("asym-shear, v_s = 10", "asym-shear", SHEAR_FAST, 4, BOTH_LAWS,
+     "v_s = 10 cm/s: 6 cm of travel in 12 000 steps (the scene's own travel and transient)"),
+    ("asym-shear, v_s = 0.2", "asym-shear", {"run.travel": 3.0, "observables.transient_travel": 2.0}, 4,
+     ("hertz-mindlin",),
+     "3 cm of travel (300 000 steps), window the last 1 cm; YADE lee1993 cut: its per-step hook runs ~500 "
+     "steps/s at 150 discs, 10 min per seed"),
+    ("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5}, 3, BOTH_LAWS,
+     "3 cm of travel (60 000 steps) instead of 6, window the last 1.5 cm"),
+    ("mono-shear, v_s = 10", "mono-shear", SHEAR_FAST, 4, BOTH_LAWS,
+     "v_s = 10 cm/s as for asym-shear (v_s = 0.2 needs 600 000 steps)"),
+    ("vibrated-bottom", "vibrated-bottom", SMALL_VIBRATED, 3, BOTH_LAWS,
+     "4 cm box of 240 discs (Fig. 2's layer depth), 16 cycles, the first 4 excluded"),
+    ("vibrated-box", "vibrated-box", SMALL_VIBRATED, 3, BOTH_LAWS,
+     "4 cm box of 240 discs, 16 cycles, the first 4 excluded"),
+)
+
+
+def cross_validate_all(out: Path, parallel: int = 2, only: list[str] | None = None) -> list[dict]:
+    """Tier 2 (and the engine table) of every preset in :data:`ALL_PRESETS`, both YADE laws; one run root per
+    preset so that the reference's lee1993+gear5 runs serve both laws. ``only``: preset labels to run."""
+    results = []
+    for label, preset, over, seeds, laws, note in ALL_PRESETS:
+        if only and label not in only:
+            continue
+        root = Path(out) / label.replace(" ", "").replace(",", "_").replace("=", "")
+        for law in laws:
+            t0 = time.perf_counter()
+            r = cross_validate(preset, root / law, law, seeds, overrides=over, parallel=parallel, runs_root=root)
+            r.update(label=label, note=note, minutes=(time.perf_counter() - t0) / 60)
+            results.append(r)
+    return results
