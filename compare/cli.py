@@ -49,6 +49,14 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="scene override for both engines (repeatable)")
     x.add_argument("--out", type=Path, help="output directory (default: xval-SCENE-LAW)")
+    x.add_argument("--power", action="store_true",
+                   help="add batches of seeds until every row is decided or the budget is spent")
+    x.add_argument("--max-seeds", type=int, default=16, help="--power: at most this many seeds (default 16)")
+    x.add_argument("--minutes", type=float, default=20.0, help="--power: stop adding seeds after this (default 20)")
+    xa = sub.add_parser("xval-all", help="tier 2 of every preset, both YADE laws: the table XVAL.md")
+    xa.add_argument("--out", type=Path, required=True, help="directory for packings and runs")
+    xa.add_argument("--report-dir", type=Path, default=Path("compare/reproduction"), help="where XVAL.md goes")
+    xa.add_argument("--only", action="append", metavar="LABEL", help="only this preset label (repeatable)")
     for name, (module, text) in MODULE_COMMANDS.items():
         importlib.import_module(module).add_arguments(sub.add_parser(name, help=text))
     d = sub.add_parser("demo", help="quick cross-validation of asym-shear and its table")
@@ -100,7 +108,9 @@ def command_xval(args) -> int:
     from compare import xval
     overrides = dict(parse_override(t) for t in args.overrides)
     out = args.out or Path(f"xval-{Path(args.scene).stem}-{args.law}")
-    result = xval.cross_validate(args.scene, out, args.law, args.seeds, args.quick, args.steps, overrides)
+    power = {"max_seeds": args.max_seeds, "minutes": args.minutes} if args.power else None
+    result = xval.cross_validate(args.scene, out, args.law, args.seeds, args.quick, args.steps, overrides,
+                                 power=power)
     print_xval(result)
     return xval_exit(result)
 
@@ -115,7 +125,16 @@ def command_demo(args) -> int:
     return xval_exit(result)
 
 
-COMMANDS = {"runs": command_runs, "xval": command_xval, "demo": command_demo}
+def command_xval_all(args) -> int:
+    from compare import report, xval
+    results = xval.cross_validate_all(args.out, only=args.only)
+    command = f"/usr/bin/python3 -m compare xval-all --out {args.out} --report-dir {args.report_dir}"
+    print(f"table: {report.write_xval_table(results, args.report_dir, command)}")
+    verdicts = {r[k].verdict for r in results for k in ("engine", "tier2")}
+    return EXIT_OF[next((v for v in ("disagree", "inconclusive") if v in verdicts), "agree")]
+
+
+COMMANDS = {"runs": command_runs, "xval": command_xval, "xval-all": command_xval_all, "demo": command_demo}
 # Subcommands that live in their own module, each with add_arguments(parser) and main(args) -> exit status.
 MODULE_COMMANDS = {
     "reproduce": ("compare.reproduce", "run every study of the paper in both engines and write the report"),
