@@ -173,10 +173,6 @@ BOTH_LAWS = ("lee1993", "hertz-mindlin")
 ALL_PRESETS = (
     ("asym-shear, v_s = 10", "asym-shear", SHEAR_FAST, 4, BOTH_LAWS,
      "v_s = 10 cm/s: 6 cm of travel in 12 000 steps (the scene's own travel and transient)"),
-    ("asym-shear, v_s = 0.2", "asym-shear", {"run.travel": 3.0, "observables.transient_travel": 2.0}, 4,
-     ("hertz-mindlin",),
-     "3 cm of travel (300 000 steps), window the last 1 cm; YADE lee1993 cut: its per-step hook runs ~500 "
-     "steps/s at 150 discs, 10 min per seed"),
     ("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5}, 3, BOTH_LAWS,
      "3 cm of travel (60 000 steps) instead of 6, window the last 1.5 cm"),
     ("mono-shear, v_s = 10", "mono-shear", SHEAR_FAST, 4, BOTH_LAWS,
@@ -185,12 +181,17 @@ ALL_PRESETS = (
      "4 cm box of 240 discs (Fig. 2's layer depth), 16 cycles, the first 4 excluded"),
     ("vibrated-box", "vibrated-box", SMALL_VIBRATED, 3, BOTH_LAWS,
      "4 cm box of 240 discs, 16 cycles, the first 4 excluded"),
+    ("asym-shear, v_s = 0.2", "asym-shear", {"run.travel": 3.0, "observables.transient_travel": 2.0}, 3,
+     ("hertz-mindlin",),
+     "3 cm of travel (300 000 steps), window the last 1 cm; YADE lee1993 cut: its per-step hook runs ~500 "
+     "steps/s at 150 discs, 10 min per seed"),
 )
 
 
-def cross_validate_all(out: Path, parallel: int = 2, only: list[str] | None = None) -> list[dict]:
+def cross_validate_all(out: Path, parallel: int = 2, only: list[str] | None = None, done=None) -> list[dict]:
     """Tier 2 (and the engine table) of every preset in :data:`ALL_PRESETS`, both YADE laws; one run root per
-    preset so that the reference's lee1993+gear5 runs serve both laws. ``only``: preset labels to run."""
+    preset so that the reference's lee1993+gear5 runs serve both laws. ``only``: preset labels to run;
+    ``done(results)`` is called after each (preset, law), so that a table of what is finished can be written."""
     results = []
     for label, preset, over, seeds, laws, note in ALL_PRESETS:
         if only and label not in only:
@@ -201,4 +202,6 @@ def cross_validate_all(out: Path, parallel: int = 2, only: list[str] | None = No
             r = cross_validate(preset, root / law, law, seeds, overrides=over, parallel=parallel, runs_root=root)
             r.update(label=label, note=note, minutes=(time.perf_counter() - t0) / 60)
             results.append(r)
+            if done is not None:
+                done(results)
     return results

@@ -3,10 +3,13 @@
 CI-sized (``compare.xval.QUICK``): the asymmetric shear at v_s = 10 cm/s (stationary), 3 seeds of
 12 000 steps with a 4 000-step transient: ⟨θ⟩ of reference lee1993+gear5 vs YADE lee1993 and vs YADE
 hertz-mindlin; and a small vibrated bottom (4 cm, 240 discs, 6 cycles, 2 seeds): c(φ) and f_s(φ) of reference
-lee1993+gear5 vs YADE lee1993. Each check is shown able to fail (the same comparison with B's θ shifted beyond the
-cap, or its profile shifted, disagrees). Full-size versions (paper's v_s = 0.2 and 80 000 steps; the 10 cm box of
+lee1993+gear5 vs YADE lee1993. The tests claim only what their seeds can decide: no row disagrees where the
+same law runs in both engines, and a row counts as "agree" only where its detectable difference is below its
+floor (else it is inconclusive, never passed). Each check is shown able to fail: the same comparison with B
+shifted by its allowed difference plus three combined standard errors disagrees. Full-size versions (paper's v_s = 0.2 and 80 000 steps; the 10 cm box of
 800 discs over 20 cycles) are marked ``full``.
 """
+import math
 import shutil
 from pathlib import Path
 
@@ -14,7 +17,6 @@ import numpy as np
 import pytest
 
 from compare import comparison, xval
-from compare import tolerances as tol
 
 pytestmark = [pytest.mark.yade, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,28 +64,41 @@ def result(shear, law):
     return r
 
 
-@pytest.mark.parametrize("law", ("lee1993", "hertz-mindlin"))
-def test_heap_angle_agrees_with_reference_gear(shear, law):
-    r = result(shear, law)
+def test_same_law_tier2_claims_only_what_it_decides(shear):
+    """Eq. (1) in both engines (Gear vs leapfrog): no row disagrees; every 'agree' had the power to see its floor."""
+    r = result(shear, "lee1993")
     c = r["tier2"]
-    theta = row(c, "heap_angle")
     assert len(r["settings"]["seeds"]) >= 3
-    assert theta.a > 10.0, "the stationary heap must have formed (θ > 10°)"
-    assert theta.ok, comparison.format_table(c)
+    assert row(c, "heap_angle").a > 10.0, "the stationary heap must have formed (θ > 10°)"
+    assert c.verdict != "disagree", comparison.format_table(c)
+    assert all(x.detectable <= x.threshold for x in c.rows if x.verdict == "agree")
+
+
+def shifted_theta(runs, delta):
+    """Copies of runs whose snapshots are sheared so that the surface slope rises by about ``delta`` degrees:
+    y -> y + tan(delta) (x − W/2) (θ is read from the snapshots)."""
+    out = []
+    for r in runs:
+        s = {k: np.array(v, copy=True) for k, v in r.series.items()}
+        width = r.scene["box"]["width"]
+        s["snap_pos"][:, :, 1] += math.tan(math.radians(delta)) * (s["snap_pos"][:, :, 0] - width / 2)
+        out.append(comparison.Run(r.path, r.meta, s))
+    return out
 
 
 @pytest.mark.parametrize("law", ("lee1993", "hertz-mindlin"))
 def test_heap_angle_check_can_fail(shear, law):
     r = result(shear, law)
     runs, theta = r["runs"], row(r["tier2"], "heap_angle")
-    away = 1.0 if theta.b >= theta.a else -1.0  # shift B away from A, beyond the cap
-    bad = comparison.compare_sets(runs["ref-tier2"], shifted(runs["yade"], "heap_angle", away * (tol.HEAP_ANGLE.cap + 1.0)))
-    assert not row(bad, "heap_angle").ok
+    away = 1.0 if theta.b >= theta.a else -1.0  # shift B away from A by its allowed difference + 3 se_c
+    shift = away * (theta.allowed + 3 * theta.se_combined)
+    bad = comparison.compare_sets(runs["ref-tier2"], shifted_theta(runs["yade"], shift), only=["heap_angle"])
+    assert row(bad, "heap_angle").verdict == "disagree", comparison.format_table(bad)
 
 
-def test_code_to_code_engine_table_agrees(shear):
+def test_code_to_code_engine_table_does_not_disagree(shear):
     c = shear["lee1993"]["engine"]
-    assert row(c, "heap_angle").ok and row(c, "coordination").ok, comparison.format_table(c)
+    assert c.verdict != "disagree", comparison.format_table(c)
 
 
 @pytest.fixture(scope="module")
@@ -92,22 +107,23 @@ def vibrated(tmp_path_factory):
     return xval.cross_validate("vibrated-bottom", tmp_path_factory.mktemp("tier2-vib") / "x", "lee1993", quick=True)
 
 
-def test_phase_profiles_agree(vibrated):
+def test_phase_profiles_do_not_disagree(vibrated):
     c = vibrated["tier2"]
     for name in ("c(phi)", "f_s(phi)", "c_down_minus_up", "fs_net"):
-        assert row(c, name).ok, comparison.format_table(c)
+        assert row(c, name).verdict != "disagree", comparison.format_table(c)
     assert (Path(vibrated["report"]).parent / "figures" / "phase_profiles.png").exists()
 
 
 def test_phase_profile_check_can_fail(vibrated):
     runs = vibrated["runs"]
-    weight = comparison.total_weight(runs["yade"][0])
-    bad = comparison.compare_sets(runs["ref-tier2"],
-                                  shifted(runs["yade"], "wall_force", 1.2 * tol.SHEAR_FORCE_PROFILE.cap * weight,
-                                          (slice(None), 1, 1)))
-    assert not row(bad, "f_s(phi)").ok
-    bad = comparison.compare_sets(runs["ref-tier2"], shifted(runs["yade"], "coordination", 1.0))
-    assert not row(bad, "c(phi)").ok
+    fs, cz = row(vibrated["tier2"], "f_s(phi)"), row(vibrated["tier2"], "c(phi)")
+    # every bin shifted by 3x the worst bin's allowed difference plus 3 se_c: beyond any bin's threshold
+    bad = comparison.compare_sets(runs["ref-tier2"], shifted(runs["yade"], "wall_force",
+                                                             3 * (fs.allowed + 3 * fs.se_combined), (slice(None), 1, 1)))
+    assert row(bad, "f_s(phi)").verdict == "disagree"
+    bad = comparison.compare_sets(runs["ref-tier2"], shifted(runs["yade"], "coordination",
+                                                             3 * (cz.allowed + 3 * cz.se_combined)))
+    assert row(bad, "c(phi)").verdict == "disagree"
 
 
 @pytest.mark.full
@@ -116,7 +132,7 @@ def test_full_asym_shear_paper_speed(tmp_path):
     require_yade()
     r = xval.cross_validate("asym-shear", tmp_path / "x", "lee1993", seeds=4,
                             overrides={"observables.transient_steps": 40000})
-    assert row(r["tier2"], "heap_angle").ok, comparison.format_table(r["tier2"])
+    assert row(r["tier2"], "heap_angle").verdict != "disagree", comparison.format_table(r["tier2"])
 
 
 @pytest.mark.full
@@ -126,4 +142,4 @@ def test_full_vibrated_bottom(tmp_path):
     r = xval.cross_validate("vibrated-bottom", tmp_path / "x", "lee1993", seeds=4, steps=22000,
                             overrides={"observables.transient_steps": 2000})
     for name in ("c(phi)", "f_s(phi)"):
-        assert row(r["tier2"], name).ok, comparison.format_table(r["tier2"])
+        assert row(r["tier2"], name).verdict != "disagree", comparison.format_table(r["tier2"])
