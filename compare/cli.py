@@ -127,8 +127,9 @@ def command_demo(args) -> int:
 
 def command_xval_all(args) -> int:
     from compare import report, xval
-    results = xval.cross_validate_all(args.out, only=args.only)
     command = f"/usr/bin/python3 -m compare xval-all --out {args.out} --report-dir {args.report_dir}"
+    results = xval.cross_validate_all(args.out, only=args.only,
+                                      done=lambda rs: report.write_xval_table(rs, args.report_dir, command))
     print(f"table: {report.write_xval_table(results, args.report_dir, command)}")
     verdicts = {r[k].verdict for r in results for k in ("engine", "tier2")}
     return EXIT_OF[next((v for v in ("disagree", "inconclusive") if v in verdicts), "agree")]
@@ -140,6 +141,7 @@ MODULE_COMMANDS = {
     "reproduce": ("compare.reproduce", "run every study of the paper in both engines and write the report"),
     "bench": ("compare.bench", "time both engines (and LAMMPS when installed) side by side"),
     "sweep": ("compare.sweep", "run a sweep table with local|yade-batch|dask executors and collect <theta>"),
+    "summary": ("compare.summary", "print one or more runs' observables with their windows and diagnostics"),
     "export": ("compare.export", "write a run's snapshots as a ParaView time series (VTK multiblock files)"),
     "movie": ("compare.movie", "render a run (or two side by side) as an MP4 or GIF movie"),
 }
