@@ -9,7 +9,7 @@ floor (else it is inconclusive, never passed). Each check is shown able to fail:
 shifted by its allowed difference plus three combined standard errors disagrees. Full-size versions (paper's v_s = 0.2 and 80 000 steps; the 10 cm box of
 800 discs over 20 cycles) are marked ``full``.
 """
-import math
+import dataclasses
 import shutil
 from pathlib import Path
 
@@ -74,26 +74,16 @@ def test_same_law_tier2_claims_only_what_it_decides(shear):
     assert all(x.detectable <= x.threshold for x in c.rows if x.verdict == "agree")
 
 
-def shifted_theta(runs, delta):
-    """Copies of runs whose snapshots are sheared so that the surface slope rises by about ``delta`` degrees:
-    y -> y + tan(delta) (x − W/2) (θ is read from the snapshots)."""
-    out = []
-    for r in runs:
-        s = {k: np.array(v, copy=True) for k, v in r.series.items()}
-        width = r.scene["box"]["width"]
-        s["snap_pos"][:, :, 1] += math.tan(math.radians(delta)) * (s["snap_pos"][:, :, 0] - width / 2)
-        out.append(comparison.Run(r.path, r.meta, s))
-    return out
-
-
 @pytest.mark.parametrize("law", ("lee1993", "hertz-mindlin"))
 def test_heap_angle_check_can_fail(shear, law):
+    """B's seed-mean ⟨θ⟩ moved away from A by its allowed difference + 3 se_c (same errors): disagree."""
     r = result(shear, law)
-    runs, theta = r["runs"], row(r["tier2"], "heap_angle")
-    away = 1.0 if theta.b >= theta.a else -1.0  # shift B away from A by its allowed difference + 3 se_c
-    shift = away * (theta.allowed + 3 * theta.se_combined)
-    bad = comparison.compare_sets(runs["ref-tier2"], shifted_theta(runs["yade"], shift), only=["heap_angle"])
-    assert row(bad, "heap_angle").verdict == "disagree", comparison.format_table(bad)
+    c = r["tier2"]
+    theta, b = row(c, "heap_angle"), c.values_b["heap_angle"]
+    away = 1.0 if theta.b >= theta.a else -1.0
+    moved = dataclasses.replace(b, mean=b.mean + away * (theta.allowed + 3 * theta.se_combined))
+    weight = comparison.total_weight(r["runs"]["yade"][0])
+    assert comparison.compare_values("heap_angle", c.values_a["heap_angle"], moved, weight).verdict == "disagree"
 
 
 def test_code_to_code_engine_table_does_not_disagree(shear):
