@@ -102,3 +102,25 @@ def test_taylor_predictor_is_the_pascal_matrix():
     from reference.integrators import PASCAL, taylor_predict
     r = np.random.default_rng(0).normal(size=(6, 7, 2))
     assert np.allclose(taylor_predict(r.copy()), np.tensordot(PASCAL, r, axes=1), rtol=1e-14, atol=1e-14)
+
+
+@pytest.mark.parametrize("integrator", ["gear5", "leapfrog"])
+def test_an_evaluation_that_is_not_a_step_leaves_the_contact_histories(make_scene, integrator):
+    """State is explicit: evaluating the forces of the current state (as for sample 0) returns new histories but
+    keeps the accepted ones, so the run continues bit-identically. A disc rests on a bottom wall sliding at
+    5 cm/s, so every step advances its shear displacement ds."""
+    a, rest = 0.1, 0.1 - 5e-4
+    scene = make_scene([[1.5, rest]], [a], [[0.0, 0.0]], **{
+        "contact.bottom.mu": 0.2, "run.dt": 5e-6, "walls.bottom.motion": "velocity",
+        "walls.bottom.velocity": [5.0, 0.0]})
+    runs = [Simulation(scene, np.array([a]), np.array([[1.5, rest]]), np.zeros((1, 2)), integrator=integrator)
+            for _ in range(2)]
+    for sim in runs:
+        sim.advance(200)
+    kept = runs[0].histories
+    extra = runs[0].evaluate_at(runs[0].integrator.pos, runs[0].integrator.vel, runs[0].t)
+    assert runs[0].histories is kept and not np.array_equal(extra.histories.wall, kept.wall)
+    for sim in runs:
+        sim.advance(200)
+    assert np.array_equal(runs[0].integrator.pos, runs[1].integrator.pos)
+    assert np.array_equal(runs[0].histories.wall, runs[1].histories.wall) and runs[0].histories.wall[0, 2] != 0
