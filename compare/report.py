@@ -99,6 +99,22 @@ def write_report(result: dict, out: Path) -> Path:
 # -- the tier-2 table of every preset (compare/reproduction/XVAL.md) -------------------------------------------
 MODEL_CAUSES = ("radius-dependent stiffness (kno ∝ sqrt(R*): ±20 % over the radii), damping ∝ δ^¼ (restitution "
                 "matched at 20 cm/s only), incremental truncated shear with kso·sqrt(δ) ≈ 5× Lee's k_s, F_n ≥ 0")
+# Which part of the native model acts on which observable (the mechanism behind a tier-2 difference; the
+# engine table rules out the engines, so what remains in tier 2 beyond it is the model).
+MECHANISMS = (
+    "⟨θ⟩ and the wall shear forces: the shear spring. Eq. (1) caps k_s·|ds| on the *total* displacement since the "
+    "contact began, so a contact that has slipped stays at the cap until the motion reverses by the whole slip; the "
+    "native spring is incremental and truncated (Cundall–Strack reset), and ~5× stiffer (kso·sqrt(δ) ≈ 5e4 dyn/cm "
+    "at δ = 3e-3 cm vs k_s = 1e4): contacts reach the Coulomb cap after less slip and unload at once, so the pile "
+    "yields at a lower slope — the ~4–6° lower plateau at v_s = 0.2 of the reproduction.",
+    "Kinetic energy, coordination and the vibrated c(φ): the normal damping. Its δ^¼ form is matched to Lee's "
+    "restitution at 20 cm/s only; slower impacts (most contacts in a slowly sheared heap) are damped less than in "
+    "Eq. (1) (Lee's e grows with speed, Mindlin's does not), and F_n ≥ 0 removes the attraction that keeps "
+    "near-zero overlaps closed.",
+    "Wall normal forces, centre-of-mass height and the packing profile: the normal stiffness. kno ∝ sqrt(R*) is "
+    "Lee's k_n only for the mean pair; small discs are softer, large ones stiffer (±20 %): overlaps, and so the "
+    "packing fraction, shift by a few 1e-4 — far below the floors, so these rows test the engines, not the model.",
+)
 
 
 def xval_rows(c: Comparison) -> list[str]:
@@ -147,7 +163,8 @@ def write_xval_table(results: list[dict], report_dir: Path, command: str) -> Pat
     lines += ["## The native law's distance from Eq. (1)", "",
               "From the tier-2 tables of YADE hertz-mindlin above (the engine tables separate the engines' own "
               "differences from the model's):", ""] + native_distance(results) + [
-              "", f"The native model differs from Eq. (1) by: {MODEL_CAUSES}.", ""]
+              "", f"The native model differs from Eq. (1) by: {MODEL_CAUSES}. Where each acts:", ""] + [
+              f"- {m}" for m in MECHANISMS] + [""]
     path = report_dir / "XVAL.md"
     path.write_text("\n".join(lines))
     return path
