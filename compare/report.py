@@ -99,21 +99,22 @@ def write_report(result: dict, out: Path) -> Path:
 # -- the tier-2 table of every preset (compare/reproduction/XVAL.md) -------------------------------------------
 MODEL_CAUSES = ("radius-dependent stiffness (kno ∝ sqrt(R*): ±20 % over the radii), damping ∝ δ^¼ (restitution "
                 "matched at 20 cm/s only), incremental truncated shear with kso·sqrt(δ) ≈ 5× Lee's k_s, F_n ≥ 0")
-# Which part of the native model acts on which observable (the mechanism behind a tier-2 difference; the
-# engine table rules out the engines, so what remains in tier 2 beyond it is the model).
+# Which part of the native model is expected to act on which observable (the candidate mechanism behind a
+# tier-2 difference; the engine table rules out the engines, so what remains in tier 2 beyond it is the model;
+# which mechanism dominates is not separated by these runs).
 MECHANISMS = (
     "⟨θ⟩ and the wall shear forces: the shear spring. Eq. (1) caps k_s·|ds| on the *total* displacement since the "
     "contact began, so a contact that has slipped stays at the cap until the motion reverses by the whole slip; the "
     "native spring is incremental and truncated (Cundall–Strack reset), and ~5× stiffer (kso·sqrt(δ) ≈ 5e4 dyn/cm "
     "at δ = 3e-3 cm vs k_s = 1e4): contacts reach the Coulomb cap after less slip and unload at once, so the pile "
-    "yields at a lower slope — the ~4–6° lower plateau at v_s = 0.2 of the reproduction.",
+    "is expected to yield at a lower slope (the reproduction's plateau at v_s = 0.2 is ~16° against 20–22°).",
     "Kinetic energy, coordination and the vibrated c(φ): the normal damping. Its δ^¼ form is matched to Lee's "
     "restitution at 20 cm/s only; slower impacts (most contacts in a slowly sheared heap) are damped less than in "
     "Eq. (1) (Lee's e grows with speed, Mindlin's does not), and F_n ≥ 0 removes the attraction that keeps "
     "near-zero overlaps closed.",
     "Wall normal forces, centre-of-mass height and the packing profile: the normal stiffness. kno ∝ sqrt(R*) is "
     "Lee's k_n only for the mean pair; small discs are softer, large ones stiffer (±20 %): overlaps, and so the "
-    "packing fraction, shift by a few 1e-4 — far below the floors, so these rows test the engines, not the model.",
+    "packing fraction, are expected to shift by a few 1e-4, far below the floors.",
 )
 
 
