@@ -74,7 +74,7 @@ class Sampler:
     """Records samples and snapshots into a Recorder; ``progress(k, total)`` is called at most every 0.5 s.
 
     At every sample it also checks the run as the reference engine does (non-finite state, an overlap beyond
-    :data:`MAX_OVERLAP_RATIO` of the smaller radius); a failed check is kept in ``failure`` and pauses YADE, so
+    :data:`MAX_OVERLAP_RATIO` of the smaller radius); a failed check is kept in ``failure`` and stops YADE, so
     that the run stops after this step (an exception inside a PyRunner would only surface as "PyRunner error").
     """
 
@@ -145,7 +145,7 @@ class Sampler:
     def stop(self, why: str) -> None:
         """Record the failure and let YADE stop after this step."""
         self.failure = why
-        self.O.pause()
+        self.O.stopAtIter = self.O.iter + 1     # O.pause() here would leave O.run(n, True) waiting forever
 
     def __call__(self) -> None:
         self.record(self.steps_done())
