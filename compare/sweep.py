@@ -49,7 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--batch-size", type=int, metavar="K",
                         help="reference: at most K runs per vectorised batch (default: as many as fit 6000 discs); "
                              "a run that blows up fails its whole batch, so K = 1 confines failures to their point")
-    parser.add_argument("--steps", type=int, default=0, help="driven steps per run (sweep TOML only; 0 = its own)")
+    parser.add_argument("--steps", type=int, default=0, help="driven steps per run, transient its first half "
+                        "(sweep TOML only; 0 = the sweep's own length and windows)")
     parser.add_argument("--seeds", type=int, nargs="+", help="run only these seeds")
     parser.add_argument("--points", type=int, nargs="+", help="run only these point indices")
     parser.add_argument("--x", help="label parameter on the plot's x axis (default: the first one that varies)")

@@ -2,7 +2,8 @@
 
 A table (format and its one reader: :mod:`yade_scenes.batch.tables`) has one line per point × seed. Every
 line becomes a Job: scene = the sweep's base, overrides = :func:`yade_scenes.batch.tables.point_overrides`
-(the sweep's ``set``, the point's ``set``, then ``run.steps`` when the line's ``steps`` > 0), the line's seed
+(the sweep's ``set``, the point's ``set``, then ``run.steps`` and a transient of half of it when the line's
+``steps`` > 0), the line's seed
 and label; the law is the one asked for, else the line's, else the engine's default. The run directory and
 packing follow from the job alone, so a sweep started again skips every finished run, whatever executor ran
 it before. The table's ``out`` column is not used: run directories always live under the sweep directory.

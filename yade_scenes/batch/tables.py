@@ -39,10 +39,7 @@ def table_rows(sweep_name: str, law: str = "hertz-mindlin", steps: int = 0,
     rows = []
     for run in sweep_runs(sweep):
         point = labels.index(run["label"])
-        overrides = dict(run["overrides"])
-        if steps:
-            overrides["run.steps"] = steps
-        load_scene(sweep["base"], overrides)
+        load_scene(sweep["base"], point_overrides(sweep, point, steps))  # validates the line's scene
         tag = f"{safe_name(run['label'])}-s{run['seed']}"
         rows.append({"description": f"{safe_name(name)}-{tag}", "sweep": name, "point": point,
                      "label": run["label"], "seed": run["seed"], "law": law, "steps": steps,
@@ -51,11 +48,13 @@ def table_rows(sweep_name: str, law: str = "hertz-mindlin", steps: int = 0,
 
 
 def point_overrides(sweep: dict, point: int, steps: int = 0) -> dict:
-    """The overrides of one table line: the sweep's ``set``, then its point's ``set``, then ``run.steps`` when
-    ``steps`` > 0 (the line's ``steps`` column). Raises IndexError for a point the sweep does not have."""
+    """The overrides of one table line: the sweep's ``set``, then its point's ``set``, then, when ``steps`` > 0
+    (the line's ``steps`` column: a shortened run, e.g. a smoke test), ``run.steps`` with the transient set to its
+    first half (the sweep's transient, in wall travel, would not fit a shortened run). Raises IndexError for a
+    point the sweep does not have."""
     overrides = {**sweep.get("set", {}), **sweep["points"][point].get("set", {})}
     if steps > 0:
-        overrides["run.steps"] = steps
+        overrides.update({"run.steps": steps, "observables.transient_steps": steps // 2})
     return overrides
 
 
