@@ -168,23 +168,28 @@ def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int 
 SHEAR_FAST = {"walls.left.velocity": [0.0, -10.0], "walls.right.velocity": [0.0, 10.0]}
 SMALL_VIBRATED = {"box.width": 4.0, "box.n": 240, "run.cycles": 16, "observables.transient_cycles": 4}
 BOTH_LAWS = ("lee1993", "hertz-mindlin")
+NATIVE = ("hertz-mindlin",)
+HOOK_CUT = ("YADE lee1993 cut: its per-step Eq. (1) hook ran 12 000 steps of 150 discs in ~2 min here (load of "
+            "parallel work), so {steps} steps x {seeds} seeds would take ~{minutes} min")
 # (label, preset, overrides, seeds, YADE laws, what was cut and why). Windows come from the scenes' own keys
 # (cm of wall travel, cycles); shortened runs override those keys, never steps. Budget: <= 25 min on 2 cores.
 ALL_PRESETS = (
     ("asym-shear, v_s = 10", "asym-shear", SHEAR_FAST, 4, BOTH_LAWS,
      "v_s = 10 cm/s: 6 cm of travel in 12 000 steps (the scene's own travel and transient)"),
-    ("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5}, 3, BOTH_LAWS,
-     "3 cm of travel (60 000 steps) instead of 6, window the last 1.5 cm"),
-    ("mono-shear, v_s = 10", "mono-shear", SHEAR_FAST, 4, BOTH_LAWS,
-     "v_s = 10 cm/s as for asym-shear (v_s = 0.2 needs 600 000 steps)"),
-    ("vibrated-bottom", "vibrated-bottom", SMALL_VIBRATED, 3, BOTH_LAWS,
-     "4 cm box of 240 discs (Fig. 2's layer depth), 16 cycles, the first 4 excluded"),
-    ("vibrated-box", "vibrated-box", SMALL_VIBRATED, 3, BOTH_LAWS,
-     "4 cm box of 240 discs, 16 cycles, the first 4 excluded"),
-    ("asym-shear, v_s = 0.2", "asym-shear", {"run.travel": 3.0, "observables.transient_travel": 2.0}, 3,
-     ("hertz-mindlin",),
-     "3 cm of travel (300 000 steps), window the last 1 cm; YADE lee1993 cut: its per-step hook runs ~500 "
-     "steps/s at 150 discs, 10 min per seed"),
+    ("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5}, 3, NATIVE,
+     "3 cm of travel (60 000 steps) instead of 6, window the last 1.5 cm; "
+     + HOOK_CUT.format(steps="60 000", seeds=3, minutes=30)),
+    ("mono-shear, v_s = 10", "mono-shear", SHEAR_FAST, 4, NATIVE,
+     "v_s = 10 cm/s as for asym-shear (v_s = 0.2 needs 600 000 steps); "
+     + HOOK_CUT.format(steps="12 000", seeds=4, minutes=8)),
+    ("vibrated-bottom", "vibrated-bottom", SMALL_VIBRATED, 3, NATIVE,
+     "4 cm box of 240 discs (Fig. 2's layer depth), 16 cycles, the first 4 excluded; "
+     + HOOK_CUT.format(steps="16 000", seeds=3, minutes=15)),
+    ("vibrated-box", "vibrated-box", SMALL_VIBRATED, 3, NATIVE,
+     "4 cm box of 240 discs, 16 cycles, the first 4 excluded; " + HOOK_CUT.format(steps="16 000", seeds=3, minutes=15)),
+    ("asym-shear, v_s = 0.2", "asym-shear", {"run.travel": 2.5, "observables.transient_travel": 1.5}, 3, NATIVE,
+     "2.5 cm of travel (250 000 steps), window the last 1 cm; " + HOOK_CUT.format(steps="250 000", seeds=3,
+                                                                                    minutes=120)),
 )
 
 
