@@ -45,8 +45,9 @@ class NeighbourList:
         self.builds += 1
 
     def carry(self, old_keys: np.ndarray, old_values: np.ndarray) -> np.ndarray:
-        """Map per-pair values (e.g. ds) from an older list onto this one; new pairs get 0. Shape (M,)."""
-        out = np.zeros(len(self.keys))
+        """Map per-pair values (e.g. ds) from an older list onto this one; new pairs get 0. Shape (M, ...), the
+        trailing shape that of ``old_values``."""
+        out = np.zeros((len(self.keys), *old_values.shape[1:]))
         if len(old_keys) and len(self.keys):
             where = np.searchsorted(old_keys, self.keys).clip(max=len(old_keys) - 1)
             found = old_keys[where] == self.keys

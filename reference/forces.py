@@ -20,7 +20,7 @@ import numpy as np
 
 from . import walls
 from .contacts import NeighbourList
-from .laws import LAWS
+from .laws import HISTORY_SHAPE, LAWS
 from .mapping import mindlin_contact_parameters
 from .particles import disc_masses
 
@@ -48,8 +48,9 @@ class BatchMismatch(ValueError):
 
 @dataclass(frozen=True)
 class Histories:
-    """Contact histories (the shear displacement ds, cm): ``pair`` (M,) for the candidate pairs whose sorted
-    keys i*N + j are ``keys`` (M,) int64, ``wall`` (N, 3) for each disc at each wall."""
+    """Contact histories (the law's, :data:`reference.laws.HISTORY_SHAPE` = H: ds in cm for lee1993): ``pair``
+    (M, *H) for the candidate pairs whose sorted keys i*N + j are ``keys`` (M,) int64, ``wall`` (N, 3, *H) for
+    each disc at each wall."""
 
     keys: np.ndarray
     pair: np.ndarray
@@ -96,7 +97,7 @@ class ForceField:
             raise ValueError(f"unknown law '{law}' (choose from {', '.join(LAWS)})")
         self.scenes = [scenes] if isinstance(scenes, dict) else list(scenes)
         self.scene = self.scenes[0]
-        self.law_name, self.law = law, LAWS[law]
+        self.law_name, self.law, self.history_shape = law, LAWS[law], HISTORY_SHAPE[law]
         self.radius = np.asarray(radius, float)
         self.n, self.n_systems = len(self.radius), len(self.scenes)
         self.system = np.zeros(self.n, np.int64) if system is None else np.asarray(system, np.int64)
@@ -112,8 +113,9 @@ class ForceField:
         self.wall_params = self.parameters_for_walls()
 
     def no_histories(self) -> Histories:
-        """The histories before any contact: no candidate pairs, every wall ds 0."""
-        return Histories(np.zeros(0, np.int64), np.zeros(0), np.zeros((self.n, 3)))
+        """The histories before any contact: no candidate pairs, every wall history 0."""
+        return Histories(np.zeros(0, np.int64), np.zeros((0, *self.history_shape)),
+                         np.zeros((self.n, 3, *self.history_shape)))
 
     def per_system(self, values_of) -> np.ndarray:
         """Concatenate ``values_of(scene, radii of its discs)`` over the systems, in disc order (N, ...)."""
@@ -267,9 +269,14 @@ class ForceField:
                 "pair_history": state["pair_history"][pairs], "wall_history": state["wall_history"][keep],
                 "nl_pos_at_build": at_build[keep] if len(at_build) else at_build, "nl_builds": state["nl_builds"]}
 
+    def normal_arg(self, nx: np.ndarray, ny: np.ndarray) -> dict:
+        """The unit normals (C, 2) for a law whose history is a vector in the lab frame, which it turns with the
+        contact (reference.laws, "Histories"); nothing for a law with a scalar history."""
+        return {"n": np.column_stack((nx, ny))} if self.history_shape else {}
+
     def pair_forces(self, pos, vel, history):
-        """Particle–particle contacts, given the ds ``history`` (M,) of the candidate pairs: (i, j, (fx, fy) on
-        i, overlap / smaller radius, each (C,), new history (M,)).
+        """Particle–particle contacts, given the ``history`` (M, *H) of the candidate pairs: (i, j, (fx, fy) on
+        i, overlap / smaller radius, each (C,), new history (M, *H)).
 
         Real arithmetic only: numpy's SIMD kernels for complex abs/division differ from its scalar ones in the
         last bit, which would make runs depend on memory alignment.
@@ -286,14 +293,14 @@ class ForceField:
         params = {k: (p[touching] if isinstance(p, np.ndarray) else p) for k, p in self.pair_params.items()}
         # s = (ny, -nx): v·s = vx ny - vy nx
         fn, fs, new = self.law(ov, vx * nx + vy * ny, vx * ny - vy * nx, mi * mj / (mi + mj),
-                               history[touching], params, self.dt, **self.law_options)
-        out = np.zeros(len(i))
+                               history[touching], params, self.dt, **self.law_options, **self.normal_arg(nx, ny))
+        out = np.zeros((len(i), *self.history_shape))
         out[touching] = new
         return ci, cj, (fn * nx + fs * ny, fn * ny - fs * nx), ov / self.radius_min[touching], out
 
     def wall_forces(self, pos, vel, wall_pos, wall_vel, history):
-        """Disc–wall contacts, given the ds ``history`` (N, 3): (disc, wall, (fx, fy) on the disc,
-        overlap / radius, each (C,), new history (N, 3))."""
+        """Disc–wall contacts, given the ``history`` (N, 3, *H): (disc, wall, (fx, fy) on the disc,
+        overlap / radius, each (C,), new history (N, 3, *H))."""
         near, near_wall = self.wall_candidates
         axis, sign = walls.AXIS[near_wall], walls.NORMALS[near_wall, walls.AXIS[near_wall]]
         system = self.system[near]
@@ -305,8 +312,9 @@ class ForceField:
         v = vel[disc] - wall_vel[system[touching], wall]
         flat = disc * 3 + wall  # one flat index instead of 2-D fancy indexing (N, 3) arrays
         params = {k: p.ravel()[flat] for k, p in self.wall_params.items()}
-        fn, fs, new = self.law(ov, dot(v, n), dot(v, s), self.mass[disc],
-                               history.ravel()[flat], params, self.dt, **self.law_options)
-        out = np.zeros((self.n, 3))
-        out.ravel()[flat] = new
+        per_slot = (3 * self.n, *self.history_shape)  # (N, 3, *H) as one row per (disc, wall)
+        fn, fs, new = self.law(ov, dot(v, n), dot(v, s), self.mass[disc], history.reshape(per_slot)[flat],
+                               params, self.dt, **self.law_options, **self.normal_arg(n[:, 0], n[:, 1]))
+        out = np.zeros((self.n, 3, *self.history_shape))
+        out.reshape(per_slot)[flat] = new
         return disc, wall, (fn * n[:, 0] + fs * s[:, 0], fn * n[:, 1] + fs * s[:, 1]), ov / self.radius[disc], out

@@ -66,21 +66,92 @@ def test_mindlin_law_on_a_wall_impact_matches_the_ode(make_scene):
     assert sim.integrator.vel[0, 1] / v0 == pytest.approx(expected.restitution, rel=5e-3)
 
 
+UP = np.array([[0.0, 1.0]])  # a fixed normal (a disc on the bottom wall): no turn
+
+
 def test_mindlin_shear_force_is_incremental_and_truncated():
     p = dict(kno=1e6, kso=1e6, betan=0.0, betas=0.0, mu=0.3)
     overlap = np.array([1e-3])
-    hist, out = np.zeros(1), []
+    hist, out = np.zeros((1, 4)), []
     for vs in [1.0] * 40 + [-1.0] * 40:
-        fn, fs, hist = hertz_mindlin(overlap, np.zeros(1), np.array([vs]), np.ones(1), hist, p, 1e-4)
+        fn, fs, hist = hertz_mindlin(overlap, np.zeros(1), np.array([vs]), np.ones(1), hist, p, 1e-4, UP)
         out.append(fs[0])
     cap = 0.3 * fn[0]
     ks = 1e6 * math.sqrt(1e-3)
     assert out[0] == pytest.approx(-ks * 1e-4)
     assert min(out[:40]) == pytest.approx(-cap)                    # reached the cap and stayed there
     assert out[40] == pytest.approx(-cap + ks * 1e-4)              # unloads at once after reversal (truncated)
-    clipped = hertz_mindlin(np.array([1e-5]), np.array([5.0]), np.zeros(1), np.ones(1), np.zeros(1),
-                            dict(p, betan=0.5), 1e-4)[0]
+    clipped = hertz_mindlin(np.array([1e-5]), np.array([5.0]), np.zeros(1), np.ones(1), np.zeros((1, 4)),
+                            dict(p, betan=0.5), 1e-4, UP)[0]
     assert clipped[0] == 0.0  # no attraction
+
+
+# -- YADE's first-order turn of the elastic shear force (ScGeom::rotate) -------------------------------------
+def turned(theta):
+    """The unit normal (1, 0) turned anticlockwise by ``theta`` (rad), as (1, 2)."""
+    return np.array([[math.cos(theta), math.sin(theta)]])
+
+
+def in_space(v):
+    """Plane vectors (M, 2) as 3-D vectors in z = 0 (M, 3)."""
+    return np.column_stack((v, np.zeros(len(v))))
+
+
+def test_first_order_turn_is_yades_cross_product_rule():
+    """x - x × (n_old × n) with 3-D cross products, for random vectors and normals (seed 11); a new contact
+    (n_old = 0) keeps its force. Each component is two products and two sums of numbers below 5: a few
+    roundings of 5·1.1e-16 stay below 1e-14, while a flipped sign or an exact rotation would differ by
+    ~|x|·sinθ ~ 0.1."""
+    from reference.laws import first_order_turn
+    rng = np.random.default_rng(11)
+    x = rng.normal(size=(50, 2))
+    n_old, n = (v / np.linalg.norm(v, axis=1)[:, None] for v in rng.normal(size=(2, 50, 2)))
+    yade = in_space(x) - np.cross(in_space(x), np.cross(in_space(n_old), in_space(n)))
+    np.testing.assert_allclose(first_order_turn(x, n_old, n), yade[:, :2], rtol=0, atol=1e-14)
+    assert np.array_equal(first_order_turn(x, np.zeros_like(n), n), x)
+
+
+def test_turned_shear_force_lengthens_and_leaves_the_tangent_line():
+    """A contact at rest (vs = vn = 0, no damping, no cap) whose normal turns by θ: the elastic force a·s_old
+    becomes a·(s_old + sinθ n_old), i.e. a(cosθ + sin²θ) along s and a·sinθ(cosθ - 1) along n (in fn, on top of
+    the Hertz force). θ = 0.1 makes the first-order terms 5e-3 of a; round-off of these few operations is 1e-15
+    of a, so rel 1e-12 separates them from an exact turn (fs = a, nothing along n) by nine orders."""
+    p = dict(kno=1e6, kso=1e6, betan=0.0, betas=0.0, mu=1e9)
+    overlap, a, theta = np.array([1e-3]), 7.0, 0.1
+    history = np.array([[0.0, -a, 1.0, 0.0]])  # a·s for n = (1, 0), s = (0, -1)
+    fn, fs, new = hertz_mindlin(overlap, np.zeros(1), np.zeros(1), np.ones(1), history, p, 1e-4, turned(theta))
+    hertz = 1e6 * 1e-3 ** 1.5
+    assert fs[0] == pytest.approx(a * (math.cos(theta) + math.sin(theta) ** 2), rel=1e-12)
+    assert fn[0] - hertz == pytest.approx(a * math.sin(theta) * (math.cos(theta) - 1), rel=1e-9)
+    assert np.array_equal(new[0, 2:], turned(theta)[0])  # the history keeps this step's normal
+
+
+def test_turn_accumulates_over_the_contact_life():
+    """K steps of a contact turning by dθ each: x - c(x_y, -x_x) is perpendicular to x, so each step multiplies
+    the length by exactly sqrt(1 + sin²dθ), and after K steps |F_s| = a(1 + sin²dθ)^(K/2) (1.0050 for K = 100,
+    dθ = 0.01; an exact turn keeps a). Round-off: ~K·1e-16 relative, so rel 1e-12."""
+    p = dict(kno=1e6, kso=1e6, betan=0.0, betas=0.0, mu=1e9)
+    overlap, a, d_theta, steps = np.array([1e-3]), 7.0, 0.01, 100
+    history, hertz = np.array([[0.0, -a, 1.0, 0.0]]), 1e6 * 1e-3 ** 1.5
+    for k in range(1, steps + 1):
+        fn, fs, history = hertz_mindlin(overlap, np.zeros(1), np.zeros(1), np.ones(1), history, p, 1e-4,
+                                        turned(k * d_theta))
+    length = math.hypot(fs[0], fn[0] - hertz)
+    assert length == pytest.approx(a * (1 + math.sin(d_theta) ** 2) ** (steps / 2), rel=1e-12)
+
+
+def test_cap_bounds_the_length_of_the_shear_vector():
+    """The cap mu·F_n scales the whole elastic vector, its part along n included (YADE compares the squared
+    norm): a history of 0.8 cap along s and 0.8 cap along n (length 1.13 cap) comes out as cap/√2 along each;
+    a cap on the s component alone would leave 0.8 cap."""
+    p = dict(kno=1e6, kso=1e6, betan=0.0, betas=0.0, mu=0.3)
+    overlap = np.array([1e-3])
+    hertz = 1e6 * 1e-3 ** 1.5
+    cap = 0.3 * hertz
+    history = np.array([[0.8 * cap, -0.8 * cap, 1.0, 0.0]])  # 0.8 cap along n = (1, 0) and along s = (0, -1)
+    fn, fs, _ = hertz_mindlin(overlap, np.zeros(1), np.zeros(1), np.ones(1), history, p, 1e-4, turned(0.0))
+    assert fs[0] == pytest.approx(cap / math.sqrt(2), rel=1e-12)
+    assert fn[0] - hertz == pytest.approx(cap / math.sqrt(2), rel=1e-9)
 
 
 # -- the mapping at the scene's actual radii: with damping and friction off the native law is exact Hertz --------
