@@ -371,10 +371,16 @@ def compare_sets(a: list[Run], b: list[Run], transient: int | None = None, only:
     weight = total_weight(a[0])
     names = [k for k in va if k in vb and (only is None or k in only) and k not in skip]
     rows = [compare_values(k, va[k], vb[k], weight) for k in names]
-    window = "; ".join(sorted({va["heap_angle"].window.split(",")[0]} | {vb["heap_angle"].window.split(",")[0]}))
+    window = "; ".join(sorted({without_seeds(va["heap_angle"].window), without_seeds(vb["heap_angle"].window)}))
     if "c(phi)" in va:
         window += f"; phase averages over {va['c(phi)'].window}"
     return Comparison(set_label(a), set_label(b), rows, window, differences(a[0].meta, b[0].meta), va, vb)
+
+
+def without_seeds(window: str) -> str:
+    """A set's window text without the ", K seeds" that :func:`combine` appends."""
+    head, _, tail = window.rpartition(", ")
+    return head if tail.endswith(" seeds") else window
 
 
 def set_label(runs: list[Run]) -> str:
