@@ -88,7 +88,7 @@ def test_run_writes_a_complete_run_and_summary(tmp_path, tiny_scene):
     out = tmp_path / "run"
     r = cli("run", tiny_scene, "--law", "lee1993", "--out", out)
     assert r.returncode == 0, r.stderr
-    assert "tiny yade/lee1993: 400 steps in" in r.stdout and "final heap angle" in r.stdout
+    assert "tiny yade/lee1993: 400 steps in" in r.stdout and "python3 -m compare summary" in r.stdout
     meta, series = load_run(out)
     assert meta["engine"] == "yade" and meta["engine_version"].startswith("2023")
     assert meta["law"] == "lee1993" and meta["options"]["normal"] == "literal"
