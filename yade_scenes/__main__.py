@@ -1,4 +1,4 @@
-"""Command line: ``/usr/bin/python3 -m yade_scenes {run,script,list,batch-table,batch} ...`` (see ``--help``)."""
+"""Command line: ``/usr/bin/python3 -m yade_scenes {run,list,batch-table,batch} ...`` (see ``--help``)."""
 from __future__ import annotations
 
 import argparse
@@ -31,7 +31,7 @@ def seed_number(text: str) -> int:
 
 
 def scene_options(cmd: argparse.ArgumentParser) -> None:
-    """SCENE, --law, --set, --packing, --seed: the options that choose a run (run and script)."""
+    """--law, --set, --packing, --seed: the options that choose a run."""
     cmd.add_argument("--law", choices=("hertz-mindlin", "lee1993"),
                      help="hertz-mindlin (default): YADE's native law with the documented mapping; lee1993: exact "
                           "Eq. (1) through per-step Python overrides (about 30x slower)")
@@ -60,13 +60,6 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="run directory to write")
     run.add_argument("--resume", metavar="DIR", help="continue the killed or failed run in DIR from its last "
                      "checkpoint (run.checkpoint_every); its scene, law, seed and packing come from DIR/meta.json")
-
-    script = sub.add_parser("script", help="write a standalone YADE script of a scene (runs with 'yade -n -x')",
-                            description="Write a plain YADE script with every parameter inlined (and the packing "
-                                        "in a sibling .npz) that writes a run directory when run.")
-    script.add_argument("scene", help="preset name (see 'list') or a .toml scene file")
-    scene_options(script)
-    script.add_argument("--out", required=True, help="script to write (e.g. scene.py)")
 
     sub.add_parser("list", help="list the preset scenes and sweeps")
 
@@ -129,9 +122,6 @@ def dispatch(args) -> int:
     if args.command == "run":
         from .runner import run_command
         return run_command(args)
-    if args.command == "script":
-        from .script import script_command
-        return script_command(args)
     if args.command == "list":
         return list_command()
     if args.command == "batch-table":
