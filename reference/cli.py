@@ -1,11 +1,15 @@
-"""Command line of the reference solver: ``/usr/bin/python3 -m reference {list,run,pack}``.
+"""Command line of the reference solver: ``/usr/bin/python3 -m reference {list,run,pack,batch}``.
 
-Exit status: 0 on success, 1 when a run fails (e.g. blow-up), 2 on bad input (nothing is written then).
+Exit status: 0 on success, 1 when a run fails (e.g. blow-up), 2 on bad input (bad arguments; a missing,
+corrupt or unfitting file; an unwritable output: one line on stderr, nothing written), 130 on Ctrl-C (one
+line; a run stays resumable with ``--resume``). The same discipline (:class:`OneLineParser`, :func:`guarded`)
+serves the comparison harness.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -13,18 +17,59 @@ from . import engine, packing
 from .integrators import INTEGRATORS
 from .laws import LAWS
 from .progress import Progress
-from .outputs import RunIncomplete, read_meta
+from .outputs import RunIncomplete, read_meta, removed_on_error
 from .scenes import SceneError, list_presets, list_sweeps, load_scene, parse_override, scene_hash
 from .scenes.schema import check_time_step, resolve
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+DEFAULT_SEED, DEFAULT_LAW, DEFAULT_INTEGRATOR = 1, "lee1993", "gear5"
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr (the usage is in ``--help``), exit status 2."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"error: {self.prog}: {message} (see --help)\n")
+
+
+def guarded(command, args, bad_input: tuple, what_now: str = "") -> int:
+    """``command(args)`` with the one error discipline: an exception of ``bad_input`` or an OSError (an
+    unreadable input, an unwritable output) is one line and exit 2; Ctrl-C is one line (with ``what_now``)
+    and exit 130; a listing whose reader went away (``| head``) ends quietly with exit 0."""
+    try:
+        return command(args)
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to flush at exit
+        return EXIT_OK
+    except bad_input as err:
+        print(f"error: {err}", file=sys.stderr)
+    except OSError as err:
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"error: {where}{err.strerror or err}; choose a readable input and a writable output",
+              file=sys.stderr)
+    except KeyboardInterrupt:
+        print(f"interrupted{'; ' + what_now if what_now else ''}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return EXIT_BAD_INPUT
+
+
+def seed_number(text: str) -> int:
+    """A packing seed from the command line: an integer >= 0 (numpy's generators take no negative seed)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seed must be an integer >= 0, not {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"seed must be an integer >= 0, not {value}")
+    return value
 
 
 def scene_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments shared by every command that takes a scene (also used by the YADE runner)."""
+    """Arguments shared by every command that takes a scene."""
     parser.add_argument("scene", nargs="?", help="preset name (see 'list') or path to a .toml scene file")
     parser.add_argument("--steps", type=int, help="driven steps (overrides run.steps)")
-    parser.add_argument("--seed", type=int, default=1, help="seed of the random packing (default 1)")
+    parser.add_argument("--seed", type=seed_number, help=f"seed of the random packing (default {DEFAULT_SEED}; "
+                        "with --packing: the file's own seed)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scene value by its dotted key, e.g. contact.side.mu=3.0 (repeatable)")
     parser.add_argument("--packing", type=Path, help="start from this packing file instead of making one")
@@ -46,21 +91,29 @@ def command_line_scene(name: str, sets: list[str], steps: int | None = None) -> 
 
 def obtain_packing(scene: dict, args, quiet: bool = False) -> dict:
     """The packing of a run (:func:`reference.packing.obtain_packing`: the --packing file, else the scene's
-    own start from --seed), with a line on stderr every 10 000 settling steps unless ``quiet``."""
-    label = f"settling {scene['name']} (seed {args.seed})"
+    own start from --seed), with a line on stderr every 10 000 settling steps unless ``quiet``. Sets
+    ``args.seed`` to the seed the packing was drawn from (a file's own; a --seed that contradicts it is
+    refused)."""
+    seed = DEFAULT_SEED if args.seed is None else args.seed
+    label = f"settling {scene['name']} (seed {seed})"
     report = None if quiet else (lambda steps, ke: print(f"{label}: {steps} steps, KE/disc {ke:.2e} erg",
                                                          file=sys.stderr, flush=True) if steps % 10000 == 0 else None)
-    return packing.obtain_packing(scene, args.packing, args.seed, report)
+    start = packing.obtain_packing(scene, args.packing, seed, report)
+    if args.packing is not None and args.seed is not None and start.get("seed") not in (None, args.seed):
+        raise SceneError(f"--seed {args.seed} contradicts {args.packing}, drawn from seed {start['seed']}; "
+                         "drop --seed (the file's seed is recorded)")
+    args.seed = start.get("seed") if args.packing is not None else (None if start.get("seed") is None else seed)
+    return start
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python3 -m reference", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="python3 -m reference", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="list preset scenes and sweeps, one per line, name first")
     run = sub.add_parser("run", help="run a scene and write a run directory")
     scene_arguments(run)
-    run.add_argument("--law", choices=sorted(LAWS), default="lee1993")
-    run.add_argument("--integrator", choices=sorted(INTEGRATORS), default="gear5")
+    run.add_argument("--law", choices=sorted(LAWS), help=f"contact law (default {DEFAULT_LAW})")
+    run.add_argument("--integrator", choices=sorted(INTEGRATORS), help=f"default {DEFAULT_INTEGRATOR}")
     run.add_argument("--out", type=Path, help="run directory to write")
     run.add_argument("--resume", type=Path, metavar="DIR", help="continue the killed or failed run in DIR from "
                      "its last checkpoint (scene, law, integrator and packing are read from DIR/meta.json)")
@@ -72,9 +125,10 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--quiet", action="store_true", help="no progress output")
     pack = sub.add_parser("pack", help="make a settled packing file")
     pack.add_argument("scene")
-    pack.add_argument("--seed", type=int, default=1)
+    pack.add_argument("--seed", type=seed_number, default=DEFAULT_SEED)
     pack.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     pack.add_argument("--out", type=Path, required=True, help="packing file to write (.npz)")
+    pack.add_argument("--force", action="store_true", help="replace an existing packing file")
     return parser
 
 
@@ -89,27 +143,65 @@ def command_list(_args) -> int:
 def command_pack(args) -> int:
     args.steps, args.packing = None, None
     scene = resolve_scene(args)
-    made = obtain_packing(scene, args)
-    digest = packing.save_packing(args.out, made)
+    check_new_file(args.out, args.force)
+    with removed_on_error(args.out):  # also the directories made for it
+        writable(args.out.parent, f"--out {args.out}")
+        made = obtain_packing(scene, args)
+        digest = packing.save_packing(args.out, made)
     print(f"{scene['name']}: {len(made['radius'])} discs settled in {made['settle_steps']} steps "
           f"(KE/disc {made['ke_per_particle']:.2e} erg) -> {args.out} sha256 {digest[:12]}")
     return EXIT_OK
 
 
+def check_new_file(path: Path, force: bool) -> None:
+    """Refuse, before any work, an output file that is a directory, that exists (unless ``force``), or whose
+    directory exists but is no directory."""
+    if path.is_dir():
+        raise SceneError(f"--out {path} is a directory; give a file name such as {path / 'packing.npz'}")
+    if path.exists() and not force:
+        raise SceneError(f"--out {path} exists; choose another name or give --force to replace it")
+    parent = next((p for p in path.absolute().parents if p.exists()), None)
+    if parent is not None and not parent.is_dir():
+        raise SceneError(f"--out {path}: {parent} is a file, not a directory")
+
+
+def writable(directory: Path, what: str) -> None:
+    """Create ``directory`` and write a probe file in it, before any long work; raises SceneError naming
+    ``what`` when it cannot be written (the caller removes what was created)."""
+    probe = directory / f".probe.{os.getpid()}"
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        raise SceneError(f"{what}: cannot write in {directory} ({err.strerror}); choose a writable place") from None
+
+
 def command_run(args) -> int:
     if args.resume is not None:
         scene, start = resume_arguments(args)
-    else:
-        if args.scene is None or args.out is None:
-            raise SceneError("run needs a SCENE and --out DIR (or --resume DIR)")
-        scene = resolve_scene(args)
-        if (args.out / "meta.json").exists():
-            raise SceneError(f"{args.out} already holds a run; choose another --out (or --resume it)")
+        return drive_run(scene, start, args)
+    if args.scene is None or args.out is None:
+        raise SceneError("run needs a SCENE and --out DIR (or --resume DIR)")
+    args.law, args.integrator = args.law or DEFAULT_LAW, args.integrator or DEFAULT_INTEGRATOR
+    scene = resolve_scene(args)
+    if (args.out / "meta.json").exists():
+        raise SceneError(f"{args.out} already holds a run; choose another --out (or --resume it)")
+    if args.out.exists() and not args.out.is_dir():
+        raise SceneError(f"--out {args.out} is a file; give a directory for the run")
+    # What this command creates goes again on bad input or a Ctrl-C before the run has started; a started
+    # run (meta.json written) stays, resumable.
+    with removed_on_error(args.out, keep=lambda: (args.out / "meta.json").exists()):
+        writable(args.out, f"--out {args.out}")
         start = obtain_packing(scene, args, args.quiet)
-        args.out.mkdir(parents=True, exist_ok=True)
         if "file" not in start and not start["as_given"]:
             start["hash"] = packing.save_packing(args.out / "packing.npz", start)
             start["file"] = str((args.out / "packing.npz").resolve())
+        return drive_run(scene, start, args)
+
+
+def drive_run(scene: dict, start: dict, args) -> int:
+    """Run (or continue, with --resume) the driven phase from ``start`` into ``args.out``."""
     for warning in check_time_step(scene):
         print(f"warning: {warning}", file=sys.stderr)
     label = f"{scene['name']} reference/{args.law}+{args.integrator}"
@@ -124,7 +216,13 @@ def command_run(args) -> int:
 
 
 def resume_arguments(args) -> tuple[dict, dict]:
-    """Scene and packing of the run to resume; sets args.out, law, integrator and seed from its meta.json."""
+    """Scene and packing of the run to resume; sets args.out, law, integrator and seed from its meta.json.
+    Refuses arguments that would change the run and a packing file that is not the one it started from."""
+    given = [name for name, value in (("SCENE", args.scene), ("--steps", args.steps), ("--set", args.overrides),
+                                      ("--packing", args.packing), ("--seed", args.seed), ("--law", args.law),
+                                      ("--integrator", args.integrator), ("--out", args.out)) if value]
+    if given:
+        raise SceneError(f"--resume continues the run with its own settings; drop {', '.join(given)}")
     try:
         meta = read_meta(args.resume)
     except RunIncomplete as err:
@@ -136,14 +234,23 @@ def resume_arguments(args) -> tuple[dict, dict]:
     args.out, args.law, args.integrator = args.resume, meta["law"], meta["integrator"]["name"]
     args.seed = meta["seed"]
     scene = resolve(meta["scene"])
-    if meta["packing"].get("file") is None:  # an explicit start used as given: nothing was saved
-        return scene, packing.explicit_packing(scene)
-    return scene, packing.load_packing(meta["packing"]["file"], scene)
+    recorded = meta["packing"]
+    if recorded.get("file") is None:  # an explicit start used as given: nothing was saved, the scene is the start
+        start = packing.explicit_packing(scene)
+        if recorded.get("scene_hash") not in (None, start["scene_hash"]):
+            raise SceneError(f"{args.resume}: its explicit start no longer matches the recorded scene hash")
+        return scene, start
+    start = packing.load_packing(recorded["file"], scene)
+    if start["hash"] != recorded.get("hash"):
+        raise SceneError(f"{args.resume}: its packing file {recorded['file']} has changed since the run started "
+                         f"(sha256 {start['hash'][:12]}, recorded {str(recorded.get('hash'))[:12]}); restore it "
+                         "or start a new run")
+    return scene, start
 
 
 def summary_line(label: str, meta: dict, out: Path) -> str:
     """One line: steps, wall-clock, throughput, where the run is and how to read its observables."""
-    return (f"{label}: {meta['steps_done']} steps in {meta['wall_clock_s']:.1f} s "
+    return (f"{label}: {meta['steps_this_process']} steps in {meta['wall_clock_s']:.1f} s "
             f"({meta['particle_steps_per_s']:.0f} particle-steps/s) -> {out} "
             f"(observables: python3 -m compare summary {out})")
 
@@ -152,9 +259,13 @@ def command_batch(args) -> int:
     try:
         spec = json.loads(args.spec.read_text())
         law, integrator = spec.get("law", "lee1993"), spec.get("integrator", "gear5")
-        entries = spec["members"]
-    except (OSError, json.JSONDecodeError, KeyError, AttributeError) as err:
-        raise SceneError(f"{args.spec}: not a batch spec ({err})") from None
+        entries = list(spec["members"])
+        for index, entry in enumerate(entries):
+            missing = [key for key in ("scene", "seed", "packing", "out") if key not in entry]
+            if missing:
+                raise SceneError(f"{args.spec}: batch member {index} lacks '{missing[0]}'")
+    except (OSError, json.JSONDecodeError, KeyError, AttributeError, TypeError) as err:
+        raise SceneError(f"{args.spec}: not a batch spec ({type(err).__name__}: {err})") from None
     members = [batch_member(entry, k) for k, entry in enumerate(entries) if not is_complete(Path(entry["out"]))]
     if not members:
         print(f"{args.spec}: all {len(entries)} members already complete")
@@ -183,10 +294,8 @@ def is_complete(run_dir: Path) -> bool:
 
 
 def batch_member(entry: dict, index: int) -> engine.Member:
-    """One member of a batch spec: its scene, its packing (made and saved when the file is missing)."""
-    for key in ("scene", "seed", "packing", "out"):
-        if key not in entry:
-            raise SceneError(f"batch member {index} lacks '{key}'")
+    """One member of a batch spec (its keys checked by :func:`command_batch`): its scene, its packing (made
+    and saved when the file is missing)."""
     scene = load_scene(entry["scene"], entry.get("overrides", {}))
     path = Path(entry["packing"])
     if path.exists():
@@ -197,7 +306,8 @@ def batch_member(entry: dict, index: int) -> engine.Member:
         start = packing.make_packing(scene, int(entry["seed"]))
         start["hash"] = packing.save_packing(path, start)
         start["file"] = str(path.resolve())
-    return engine.Member(scene, start["radius"], start["pos"], start["vel"], Path(entry["out"]), int(entry["seed"]),
+    # the seed recorded is the one the packing was drawn from (None for an explicit start)
+    return engine.Member(scene, start["radius"], start["pos"], start["vel"], Path(entry["out"]), start.get("seed"),
                          packing.packing_info(start))
 
 
@@ -207,10 +317,17 @@ COMMANDS = {"list": command_list, "run": command_run, "pack": command_pack, "bat
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return COMMANDS[args.command](args)
-    except (SceneError, packing.PackingError, FileExistsError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return guarded(COMMANDS[args.command], args, (SceneError, packing.PackingError, FileExistsError),
+                       what_now=interrupted_hint(args))
     except engine.BlowUp as err:
         print(f"run failed: {err}", file=sys.stderr)
         return EXIT_FAILED
+
+
+def interrupted_hint(args) -> str:
+    """What to do after a Ctrl-C of this command."""
+    if args.command == "run":
+        return "continue with: python3 -m reference run --resume " + str(args.resume or args.out)
+    if args.command == "batch":
+        return "run the same command again: finished members are kept, the batch resumes from its checkpoint"
+    return ""

@@ -176,8 +176,10 @@ def run_batch(members: list[Member], law="lee1993", integrator="gear5", progress
             active = [active[b] for b in keep]
             continue
         except BaseException as err:
+            reason = ("interrupted (Ctrl-C); resumable from its last checkpoint" if isinstance(err, KeyboardInterrupt)
+                      else f"{type(err).__name__}: {err}")
             for r in recorders:
-                r.fail(f"{type(err).__name__}: {err}")
+                r.fail(reason)
             raise
         for k, r, b in zip(active, recorders, range(len(active))):
             extra = {"neighbour_builds": sim.field.neighbours.builds,
@@ -277,8 +279,11 @@ def write_checkpoint(state: dict, path: Path) -> None:
     """Write a checkpoint state atomically (a kill during the write leaves the previous checkpoint)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
-    np.savez(tmp, **state)
-    os.replace(tmp, path)
+    try:
+        np.savez(tmp, **state)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def checkpoint_fits(path: Path, counts: np.ndarray) -> bool:

@@ -18,8 +18,12 @@ from __future__ import annotations
 import json
 import os
 import platform
+import shutil
 import socket
 import time
+import zipfile
+import zlib
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -39,11 +43,14 @@ class RunIncomplete(RuntimeError):
 def write_json_atomic(path: Path, data: dict) -> None:
     """Write JSON to ``path`` through a temporary file and an atomic rename."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w") as fh:
-        json.dump(data, fh, indent=1, sort_keys=True, default=float)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w") as fh:
+            json.dump(data, fh, indent=1, sort_keys=True, default=float)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 class Recorder:
@@ -62,6 +69,7 @@ class Recorder:
         self.series = {key: [] for key in SERIES_KEYS}
         self.snaps = {key: [] for key in SNAPSHOT_KEYS}
         self.started = time.perf_counter()
+        self.first_step = 0  # the step this process started from (a resumed run's checkpoint step)
 
     def start(self, resumed_from: int | None = None) -> None:
         """Create the directory and mark it as running (refuses to overwrite a complete run)."""
@@ -71,7 +79,9 @@ class Recorder:
         self.dir.mkdir(parents=True, exist_ok=True)
         if resumed_from is not None:
             self.meta.setdefault("resumed_from_steps", []).append(resumed_from)
+            self.first_step = resumed_from
         write_json_atomic(meta_path, self.meta)
+        self.started = time.perf_counter()
 
     def sample(self, step: int, t: float, phase: float, wall_pos: np.ndarray, wall_force: np.ndarray,
                n_contacts: int, kinetic_energy: float) -> None:
@@ -113,14 +123,20 @@ class Recorder:
             self.snaps[key] = list(state[f"rec_{key}"])
 
     def finish(self, steps_done: int, extra: dict | None = None) -> dict:
-        """Write ``series.npz`` then mark the run complete; returns the final meta."""
+        """Write ``series.npz`` then mark the run complete; returns the final meta. ``wall_clock_s`` and
+        ``particle_steps_per_s`` are those of the steps run in this process (``steps_this_process``: all of
+        them, or those after the checkpoint a resumed run started from)."""
         wall = time.perf_counter() - self.started
+        steps_here = steps_done - self.first_step
         tmp = self.dir / f".series.{os.getpid()}.tmp.npz"
-        np.savez_compressed(tmp, **self.arrays())
-        os.replace(tmp, self.dir / "series.npz")
+        try:
+            np.savez_compressed(tmp, **self.arrays())
+            os.replace(tmp, self.dir / "series.npz")
+        finally:
+            tmp.unlink(missing_ok=True)
         self.meta.update(extra or {})
-        self.meta.update(status="complete", steps_done=steps_done, wall_clock_s=wall,
-                         particle_steps_per_s=steps_done * len(self.radius) / max(wall, 1e-12))
+        self.meta.update(status="complete", steps_done=steps_done, steps_this_process=steps_here,
+                         wall_clock_s=wall, particle_steps_per_s=steps_here * len(self.radius) / max(wall, 1e-12))
         write_json_atomic(self.dir / "meta.json", self.meta)
         return self.meta
 
@@ -145,9 +161,59 @@ def load_run(run_dir: str | os.PathLike) -> tuple[dict, dict]:
     meta = read_meta(run_dir)
     if meta.get("status") != "complete":
         raise RunIncomplete(f"{run_dir}: run is not complete (status: {meta.get('status')!r})")
-    with np.load(Path(run_dir) / "series.npz") as data:
-        series = {key: data[key] for key in data.files}
+    try:
+        with np.load(Path(run_dir) / "series.npz") as data:
+            series = {key: data[key] for key in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+        raise RunIncomplete(f"{run_dir}: marked complete but its series.npz is unreadable ({type(err).__name__}: "
+                            f"{err}); run it again") from None
     missing = [k for k in SERIES_KEYS + SNAPSHOT_KEYS + ("radius",) if k not in series]
     if missing:
         raise RunIncomplete(f"{run_dir}: series.npz lacks {', '.join(missing)}")
     return meta, series
+
+
+# What identifies the runs of one set (seeds of one experiment): members must agree on these.
+SET_KEYS = ("engine", "law", "scene", "steps")
+
+
+def set_differences(metas: list[dict]) -> list[str]:
+    """How the runs of one set differ in :data:`SET_KEYS` (the scene compared as a whole, and named by its
+    first differing dotted key): one text per key, empty when they are alike."""
+    out = []
+    for key in SET_KEYS:
+        values = [m.get(key) for m in metas]
+        if any(v != values[0] for v in values[1:]):
+            if key == "scene":
+                out.append("scene: " + ", ".join(sorted({first_difference(values[0], v) for v in values[1:]
+                                                          if v != values[0]})))
+            else:
+                out.append(f"{key}: " + ", ".join(sorted({json.dumps(v) for v in values})))
+    return out
+
+
+def first_difference(a, b, prefix: str = "") -> str:
+    """The first dotted key where nested dicts ``a`` and ``b`` differ, with both values."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b)):
+            if a.get(key) != b.get(key):
+                return first_difference(a.get(key), b.get(key), f"{prefix}{key}.")
+    return f"{prefix.rstrip('.')} {json.dumps(a)} vs {json.dumps(b)}"
+
+
+@contextmanager
+def removed_on_error(path: str | os.PathLike, keep=lambda: False):
+    """Remove what this block created at ``path`` (a file or directory, and any missing parents it made)
+    when the block raises, unless ``keep()`` says it holds something worth keeping (a resumable run).
+    Whatever existed before the block is left alone."""
+    path = Path(path).absolute()
+    first_new = next((p for p in [path, *path.parents][::-1] if not p.exists()), None)
+    try:
+        yield
+    except BaseException:
+        if first_new is not None and first_new.exists() and not keep():
+            if first_new.is_dir():
+                shutil.rmtree(first_new, ignore_errors=True)
+            else:
+                first_new.unlink(missing_ok=True)
+        raise

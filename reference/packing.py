@@ -2,8 +2,14 @@
 settling under gravity with the scene's own law.
 
 A packing file (``.npz``) holds ``radius`` (N,), ``pos`` (N, 2), ``vel`` (N, 2) and its provenance (start,
-jitter, seed, scene hash, settling steps, final kinetic energy per disc, threshold). Its identity is the SHA-256
-of the file. Both engines start their driven phase from the same packing file. Same seed → same packing.
+jitter, seed, scene hash, settling steps, final kinetic energy per disc, threshold) including ``made_for``: the
+values of the scene keys that shape it (:data:`SHAPE_KEYS`: the box, which places the walls at x = 0, x = W and
+y = 0 while settling, and the radius distribution). A run refuses a file whose ``made_for`` differs from its
+scene, naming the first key that differs, and checks the arrays themselves (disc count, discs inside the box,
+radii the distribution can draw), which also covers files written before ``made_for`` was recorded. Contact
+parameters, options and the walls' motions may differ: the same settled pile is sheared or shaken in many
+ways. Its identity is the SHA-256 of the file. Both engines start their driven phase from the same packing
+file. Same seed → same packing.
 
 Lattices (``packing.start``) are for monodisperse discs of radius a, filling the box from the bottom row up
 (the row at y = a on the bottom wall). A row holds m = floor(W / 2a) sites. When W is not a whole number of
@@ -27,6 +33,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +47,18 @@ from .scenes import scene_hash
 
 class PackingError(RuntimeError):
     """Insertion or settling failed, or a packing file does not fit the scene."""
+
+
+# The scene keys that shape a settled packing and must match for a run to start from it (dotted keys).
+SHAPE_KEYS = ("box.width", "box.n", "particles.radii", "particles.mean", "particles.sd", "particles.min",
+              "particles.max")
+# What np.load and the zip reader raise for a truncated or corrupted file (beyond OSError and ValueError).
+CORRUPT_FILE_ERRORS = (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile, zlib.error)
+
+
+def shape_of(scene: dict) -> dict:
+    """The values of :data:`SHAPE_KEYS` in a resolved scene, keyed by dotted key (a packing's ``made_for``)."""
+    return {key: scene[key.split(".")[0]][key.split(".")[1]] for key in SHAPE_KEYS}
 
 
 def fill_height(scene: dict, radius: np.ndarray) -> float:
@@ -185,7 +205,8 @@ def rows_packing(scene: dict, seed: int, settle_steps: int | None = None) -> dic
         pos, vel, steps = sim.integrator.pos.copy(), sim.integrator.vel.copy(), settle_steps
         ke, threshold = float(sim.kinetic_energy()[0]) / len(radius), float("nan")
     return {"radius": radius, "pos": pos, "vel": vel, "seed": seed, "scene_hash": scene_hash(scene),
-            "scene_name": scene["name"], "start": "rows", "jitter": 0.0, "as_given": "", "settle_steps": steps,
+            "made_for": shape_of(scene), "scene_name": scene["name"], "start": "rows", "jitter": 0.0, "as_given": "",
+            "settle_steps": steps,
             "ke_per_particle": ke, "ke_threshold": threshold, "settle_shear_history": SETTLE_SHEAR_HISTORY,
             "settle_integrator": SETTLE_INTEGRATOR}
 
@@ -215,7 +236,8 @@ def make_packing(scene: dict, seed: int | None, progress=None) -> dict:
     radius, pos = initial_positions(scene, np.random.default_rng(seed))
     pos, vel, steps, ke = settle(scene, radius, pos, progress)
     return {"radius": radius, "pos": pos, "vel": vel, "seed": seed, "scene_hash": scene_hash(scene),
-            "scene_name": scene["name"], "start": start_of(scene), "jitter": cfg["jitter"], "as_given": "",
+            "made_for": shape_of(scene), "scene_name": scene["name"], "start": start_of(scene),
+            "jitter": cfg["jitter"], "as_given": "",
             "settle_steps": steps, "ke_per_particle": ke, "ke_threshold": cfg["ke_per_particle"],
             "settle_shear_history": SETTLE_SHEAR_HISTORY, "settle_integrator": SETTLE_INTEGRATOR}
 
@@ -228,7 +250,8 @@ def explicit_packing(scene: dict) -> dict:
         return make_packing(scene, None)
     vel = np.asarray(p["vel"], float).reshape(n, 2) if p["vel"] else np.zeros((n, 2))
     return {"radius": np.asarray(p["radius"], float), "pos": np.asarray(p["pos"], float).reshape(n, 2),
-            "vel": vel, "seed": None, "scene_hash": scene_hash(scene), "scene_name": scene["name"],
+            "vel": vel, "seed": None, "scene_hash": scene_hash(scene), "made_for": shape_of(scene),
+            "scene_name": scene["name"],
             "start": "explicit", "jitter": 0.0, "as_given": reason, "settle_steps": 0,
             "ke_per_particle": float("nan"), "ke_threshold": float("nan")}
 
@@ -239,14 +262,18 @@ def start_of(scene: dict) -> str:
 
 
 def save_packing(path: str | os.PathLike, packing: dict) -> str:
-    """Write a packing atomically; returns its SHA-256."""
+    """Write a packing atomically (through a hidden temporary file, removed when the write fails); returns
+    its SHA-256. The parent directory must exist or be creatable; raises OSError when it cannot be written."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
     arrays = {k: packing[k] for k in ("radius", "pos", "vel")}
     info = {k: v for k, v in packing.items() if k not in arrays}
-    np.savez(tmp, **arrays, info=np.array(json.dumps(info)))
-    os.replace(tmp, path)
+    try:
+        np.savez(tmp, **arrays, info=np.array(json.dumps(info)))
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return file_hash(path)
 
 
@@ -256,29 +283,51 @@ def file_hash(path) -> str:
 
 
 def load_packing(path: str | os.PathLike, scene: dict | None = None) -> dict:
-    """Read a packing file; with ``scene``, check it holds box.n discs inside the box."""
+    """Read a packing file; with ``scene``, check that it fits (:func:`check_fits`). Raises
+    :class:`PackingError` for a missing, truncated or corrupted file and for one that does not fit."""
     try:
         with np.load(path) as data:
             packing = {k: data[k] for k in ("radius", "pos", "vel")}
             packing.update(json.loads(str(data["info"])))
-    except (OSError, KeyError, ValueError) as err:
-        raise PackingError(f"{path}: not a packing file ({err})") from None
-    packing["hash"] = file_hash(path)
+        packing["hash"] = file_hash(path)
+    except CORRUPT_FILE_ERRORS as err:
+        raise PackingError(f"{path}: not a readable packing file ({type(err).__name__}: {err}); make it again "
+                           "with 'python3 -m reference pack'") from None
     packing["file"] = str(Path(path).resolve())
     if scene is not None:
-        n, width = scene["box"]["n"], scene["box"]["width"]
-        if len(packing["radius"]) != n:
-            raise PackingError(f"{path} holds {len(packing['radius'])} discs but the scene has box.n = {n}")
-        x, a = packing["pos"][:, 0], packing["radius"]
-        if np.any(x - a < -0.5 * a) or np.any(x + a > width + 0.5 * a):
-            raise PackingError(f"{path} has discs outside the box of width {width}")
+        check_fits(packing, scene, path)
     return packing
+
+
+def check_fits(packing: dict, scene: dict, path) -> None:
+    """Raise :class:`PackingError` naming the first way the packing does not fit ``scene``: a key of its
+    ``made_for`` that differs, then its arrays (box.n discs, every disc inside the box, radii the scene's
+    distribution can draw)."""
+    want = shape_of(scene)
+    for key, value in packing.get("made_for", {}).items():
+        if key in want and value != want[key]:
+            raise PackingError(f"{path} was made for {key} = {value!r} but the scene has {key} = {want[key]!r}; "
+                               "make a packing for this scene with 'python3 -m reference pack'")
+    n, width, p = scene["box"]["n"], scene["box"]["width"], scene["particles"]
+    a, x = np.asarray(packing["radius"], float), np.asarray(packing["pos"], float)[:, 0]
+    if len(a) != n:
+        raise PackingError(f"{path} holds {len(a)} discs but the scene has box.n = {n}")
+    if np.any(x - a < -0.5 * a) or np.any(x + a > width + 0.5 * a):
+        raise PackingError(f"{path} has discs outside the box of width {width}")
+    # Radii are stored as drawn (float64, no arithmetic), so the bounds hold exactly; 1e-12 relative allows
+    # for a distribution written in other decimal digits.
+    if p["radii"] == "mono" and not np.allclose(a, p["mean"], rtol=1e-12, atol=0.0):
+        raise PackingError(f"{path} holds radii {a.min():.4g}..{a.max():.4g} cm but the scene has mono discs "
+                           f"of particles.mean = {p['mean']}")
+    if p["radii"] == "gaussian" and (a.min() < p["min"] * (1 - 1e-12) or a.max() > p["max"] * (1 + 1e-12)):
+        raise PackingError(f"{path} holds radii {a.min():.4g}..{a.max():.4g} cm outside the scene's "
+                           f"particles.min..max = {p['min']}..{p['max']}")
 
 
 def packing_info(packing: dict) -> dict:
     """Provenance of a packing for a run's meta.json."""
-    keys = ("file", "hash", "seed", "scene_hash", "scene_name", "start", "jitter", "as_given", "settle_steps",
-            "ke_per_particle", "ke_threshold")
+    keys = ("file", "hash", "seed", "scene_hash", "made_for", "scene_name", "start", "jitter", "as_given",
+            "settle_steps", "ke_per_particle", "ke_threshold")
     return {k: packing.get(k) for k in keys}
 
 
