@@ -19,7 +19,8 @@ import tempfile
 from pathlib import Path
 
 from compare import comparison
-from reference.outputs import RunIncomplete
+from reference.cli import OneLineParser, guarded
+from reference.outputs import RunIncomplete, set_differences
 from reference.packing import PackingError
 from reference.scenes import SceneError, parse_override
 
@@ -28,7 +29,7 @@ EXIT_OF = {"agree": EXIT_OK, "disagree": EXIT_DISAGREE, "inconclusive": EXIT_INC
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python3 -m compare", description=__doc__.splitlines()[0],
+    p = OneLineParser(prog="python3 -m compare", description=__doc__.splitlines()[0],
                                 epilog="exit status (runs, xval, demo): 0 all agree, 1 any disagrees, 2 bad input, "
                                        "3 inconclusive (none disagrees, some rows undecided)")
     sub = p.add_subparsers(dest="command", required=True)
@@ -39,6 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--transient", type=int, help="steps excluded from averages (default: scene's transient_steps)")
     r.add_argument("--trajectory", action="store_true",
                    help="tier-1 trajectory comparison of two runs from the same packing instead of statistics")
+    r.add_argument("--allow-mixed", action="store_true",
+                   help="accept a set whose runs differ in engine, law, scene or length (the differences are printed)")
     x = sub.add_parser("xval", help="run a scene in both engines from the same packings and compare")
     x.add_argument("scene", help="preset name or .toml scene file")
     x.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="lee1993",
@@ -77,6 +80,13 @@ def command_runs(args) -> int:
             raise comparison.BadInput("give two runs A B, or sets with --a DIR... --b DIR...")
         a_paths, b_paths = args.a, args.b
     a, b = comparison.load_runs(a_paths), comparison.load_runs(b_paths)
+    for name, runs in (("A", a), ("B", b)):
+        differences = set_differences([run.meta for run in runs])
+        if differences and not args.allow_mixed:
+            raise comparison.BadInput(f"set {name} mixes runs that differ in {'; '.join(differences)}; give runs "
+                                      "of one experiment (seeds), or --allow-mixed")
+        if differences:
+            print(f"warning: set {name} mixes runs: {'; '.join(differences)}", file=sys.stderr)
     if args.trajectory:
         if len(a) != 1 or len(b) != 1:
             raise comparison.BadInput("--trajectory compares one run with one run")
@@ -108,6 +118,10 @@ def command_xval(args) -> int:
     from compare import xval
     overrides = dict(parse_override(t) for t in args.overrides)
     out = args.out or Path(f"xval-{Path(args.scene).stem}-{args.law}")
+    if args.seeds is not None and args.seeds < 1:
+        raise comparison.BadInput(f"--seeds must be >= 1 (got {args.seeds})")
+    if out.exists() and not out.is_dir():
+        raise comparison.BadInput(f"--out {out} is a file; give a directory for the cross-validation")
     power = {"max_seeds": args.max_seeds, "minutes": args.minutes} if args.power else None
     result = xval.cross_validate(args.scene, out, args.law, args.seeds, args.quick, args.steps, overrides,
                                  power=power)
@@ -147,18 +161,21 @@ MODULE_COMMANDS = {
 }
 
 
+BAD_INPUT = (RunIncomplete, comparison.BadInput, SceneError, PackingError, FileExistsError)
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    return guarded(dispatch, args, BAD_INPUT, what_now="finished runs are kept; the same command continues")
+
+
+def dispatch(args) -> int:
+    """Run the subcommand; a failed subprocess of xval exits 2 when it was bad input, else 1."""
+    from compare.xval import JobFailed
     try:
         if args.command in MODULE_COMMANDS:
             return importlib.import_module(MODULE_COMMANDS[args.command][0]).main(args)
         return COMMANDS[args.command](args)
-    except (RunIncomplete, comparison.BadInput, SceneError, PackingError, FileExistsError) as err:
+    except JobFailed as err:
         print(f"error: {err}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except Exception as err:  # a failed subprocess of xval
-        from compare.xval import JobFailed
-        if isinstance(err, JobFailed):
-            print(f"error: {err}", file=sys.stderr)
-            return EXIT_BAD_INPUT if err.rc == 2 else EXIT_DISAGREE
-        raise
+        return EXIT_BAD_INPUT if err.rc == 2 else EXIT_DISAGREE
