@@ -166,7 +166,7 @@ BAD_INPUT = (RunIncomplete, comparison.BadInput, SceneError, PackingError, FileE
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    return guarded(dispatch, args, BAD_INPUT, what_now="finished runs are kept; the same command continues")
+    return guarded(dispatch, args, BAD_INPUT, what_now=lambda: "")
 
 
 def dispatch(args) -> int:

@@ -139,7 +139,11 @@ def dask_client(address, workers: int):
     if address is not None and not isinstance(address, str):
         return address, None
     if address:
-        return Client(address), None
+        try:
+            return Client(address), None
+        except (OSError, TimeoutError) as err:  # refused, unresolvable, or no answer within the connect timeout
+            raise SweepError(f"no Dask scheduler answers at {address} ({type(err).__name__}); start one (see "
+                             "compare/SWEEPS.md) or use --executor local") from None
     # Every HTTP server pinned to loopback: with dashboard_address=None, distributed 2022.12 still starts the
     # scheduler's HTTP server on 0.0.0.0:8787 and each worker's on 0.0.0.0 (random port).
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",

@@ -260,9 +260,9 @@ def execute(jobs: list[Job], root: Path, workers: int = 2, progress=None, batch_
                 progress(f"packing ready: {path}")
     todo_tasks = tasks(todo, root, batch_size)
     with ThreadPoolExecutor(workers) as pool:
-        futures = [pool.submit(run_task, batch, cmd, root, log_dir) for batch, cmd in todo_tasks]
+        futures = {pool.submit(run_task, batch, cmd, root, log_dir): batch for batch, cmd in todo_tasks}
         for k, future in enumerate(as_completed(futures), 1):
-            outcomes = future.result()
+            outcomes = task_outcomes(future, futures[future], root)
             report.outcomes += outcomes
             if progress:
                 bad = sum(not o.ok for o in outcomes)
@@ -271,6 +271,15 @@ def execute(jobs: list[Job], root: Path, workers: int = 2, progress=None, batch_
                          f"{len(outcomes)} run(s) in {outcomes[0].seconds:.0f} s" + (f", {bad} FAILED" if bad else ""))
     report.tasks_run = len(todo_tasks) + sum(1 for o in report.outcomes if o.attempts == 2)
     return report
+
+
+def task_outcomes(future, batch: list[Job], root: Path) -> list[Outcome]:
+    """The outcomes of a finished task; a task that could not even run (its log or run directory could not
+    be written: a full or read-only disk) fails its own jobs only, and its finished runs still count."""
+    try:
+        return future.result()
+    except OSError as err:
+        return [Outcome(j, j.done(root), 1, "" if j.done(root) else f"{type(err).__name__}: {err}") for j in batch]
 
 
 def task_cost(jobs: list[Job]) -> float:
@@ -285,6 +294,9 @@ def pack_in_subprocess(job: Job, root: Path, log_dir: Path) -> Path:
     path = job.packing_file(root)
     if path.exists():
         return path
-    path.parent.mkdir(parents=True, exist_ok=True)
-    run_logged(pack_command(job, root), log_dir / f"pack-{path.stem}.log")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        run_logged(pack_command(job, root), log_dir / f"pack-{path.stem}.log")
+    except OSError:  # cannot write here: the run task makes the packing itself, or fails and is reported
+        pass
     return path

@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+from compare.comparison import BadInput
 from compare.jobs import execute
 from compare.studies import STUDIES
 from compare.studies.common import Context
@@ -41,12 +42,17 @@ def selected(only: list[str] | None) -> list:
     names = {s.__name__.rsplit(".", 1)[-1]: s for s in STUDIES}
     unknown = sorted(set(only) - set(names))
     if unknown:
-        raise ValueError(f"unknown study {unknown[0]!r} (choose from {', '.join(names)})")
+        raise BadInput(f"unknown study {unknown[0]!r} (choose from {', '.join(names)})")
     return [names[n] for n in only]
 
 
 def main(args) -> int:
     studies = selected(args.only)
+    if args.workers < 1:
+        raise BadInput(f"--workers must be >= 1 (got {args.workers})")
+    for flag, path in (("--out", args.out), ("--report-dir", args.report_dir)):
+        if path is not None and path.exists() and not path.is_dir():
+            raise BadInput(f"{flag} {path} is a file; give a directory")
     started = time.perf_counter()
     jobs = [j for study in studies for j in study.jobs(args.quick)]
     log(f"{len(studies)} studies, {len(set(jobs))} runs ({'quick' if args.quick else 'full'}) in {args.out}")
@@ -55,6 +61,9 @@ def main(args) -> int:
     for outcome in report.failed:
         log(f"FAILED {outcome.job.engine}/{outcome.job.law} {outcome.job.scene} {outcome.job.label} "
             f"seed {outcome.job.seed}: {outcome.message}")
+    if report.failed:
+        log(f"{len(report.failed)} run(s) not complete; finished runs are kept in {args.out}: the same command "
+            "runs only those again")
     report_dir = args.report_dir or args.out
     figures = report_dir / "figures"
     if figures.exists():
@@ -75,7 +84,10 @@ def main(args) -> int:
 def accumulated_run_seconds(out: Path, seconds: float) -> float:
     """Wall-clock spent running jobs into ``out``, summed over invocations (a restart reuses earlier runs)."""
     path = out / "reproduce-timing.json"
-    earlier = json.loads(path.read_text())["run_seconds"] if path.exists() else 0.0
+    try:
+        earlier = json.loads(path.read_text())["run_seconds"] if path.exists() else 0.0
+    except (ValueError, KeyError, TypeError):  # a timing record cut short: the earlier time is unknown
+        earlier = 0.0
     out.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"run_seconds": earlier + seconds}))
     return earlier + seconds

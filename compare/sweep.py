@@ -26,6 +26,7 @@ from compare.executors import EXECUTORS, Execution, run_sweep
 from compare.jobs import Report
 from compare.sweep_jobs import DEFAULT_LAW, ENGINES, SweepError, build_sweep, say
 from compare.sweep_results import collect, format_results, plot_results, write_results
+from reference.outputs import removed_on_error
 from reference.scenes import SceneError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -80,18 +81,25 @@ def main(args) -> int:
             raise SweepError("--workers must be >= 1")
         if args.batch_size is not None and args.batch_size < 1:
             raise SweepError("--batch-size must be >= 1")
-        sweep = build_sweep(args.sources, args.engine, args.law, args.out, args.steps, args.seeds, args.points)
-        if args.collect_only:
-            execution = Execution(Report())
-        else:
-            execution = run_sweep(sweep, args.out, executor, args.workers, address, args.allow_network,
-                                  args.batch_size)
+        if args.out.exists() and not args.out.is_dir():
+            raise SweepError(f"--out {args.out} is a file; give a directory for the sweep")
+        # a sweep refused before any run started leaves no directory behind; started runs are kept
+        with removed_on_error(args.out, keep=lambda: (args.out / "runs").exists()):
+            sweep = build_sweep(args.sources, args.engine, args.law, args.out, args.steps, args.seeds, args.points)
+            if args.collect_only:
+                execution = Execution(Report())
+            else:
+                execution = run_sweep(sweep, args.out, executor, args.workers, address, args.allow_network,
+                                      args.batch_size)
     except (SweepError, SceneError) as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     report = execution.report
     for outcome in report.failed:
         say(f"FAILED {outcome.job.label} seed {outcome.job.seed}: {outcome.message}")
+    if report.failed:
+        say(f"{len(report.failed)} run(s) not complete; finished runs are kept in {args.out}: the same command "
+            "runs only those again")
     results = collect(sweep, args.out, report)
     law = results[0].law if results else (args.law or DEFAULT_LAW[args.engine])
     stem = Path(args.out) / f"sweep-{args.engine}-{law}"

@@ -32,10 +32,11 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"error: {self.prog}: {message} (see --help)\n")
 
 
-def guarded(command, args, bad_input: tuple, what_now: str = "") -> int:
+def guarded(command, args, bad_input: tuple, what_now=lambda: "") -> int:
     """``command(args)`` with the one error discipline: an exception of ``bad_input`` or an OSError (an
-    unreadable input, an unwritable output) is one line and exit 2; Ctrl-C is one line (with ``what_now``)
-    and exit 130; a listing whose reader went away (``| head``) ends quietly with exit 0."""
+    unreadable input, an unwritable output, a full disk) is one line and exit 2; Ctrl-C is one line and exit
+    130; both lines end with ``what_now()`` when it says how to continue. A listing whose reader went away
+    (``| head``) ends quietly with exit 0."""
     try:
         return command(args)
     except BrokenPipeError:
@@ -45,10 +46,10 @@ def guarded(command, args, bad_input: tuple, what_now: str = "") -> int:
         print(f"error: {err}", file=sys.stderr)
     except OSError as err:
         where = f"{err.filename}: " if err.filename else ""
-        print(f"error: {where}{err.strerror or err}; choose a readable input and a writable output",
-              file=sys.stderr)
+        print(f"error: {where}{err.strerror or err}; " + (what_now() or "choose a readable input and a writable "
+                                                          "output"), file=sys.stderr)
     except KeyboardInterrupt:
-        print(f"interrupted{'; ' + what_now if what_now else ''}", file=sys.stderr)
+        print(f"interrupted{'; ' + what_now() if what_now() else ''}", file=sys.stderr)
         return EXIT_INTERRUPTED
     return EXIT_BAD_INPUT
 
@@ -318,16 +319,17 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return guarded(COMMANDS[args.command], args, (SceneError, packing.PackingError, FileExistsError),
-                       what_now=interrupted_hint(args))
+                       what_now=lambda: how_to_continue(args))
     except engine.BlowUp as err:
         print(f"run failed: {err}", file=sys.stderr)
         return EXIT_FAILED
 
 
-def interrupted_hint(args) -> str:
-    """What to do after a Ctrl-C of this command."""
-    if args.command == "run":
-        return "continue with: python3 -m reference run --resume " + str(args.resume or args.out)
+def how_to_continue(args) -> str:
+    """How to go on after this command stopped (Ctrl-C, a full disk): '' when it left nothing to continue."""
+    out = args.resume or getattr(args, "out", None)
+    if args.command == "run" and out is not None and (Path(out) / "meta.json").exists():
+        return f"the run is kept; continue it with: python3 -m reference run --resume {out}"
     if args.command == "batch":
         return "run the same command again: finished members are kept, the batch resumes from its checkpoint"
     return ""
