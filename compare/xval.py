@@ -11,13 +11,18 @@ Steps of :func:`cross_validate`:
    as the tier-1 tolerances are derived for the 30-disc tier-1 box);
 4. a markdown report with figures (:mod:`compare.report`).
 
+Seeds by power (``power``): after the first batch, batches of as many seeds again are added (reference seeds
+batched, YADE runs two at a time) until no row is inconclusive or the seed or time budget is spent; the report
+lists each batch. :func:`cross_validate_all` runs tier 2 of every preset (:data:`ALL_PRESETS`) for both YADE laws
+and :func:`compare.report.write_xval_table` writes the table (``compare/reproduction/XVAL.md``).
+
 Quick settings (:data:`QUICK`), chosen to finish in a few minutes on 2 cores and to be stationary:
 * shear scenes: v_s = 10 cm/s instead of 0.2. At v_s = 0.2 θ drifts over 10⁶ steps; at v_s = 10 the
   heap is stationary with a small seed spread. The heap builds over ~2 cm of wall travel (1.5–2×10⁵ steps at
   0.2 cm/s), i.e. ~4 000 steps at 10 cm/s: transient 4 000 steps, window 4 000–12 000.
 * vibrated scenes: a 4 cm wide box with 240 discs (same layer depth as Fig. 2's 10 cm / 800), 4 seeds of 8
-  cycles, the first cycle excluded: c(φ) and f_s(φ) over 7 cycles. With 2 seeds of 6 cycles the f_s(φ) rows
-  were underpowered (k·se above the cap) and failed by chance. A vibrated pile needs ~16 cycles to heap
+  cycles, the first cycle excluded: c(φ) and f_s(φ) over 7 cycles (with so few seeds most rows are
+  inconclusive: their detectable differences exceed the floors). A vibrated pile needs ~16 cycles to heap
   (Fig. 2), so runs shorter than :data:`HEAP_CYCLES` cycles do not check ⟨θ⟩ (it is pure noise there).
 """
 from __future__ import annotations
