@@ -5,7 +5,9 @@ amplification of the reference (two in-process leapfrog runs whose initial state
 disc), the horizon it allows (:func:`compare.tolerances.chaotic_horizon`), the 1 %-change signal (the reference
 with k_n of the particles × 1.01 against the unchanged reference) and the engines' difference over that horizon
 (``compare runs A B --trajectory`` on the CLI runs). :func:`run_table` writes the table
-``compare/reproduction/TIER1.md``.
+``compare/reproduction/TIER1.md`` and keeps the file's notes below it (from its first ``## `` heading on)::
+
+    /usr/bin/python3 -c "from compare.tier1 import run_table; run_table('/tmp/tier1')"
 """
 from __future__ import annotations
 
@@ -131,8 +133,17 @@ def format_table(rows: list[Row], seed: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+def notes_of(path: Path) -> str:
+    """The written part of an existing table file: from its first ``## `` heading on, after a blank line ('' if
+    the file or the heading is missing)."""
+    text = Path(path).read_text() if Path(path).exists() else ""
+    start = text.find("\n## ")
+    return "" if start < 0 else "\n" + text[start + 1:]
+
+
 def run_table(work: Path, seed: int = 1, presets=PRESETS, laws=LAWS, out: Path = TABLE) -> list[Row]:
-    """Run every (preset, law) row under ``work`` and write the table to ``out``; returns the rows."""
+    """Run every (preset, law) row under ``work`` and write the table to ``out``, keeping its notes; returns
+    the rows."""
     rows = [one_row(p, law, seed, Path(work) / p) for p in presets for law in laws]
-    Path(out).write_text(format_table(rows, seed))
+    Path(out).write_text(format_table(rows, seed) + notes_of(out))
     return rows

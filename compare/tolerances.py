@@ -71,9 +71,11 @@ of dt = 5e-5 s, :data:`TRAJECTORY_HORIZON`) max_t,i |x_A − x_B| <= :data:`POSI
 * leapfrog vs leapfrog: the same scheme and step order (v += dt a(x_n, v_{n−1/2}); x += dt v; wall velocity
   (x_w(t_n) − x_w(t_{n−1}))/dt), so no truncation-error difference at all;
 * float summation order of the force sums: ~1e-16 relative per step;
-* YADE's first-order shear rotation: per step ~dθ²/2 with dθ = |v_t| dt / (a_i + a_j) <= (10 cm/s · 5e-5 s)/0.2
-  = 2.5e-3, i.e. <= 3e-6 of the shear force (the hook resets it each step from the scalar ds; the native law
-  accumulates it over the contact's life, O(Θ dθ) — also ~1e-6);
+* YADE's first-order shear rotation (ScGeom::rotate): per step ~dθ²/2 with dθ = |v_t| dt / (a_i + a_j) <=
+  (10 cm/s · 5e-5 s)/0.2 = 2.5e-3, i.e. <= 3e-6 of the shear force. This bound is the ε_e below; both laws now
+  remove it: the hook hands lee1993's force through the inverse turn, and the reference's hertz-mindlin applies
+  the same turn to the same 2-D shear force as the native law (reference/laws.py), so only round-off remains
+  (measured at full size: <= 3e-15 W in wall force after 10 steps, see the tier-1 section below);
 * the hook's first-step correction: new contacts recomputed exactly, so only round-off remains.
 So the engines' forces differ by ε_e ≲ 3e-6 (relative) per step, while a 1 % change of k_n, k_s, γ_n, μ_pw or
 the plate amplitude changes the affected forces by ε_p = 1e-2. Trajectory differences grow with time (granular
@@ -193,12 +195,23 @@ def decide(difference: float, se_a: float, se_b: float, dof_a: float, dof_b: flo
 
 # -- tier 1 ---------------------------------------------------------------------------------------------
 # At full size (compare/tier1.py, compare/reproduction/TIER1.md) the 30-disc derivation carries over once the
-# engines are identical where the scheme is: the vibrated-bottom divergence (0.14 cm in 1000 steps) came from
-# YADE's first-order turn of shearElastic with the contact (ScGeom::rotate lengthens it by sqrt(1 + dθ²) per
-# step), which the lee1993 hook handed -k_s ds s_{n-1}; every shear force was too large by dθ²/2 (~3e-7 at the
-# plate, dθ ~ 1e-3), amplified by the stiff sidewall springs (k_s = 1e6) near the plate. The hook now hands the
-# law the inverse turn, and lee1993 agrees to round-off (vibrated-bottom seed 1: 8.5e-12 cm at step 390, was
-# 7e-4 cm). hertz-mindlin keeps the turn (native C++; the reference's is exact): ε_e <= 3e-6 as derived above.
+# engines are identical where the scheme is. Both divergences on the vibrated presets came from YADE's first-order
+# turn of shearElastic with the contact (ScGeom::rotate lengthens it by sqrt(1 + dθ²) per step), amplified by the
+# stiff sidewall springs near the plate (dθ ~ 1e-3 there):
+# * lee1993: the hook handed the law -k_s ds s_{n-1}, so every shear force was too large by dθ²/2 (~3e-7); it now
+#   hands the inverse turn (vibrated-bottom seed 1: 8.5e-12 cm at step 390, was 7e-4 cm).
+# * hertz-mindlin: the native law accumulates the turn over each contact's life while the reference turned its
+#   shear force exactly; the reference now carries YADE's state (the 2-D elastic shear force and the previous
+#   normal) and applies the same turn, increment and cap. hertz-mindlin, 1000 steps, max|dx| before -> after:
+#   vibrated-bottom seed 1 4.6e-4 -> 1.2e-11 cm, seed 3 8.4e-4 -> 9.3e-12 cm; vibrated-box seed 1 3.2e-3 ->
+#   7.0e-11 cm, seed 3 1.3e-4 -> 5.9e-11 cm. max|dF| 2.4e-3 .. 1.0e-2 W -> 4.4e-6 W, which is the step-0 sample
+#   (the same for lee1993); from step 10 on <= 2.3e-10 W. At step 10 the wall forces differed by 1.3e-7 ..
+#   1.6e-7 W before and by 2e-17 .. 3e-15 W after.
+# ε_e = 3e-6 stays the bound the tolerances are derived from: what the derivation allows per step, not what is
+# observed (round-off). The remaining difference grows 5.7 .. 9.4 e-folds per 1000 steps (fit of ln max|dx| over
+# steps 200-1000), in the range of the divergent one (6.0 .. 9.8): the scenes' amplification of any difference;
+# the one-disc amplification G grows 4.4 .. 6.3 e-folds over the same steps (it perturbs one disc, round-off
+# every contact; compare/reproduction/TIER1.md).
 # Rates: a 1e-12 cm displacement of one disc grows x1.3 per 50 steps (disc 0) to x10 per 50 steps in bursts
 # (the disc at the plate-sidewall corner) in vibrated-bottom (reference, lee1993, seed 1); each scene's horizon
 # is chaotic_horizon of that growth, and its tolerance geometric_tolerance of its own 1 % k_n signal, never looser
