@@ -265,7 +265,7 @@ def command_batch(args) -> int:
             missing = [key for key in ("scene", "seed", "packing", "out") if key not in entry]
             if missing:
                 raise SceneError(f"{args.spec}: batch member {index} lacks '{missing[0]}'")
-    except (OSError, json.JSONDecodeError, KeyError, AttributeError, TypeError) as err:
+    except (OSError, ValueError, KeyError, AttributeError, TypeError) as err:  # ValueError: JSON, UTF-8
         raise SceneError(f"{args.spec}: not a batch spec ({type(err).__name__}: {err})") from None
     members = [batch_member(entry, k) for k, entry in enumerate(entries) if not is_complete(Path(entry["out"]))]
     if not members:

@@ -10,7 +10,6 @@ evaluation; the Simulation keeps both.
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,7 +18,7 @@ import numpy as np
 from . import walls
 from .forces import BatchMismatch, BlowUp, ForceField
 from .integrators import INTEGRATORS
-from .outputs import Recorder
+from .outputs import Recorder, write_npz_atomic
 
 ENGINE = "reference"
 # An overlap beyond 0.9 of the smaller radius means the run has blown up (a disc is about to pass through a
@@ -278,12 +277,7 @@ def select_members(state: dict, keep: list[int]) -> dict:
 def write_checkpoint(state: dict, path: Path) -> None:
     """Write a checkpoint state atomically (a kill during the write leaves the previous checkpoint)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
-    try:
-        np.savez(tmp, **state)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_npz_atomic(path, state)
 
 
 def checkpoint_fits(path: Path, counts: np.ndarray) -> bool:

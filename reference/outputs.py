@@ -15,6 +15,7 @@ Python imports it too.
 """
 from __future__ import annotations
 
+import io
 import json
 import os
 import platform
@@ -48,6 +49,22 @@ def write_json_atomic(path: Path, data: dict) -> None:
             json.dump(data, fh, indent=1, sort_keys=True, default=float)
             fh.flush()
             os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_npz_atomic(path: Path, arrays: dict, compressed: bool = False) -> None:
+    """Write ``arrays`` as an ``.npz`` file through a hidden temporary file and an atomic rename; a failed
+    write (a full disk) raises OSError and leaves ``path`` as it was and no temporary file. The archive is
+    built in memory first, so that numpy's zip writer never meets the failing disk (it would leave an
+    unclosed archive that complains again when collected)."""
+    buffer = io.BytesIO()
+    (np.savez_compressed if compressed else np.savez)(buffer, **arrays)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(buffer.getbuffer())
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
@@ -128,12 +145,7 @@ class Recorder:
         them, or those after the checkpoint a resumed run started from)."""
         wall = time.perf_counter() - self.started
         steps_here = steps_done - self.first_step
-        tmp = self.dir / f".series.{os.getpid()}.tmp.npz"
-        try:
-            np.savez_compressed(tmp, **self.arrays())
-            os.replace(tmp, self.dir / "series.npz")
-        finally:
-            tmp.unlink(missing_ok=True)
+        write_npz_atomic(self.dir / "series.npz", self.arrays(), compressed=True)
         self.meta.update(extra or {})
         self.meta.update(status="complete", steps_done=steps_done, steps_this_process=steps_here,
                          wall_clock_s=wall, particle_steps_per_s=steps_here * len(self.radius) / max(wall, 1e-12))

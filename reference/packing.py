@@ -41,6 +41,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .engine import Simulation
+from .outputs import write_npz_atomic
 from .particles import draw_radii
 from .scenes import scene_hash
 
@@ -266,14 +267,9 @@ def save_packing(path: str | os.PathLike, packing: dict) -> str:
     its SHA-256. The parent directory must exist or be creatable; raises OSError when it cannot be written."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
     arrays = {k: packing[k] for k in ("radius", "pos", "vel")}
     info = {k: v for k, v in packing.items() if k not in arrays}
-    try:
-        np.savez(tmp, **arrays, info=np.array(json.dumps(info)))
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_npz_atomic(path, {**arrays, "info": np.array(json.dumps(info))})
     return file_hash(path)
 
 
