@@ -1,4 +1,4 @@
-"""Command line: ``/usr/bin/python3 -m yade_scenes {run,list,batch-table,batch} ...`` (see ``--help``)."""
+"""Command line: ``/usr/bin/python3 -m yade_scenes {run,script,list,batch-table,batch} ...`` (see ``--help``)."""
 from __future__ import annotations
 
 import argparse
@@ -61,6 +61,16 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", metavar="DIR", help="continue the killed or failed run in DIR from its last "
                      "checkpoint (run.checkpoint_every); its scene, law, seed and packing come from DIR/meta.json")
 
+    script = sub.add_parser("script", help="write a scene as one plain YADE script (yade scene.py OUT)",
+                            description="Write a plain YADE script with every parameter inlined and a literal "
+                                        "O.engines list, importing nothing of this project; it runs with "
+                                        "'yade scene.py OUT', 'yade -n -x scene.py OUT' or '/usr/bin/python3 "
+                                        "scene.py OUT' and writes the run directory OUT.",
+                            epilog="Exit status: 0 written, 2 bad input (nothing written).")
+    script.add_argument("scene", help="preset name (see 'list') or a .toml scene file")
+    scene_options(script)
+    script.add_argument("--out", help="script file to write (.py)")
+
     sub.add_parser("list", help="list the preset scenes and sweeps")
 
     table = sub.add_parser("batch-table", help="write a yade-batch table for a sweep")
@@ -122,6 +132,9 @@ def dispatch(args) -> int:
     if args.command == "run":
         from .runner import run_command
         return run_command(args)
+    if args.command == "script":
+        from .script import script_command
+        return script_command(args)
     if args.command == "list":
         return list_command()
     if args.command == "batch-table":

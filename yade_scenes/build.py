@@ -167,6 +167,13 @@ def harmonic_engines(yade, scene: dict) -> list:
     YADE sets vel = -A' ω sin(ω t + φ) component-wise at t = O.time (the start of the step); with h = ω dt,
     A' = A sin(h/2)/(h/2) and φ = h/2 - π/2 this is A (sin ω(t + dt) - sin ωt)/dt.
     """
+    return [yade.wrapper.HarmonicMotionEngine(ids=[k], A=a, f=f, fi=fi, label=f"{name}Motion")
+            for k, name, a, f, fi in harmonic_engines_params(scene)]
+
+
+def harmonic_engines_params(scene: dict) -> list[tuple]:
+    """(wall id, wall name, A, f, fi) of each sinusoidal wall's HarmonicMotionEngine, the last three as
+    (x, y, z) tuples in cm, Hz and rad (see :func:`harmonic_engines`)."""
     dt, out = scene["run"]["dt"], []
     for k, name in enumerate(WALLS):
         w = scene["walls"][name]
@@ -175,9 +182,8 @@ def harmonic_engines(yade, scene: dict) -> list:
         f = float(w["frequency"])
         h = 2.0 * math.pi * f * dt
         gain = math.sin(h / 2.0) / (h / 2.0)
-        a = [float(c) * gain for c in w["amplitude"]] + [0.0]
-        out.append(yade.wrapper.HarmonicMotionEngine(ids=[k], A=tuple(a), f=(f, f, f),
-                                                     fi=(h / 2.0 - math.pi / 2.0,) * 3, label=f"{name}Motion"))
+        a = tuple([float(c) * gain for c in w["amplitude"]] + [0.0])
+        out.append((k, name, a, (f, f, f), (h / 2.0 - math.pi / 2.0,) * 3))
     return out
 
 

@@ -20,20 +20,26 @@ ENGINE = "yade"
 INTEGRATOR = {"name": "leapfrog (NewtonIntegrator)", "damping": 0.0}
 
 
-def run_meta(yade, built, seed, packing: dict, extra: dict | None = None) -> dict:
-    """Engine-side fields of meta.json."""
-    scene = built.scene
-    meta = {"engine": ENGINE, "engine_version": yade_version(yade), "law": built.law, "options": scene["options"],
-            "integrator": dict(INTEGRATOR), "scene": scene, "seed": seed, "steps": scene["run"]["steps"],
-            "dt": scene["run"]["dt"], "packing": packing_info(packing), "threads": int(built.O.numThreads),
+def scene_meta(scene: dict, law: str, seed, packing: dict, mapped: dict | None) -> dict:
+    """The fields of meta.json that the scene, law, seed, packing and material mapping fix (no YADE needed)."""
+    meta = {"engine": ENGINE, "law": law, "options": scene["options"], "integrator": dict(INTEGRATOR),
+            "scene": scene, "seed": seed, "steps": scene["run"]["steps"], "dt": scene["run"]["dt"],
+            "packing": packing_info(packing),
             "sampling": {"step0_wall_force": "0-step evaluation at the initial state",
                          "positions": "after the step", "wall_force": "computed during the step"}}
-    if built.mapped is not None:
-        meta["materials"] = built.mapped
-    if built.law == "lee1993":
+    if mapped is not None:
+        meta["materials"] = mapped
+    if law == "lee1993":
         meta["lee_hook"] = {"method": "per-step overrides of Law2_ScGeom_MindlinPhys_Mindlin (kno=kn, "
                                       "kso=ks/sqrt(d), betan for cn=gn*m_e, shearElastic from scalar ds) and "
                                       "post-law corrections (new contacts, literal attraction, gamma_s)"}
+    return meta
+
+
+def run_meta(yade, built, seed, packing: dict, extra: dict | None = None) -> dict:
+    """Engine-side fields of meta.json."""
+    meta = {**scene_meta(built.scene, built.law, seed, packing, built.mapped), "engine_version": yade_version(yade),
+            "threads": int(built.O.numThreads)}
     if extra:
         meta.update(extra)
     return meta
