@@ -17,6 +17,7 @@ import pytest
 
 from compare import comparison
 from compare import tolerances as tol
+from compare.tier1 import format_table, one_row
 from reference import engine, packing
 from reference.scenes import load_scene
 
@@ -159,6 +160,20 @@ def full_size(tmp_path_factory):
 def test_full_size_vibrated_bottom_agrees(full_size, law):
     c = comparison.compare_trajectories(full_size["reference"](law), full_size["yade"][law], FULL_STEPS)
     assert c.agree, comparison.format_table(c)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", ["vibrated-bottom", "vibrated-box"])
+def test_full_size_native_mindlin_agrees_over_a_plate_cycle(tmp_path_factory, preset):
+    """The vibrated presets' rows of compare/tier1.py (seed 1, YADE's native Law2_ScGeom_MindlinPhys_Mindlin
+    against the reference's hertz-mindlin): within the scene's own tolerance over its chaotic horizon, and that
+    horizon spans a plate cycle (1000 steps at 20 Hz). While the reference turned the shear force exactly,
+    these rows differed by 4.6e-4 and 3.2e-3 cm at H = 1000 (tolerance 1e-4; compare/reproduction/TIER1.md)."""
+    if yade_missing():
+        pytest.skip("Debian's YADE (or yade_scenes) is not installed")
+    row = one_row(preset, "hertz-mindlin", 1, tmp_path_factory.mktemp(f"tier1-{preset}"))
+    assert row.horizon >= tol.TRAJECTORY_HORIZON, format_table([row], 1)
+    assert row.agree, format_table([row], 1)
 
 
 @pytest.mark.slow
