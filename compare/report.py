@@ -108,10 +108,11 @@ MECHANISMS = (
     "native spring is incremental and truncated (Cundall–Strack reset), and ~5× stiffer (kso·sqrt(δ) ≈ 5e4 dyn/cm "
     "at δ = 3e-3 cm vs k_s = 1e4): contacts reach the Coulomb cap after less slip and unload at once, so the pile "
     "is expected to yield at a lower slope (the reproduction's plateau at v_s = 0.2 is ~16° against 20–22°).",
-    "Kinetic energy, coordination and the vibrated c(φ): the normal damping. Its δ^¼ form is matched to Lee's "
-    "restitution at 20 cm/s only; slower impacts (most contacts in a slowly sheared heap) are damped less than in "
-    "Eq. (1) (Lee's e grows with speed, Mindlin's does not), and F_n ≥ 0 removes the attraction that keeps "
-    "near-zero overlaps closed.",
+    "Kinetic energy, coordination and the vibrated c(φ): the normal damping and the shear law. The δ^¼ damping "
+    "is matched to Lee's restitution at 20 cm/s only (Lee's e grows with impact speed, Mindlin's does not), F_n ≥ 0 "
+    "removes the attraction that keeps near-zero overlaps closed, and the stiffer truncated shear spring changes "
+    "how much of the drive's work is stored and dissipated at sliding contacts; which of these makes the native "
+    "layer's kinetic energy lower (measured at v_s = 10, decided) is not separated by these runs.",
     "Wall normal forces, centre-of-mass height and the packing profile: the normal stiffness. kno ∝ sqrt(R*) is "
     "Lee's k_n only for the mean pair; small discs are softer, large ones stiffer (±20 %): overlaps, and so the "
     "packing fraction, are expected to shift by a few 1e-4, far below the floors.",
