@@ -186,9 +186,9 @@ def ar1_runs(tmp_path_factory):
 
 
 def test_writer_aa_trials_single_runs_and_seed_sets(ar1_runs):
-    """48 written runs: 24 disjoint single-run pairs and 8 disjoint 3-vs-3 sets, 3 bulk rows each (96 row
-    trials; at 0.27 % the binomial 99.9 % bound is 2). No row may disagree beyond the bound, and the
-    values are what was written (KE per disc 1e-2 erg, centre of mass 0.3 cm)."""
+    """48 written runs: 12 disjoint single-run pairs and 4 disjoint 3-vs-3 sets, 3 bulk rows each (48 row
+    trials; at 0.27 % the binomial 99.9 % bound is 1). No row may disagree beyond the bound, and the values are
+    what was written (KE per disc 1e-2 erg, centre of mass 0.3 cm)."""
     values = ar1_runs
     trials = []
     for a, b in zip(values[0:24:2], values[1:24:2]):
