@@ -85,7 +85,8 @@ The tolerance is put at the geometric mean, sqrt(ε_e/ε_p) ≈ 1/60 of the 1 %-
 tier-1 box (30 discs, W = 1.2, right wall up at 2 cm/s, plate A = 0.1 cm at 20 Hz) at H = 1000 steps, the
 smallest signal over the five parameters and both laws is D_1% = 4e-3 cm in position and 0.24 W in wall force,
 giving POSITION = 1e-4 cm (1e-3 of the mean radius) and TRAJECTORY_FORCE = 5e-3 W. The observed YADE–reference
-differences were 2.2e-6 cm and 1.1e-4 W (45× below). Beyond ~1500 steps the chaotic growth brings even the
+differences were 2.2e-6 cm and 1.1e-4 W (45× below) while the turn differed; with it in both laws they are
+8.3e-13 cm (hertz-mindlin) and 1.1e-13 cm (lee1993), and 6e-6 W in the step-0 sample, <= 2e-10 W after it. Beyond ~1500 steps the chaotic growth brings even the
 engines' differences to the 1 % level, hence the horizon; the full-run divergence is reported, not checked.
 """
 from __future__ import annotations
