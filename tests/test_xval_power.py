@@ -81,7 +81,7 @@ def single_run_pairs(rng, naive=False):
 
 @pytest.mark.xfail(strict=True, reason="stats.time_average's blocking error is ~10 % low (blocks of 4 τ_int: for "
                    "AR(1) the block variance is short by 2φ(1−φ^L)/(L(1−φ)²) of (1+φ)/(1−φ)); measured A/A rate "
-                   "24/3000 = 0.8 % against a bound of 19 at 0.27 %")
+                   "24/3000 = 0.8 % against a bound of 18 at 0.27 %")
 def test_single_run_aa_false_alarms_within_the_k3_rate():
     """3000 A/A pairs of single runs (1024 samples, φ = 0.9: τ_int = 9.5) with blocking errors and their dof."""
     v = verdicts(single_run_pairs(np.random.default_rng(5)))
@@ -187,7 +187,7 @@ def ar1_runs(tmp_path_factory):
 
 def test_writer_aa_trials_single_runs_and_seed_sets(ar1_runs):
     """48 written runs: 12 disjoint single-run pairs and 4 disjoint 3-vs-3 sets, 3 bulk rows each (48 row
-    trials; at 0.27 % the binomial 99.9 % bound is 1). No row may disagree beyond the bound, and the values are
+    trials; at 0.27 % the binomial 99.9 % bound is 2). No row may disagree beyond the bound, and the values are
     what was written (KE per disc 1e-2 erg, centre of mass 0.3 cm)."""
     values = ar1_runs
     trials = []
