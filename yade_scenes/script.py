@@ -116,8 +116,9 @@ def module_definitions(module, names: tuple, left_out: tuple) -> list[ast.stmt]:
     return [node for node in body if defined_name(node) in wanted]
 
 
-def carried_code() -> str:
-    """The definitions of :data:`CARRIED` (with what they use of their own module), each module's under a
+def carried_code(law: str) -> str:
+    """The definitions of :data:`CARRIED` that ``law`` needs (the hook only for lee1993), with what they use of
+    their own module, each module's under a
     comment naming it, after the constants that those modules import from elsewhere in the project
     (:data:`PROJECT_CONSTANTS`) as literals. Raises RuntimeError when the carried code uses a name that its
     module imports from the project and that neither those constants nor an earlier module give: the script
@@ -126,6 +127,8 @@ def carried_code() -> str:
               "\n".join(f"{name} = {value!r}" for name, value in PROJECT_CONSTANTS.items())]
     provided = set(PROJECT_CONSTANTS)
     for module, names, left_out in CARRIED:
+        if module is lee_hook and law != "lee1993":
+            continue
         source = inspect.getsource(module)
         nodes = module_definitions(module, names, left_out)
         used = set().union(*(referenced_names(node, left_out) for node in nodes))
@@ -312,7 +315,7 @@ def generate(scene: dict, law: str, packing: dict, seed, command: str) -> str:
     del meta["scene"]                                   # the script adds SCENE itself
     meta["cli"] = command
     out_name = f"{scene['name']}-{law}-run"
-    template, code = TEMPLATE.read_text(), carried_code()
+    template, code = TEMPLATE.read_text(), carried_code(law)
     text = string.Template(template).substitute(
         header=header(scene, law, packing, seed, out_name, command), code=code, imports=imports_text(code, template),
         law=repr(law), seed=repr(seed), steps=repr(scene["run"]["steps"]), scene=literal(scene),
