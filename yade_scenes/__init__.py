@@ -10,7 +10,8 @@ Modules, in pipeline order:
 * :mod:`.lee_hook` - law ``lee1993``: exact Eq. (1) by per-step overrides of the Hertz-Mindlin law.
 * :mod:`.sampler` - wall forces on the particles, contacts, kinetic energy, positions -> Recorder.
 * :mod:`.simulate` - one run in this process; :mod:`.worker` - the same in a child process;
-  :mod:`.runner` / ``__main__`` - the CLI (``python3 -m yade_scenes run|list|batch-table|batch``).
+  :mod:`.runner` / ``__main__`` - the CLI (``python3 -m yade_scenes run|script|list|batch-table|batch``).
+* :mod:`.script` - a scene as one plain YADE script that imports nothing of this project.
 * :mod:`.batch` - yade-batch tables for the sweeps, the job script ``batch/sweep_job.py`` and a launcher.
 
 Laws: ``hertz-mindlin`` is YADE's native ``Law2_ScGeom_MindlinPhys_Mindlin`` with E, ν, β_n, β_s, μ from

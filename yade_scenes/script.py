@@ -193,9 +193,11 @@ def literal(value) -> str:
     return text
 
 
-def materials_text(mat: dict, density: float) -> str:
+def materials_text(mat: dict, density: float, law: str) -> str:
     """One ``FrictMat`` per kind (particleMat, sideMat, bottomMat), as :func:`yade_scenes.build.add_materials`."""
-    return "\n".join(
+    why = {"lee1993": "# E and nu are placeholders: the hook sets kn, ks and the damping of every contact itself",
+           "hertz-mindlin": "# E, nu (and beta_n, beta_s in the engines) mapped from Eq. (1) (reference/mapping.py)"}
+    return why[law] + "\n" + "\n".join(
         f"{kind}Mat = O.materials.append(FrictMat(young={mat['young'][kind]!r}, poisson={mat['nu']!r}, "
         f"density={density!r}, frictionAngle=atan({mat['mu'][kind]!r}), label={kind + 'Mat'!r}))"
         for kind in KINDS)
@@ -239,7 +241,7 @@ def engines_text(scene: dict, law: str, mat: dict) -> str:
            f"            betas={matchmaker(mat['betas'])},\n"
            f"            frictAngle={matchmaker(mat['mu'], 'atan({!r})')})")
     motion = [f"    HarmonicMotionEngine(ids=[{k}], A={a!r}, f={f!r}, fi={fi!r}, label={name + 'Motion'!r}),"
-              f"  # exact x(t_n+1)"
+              f"  # A sin(h/2)/(h/2), fi = h/2 - pi/2, h = 2 pi f dt: the wall at A sin(2 pi f t_n) at every step"
               for k, name, a, f, fi in harmonic_engines_params(scene)]
     g = (0.0, -scene["gravity"], 0.0)
     lines = ["O.engines = [",
@@ -266,8 +268,9 @@ def engines_text(scene: dict, law: str, mat: dict) -> str:
     return "\n".join(hook + lines)
 
 
-def header(scene: dict, law: str, packing: dict, seed, out_name: str, command: str) -> str:
-    """The script's opening comment: scene, law, packing, parameters, how to run it and what it writes."""
+def header(scene: dict, law: str, packing: dict, seed, out_name: str, command: str, name: str) -> str:
+    """The script's opening comment: scene, law, packing, parameters, how to run it (``name``: the script's file
+    name) and what it writes."""
     c, run, w = scene["contact"], scene["run"], scene["walls"]
     source = (f"file {packing['file']} (sha256 {packing['hash']})" if packing.get("file")
               else "as given by the scene" if scene["particles"]["radii"] == "explicit"
@@ -291,13 +294,15 @@ def header(scene: dict, law: str, packing: dict, seed, out_name: str, command: s
               f"a snapshot every {run['snapshot_every']}",
               "", f"Written by: {command}", "",
               "Run it (OUT, the first argument, is the run directory it writes; default ./" + out_name + "):",
-              "    yade scene.py OUT                 GUI: shows the discs, writes OUT after the last step",
-              "    yade -n -x scene.py OUT           no GUI, exits at the end (status 1 when the run fails)",
-              "    unshare -rn yade -n -x scene.py OUT",
-              "                                      the same in a private network namespace: the yade launcher",
-              "                                      always opens a Python prompt (port 9000) and an XMLRPC",
-              "                                      server (port 21000, no authentication) on 0.0.0.0",
-              "    /usr/bin/python3 scene.py OUT     YADE imported as a module: no launcher, no network servers",
+              f"    yade {name} OUT",
+              "        GUI: shows the discs, writes OUT after the last step",
+              f"    yade -n -x {name} OUT",
+              "        no GUI, exits at the end (status 1 when the run fails)",
+              f"    unshare -rn yade -n -x {name} OUT",
+              "        the same in a private network namespace: the yade launcher always opens a Python prompt",
+              "        (port 9000) and an XMLRPC server (port 21000, no authentication) on 0.0.0.0",
+              f"    /usr/bin/python3 {name} OUT",
+              "        YADE imported as a module: no launcher, no network servers",
               "OUT holds meta.json and series.npz in the format of reference/outputs.py (written atomically; a",
               "complete OUT is never overwritten); read it with 'python3 -m compare summary OUT'.",
               "",
@@ -306,9 +311,10 @@ def header(scene: dict, law: str, packing: dict, seed, out_name: str, command: s
     return "\n".join(("# " + line).rstrip() for line in lines)
 
 
-def generate(scene: dict, law: str, packing: dict, seed, command: str) -> str:
+def generate(scene: dict, law: str, packing: dict, seed, command: str, name: str = "scene.py") -> str:
     """The text of the script for ``scene`` with ``law`` from ``packing`` (arrays radius (N,), pos and vel
-    (N, 2) and provenance); raises BadInput when a value cannot be written as a literal."""
+    (N, 2) and provenance), to be saved as ``name``; raises BadInput when a value cannot be written as a
+    literal."""
     mat = materials_for(scene, law)
     mass = disc_masses(packing["radius"], scene["particles"]["density"], scene["options"]["mass"])
     meta = scene_meta(scene, law, seed, packing, mat if law == "hertz-mindlin" else None)
@@ -317,9 +323,9 @@ def generate(scene: dict, law: str, packing: dict, seed, command: str) -> str:
     out_name = f"{scene['name']}-{law}-run"
     template, code = TEMPLATE.read_text(), carried_code(law)
     text = string.Template(template).substitute(
-        header=header(scene, law, packing, seed, out_name, command), code=code, imports=imports_text(code, template),
+        header=header(scene, law, packing, seed, out_name, command, name), code=code, imports=imports_text(code, template),
         law=repr(law), seed=repr(seed), steps=repr(scene["run"]["steps"]), scene=literal(scene),
-        materials=materials_text(mat, scene["particles"]["density"]), walls=walls_text(scene),
+        materials=materials_text(mat, scene["particles"]["density"], law), walls=walls_text(scene),
         discs=discs_text(packing, mass), engines=engines_text(scene, law, mat), dt=repr(scene["run"]["dt"]),
         default_out=repr(out_name), meta=literal(meta), hook="hook" if law == "lee1993" else "None")
     assert not project_imports(text), "the script must import nothing of this project"
@@ -361,7 +367,7 @@ def script_command(args) -> int:
         packing, made = obtain_packing(scene, args.packing, seed)
         if not made or scene["particles"]["radii"] == "explicit":
             seed = packing.get("seed")
-        text = generate(scene, law, packing, seed, "python3 -m yade_scenes " + " ".join(sys.argv[1:]))
+        text = generate(scene, law, packing, seed, "python3 -m yade_scenes " + " ".join(sys.argv[1:]), out.name)
     except BadInput as err:
         sys.stderr.write(f"error: {err}\n")
         return EXIT_BAD_INPUT
