@@ -79,11 +79,12 @@ def single_run_pairs(rng, naive=False):
     return [(run_value(rng, naive=naive), run_value(rng, naive=naive)) for _ in range(SINGLE_TRIALS)]
 
 
-@pytest.mark.xfail(strict=True, reason="stats.time_average's blocking error is ~10 % low (blocks of 4 τ_int: for "
-                   "AR(1) the block variance is short by 2φ(1−φ^L)/(L(1−φ)²) of (1+φ)/(1−φ)); measured A/A rate "
-                   "24/3000 = 0.8 % against a bound of 18 at 0.27 %")
 def test_single_run_aa_false_alarms_within_the_k3_rate():
-    """3000 A/A pairs of single runs (1024 samples, φ = 0.9: τ_int = 9.5) with blocking errors and their dof."""
+    """3000 A/A pairs of single runs (1024 samples, φ = 0.9: τ_int = 9.5) with blocking errors and their dof.
+
+    Measured: 14 false alarms (bound 18). With blocks of 4 τ_int the blocked error was 10–17 % low (for AR(1)
+    the variance of a block mean of L samples falls short by about τ_int/L) and gave 24; stats.TAU_BLOCKS = 10.
+    """
     v = verdicts(single_run_pairs(np.random.default_rng(5)))
     assert v.count("disagree") <= binomial_bound(SINGLE_TRIALS), v.count("disagree")
 
@@ -156,9 +157,10 @@ RADIUS = np.full(N, 0.05)
 BULK_ROWS = ("kinetic_energy", "com_height", "packing(y)")
 
 
-def write_ar1_run(path, seed, samples=400, every=100, phi=0.8):
+def write_ar1_run(path, seed, samples=800, every=100, phi=0.8):
     """A complete synthetic run of 30 discs whose kinetic energy and layer height are AR(1) around fixed means;
-    the snapshots (every sample) hold one layer lifted as a whole by the height noise."""
+    the snapshots (every sample) hold one layer lifted as a whole by the height noise. 800 samples are 180 τ_int
+    (φ = 0.8: τ_int = 4.5), enough for 8 blocks of 10 τ_int (stats.TAU_BLOCKS), so the errors are reliable."""
     scene = load_scene("asym-shear", {"box.n": N, "run.snapshot_every": every, "run.steps": samples * every,
                                       "observables.transient_steps": 0})
     rng = np.random.default_rng(seed)

@@ -12,7 +12,10 @@ then stays on a plateau. The level is chosen with a stated rule (the hypothesis 
 Phys. Rev. E 98, 043304 (2018), in our own form): the lag-one autocorrelation r_k of the block means of
 level k is, for uncorrelated blocks, ≈ N(0, 1/n_k), so M_j = Σ_{k ≥ j} n_k r_k² is ≈ χ² with (L − j)
 degrees of freedom (L levels in all); the chosen level is the first j with M_j below the 99 % quantile
-and with blocks at least 4 τ_int long (τ_int by Sokal's windowing). An estimate where no level passes, with
+and with blocks at least 10 τ_int long (τ_int by Sokal's windowing): the variance of the mean of a block of L
+correlated samples falls short of its L → ∞ value by about τ_int/L (exactly 2φ(1−φ^L)/(L(1−φ)(1+φ)) for
+AR(1)), so blocks of 4 τ_int left the error 10–17 % low and A/A comparisons of single runs alarmed at 0.8 %
+instead of 0.27 % (tests/test_xval_power.py); 10 τ_int leaves it ~5 % low. An estimate where no level passes, with
 fewer than ``min_blocks`` blocks left, or from a series shorter than 50 τ_int is marked ``reliable = False``
 (the test alone has little power on short series).
 
@@ -29,7 +32,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 Z_99 = 2.3263478740408408  # standard normal quantile at 0.99
-TAU_BLOCKS = 4.0  # blocks at least this many integrated autocorrelation times long
+TAU_BLOCKS = 10.0  # blocks at least this many integrated autocorrelation times long
 TAU_SPAN = 50.0   # a reliable error needs a series at least this many τ_int long
 
 
