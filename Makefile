@@ -16,8 +16,10 @@ setup:
 	  fi; \
 	fi
 
+# The demo prints the comparison; its exit status 3 (inconclusive: more seeds would decide some rows) is a
+# verdict, not a failure of the demo. 1 (disagree) and 2 (bad input) still fail.
 demo: setup
-	$(PY) -m compare demo
+	$(PY) -m compare demo || [ $$? -eq 3 ]
 
 test: setup
 	$(PY) -m pytest tests -q -ra $(PYTEST_ARGS)
