@@ -30,7 +30,7 @@ def write_run(path, theta=20.0, noise=0.5, seed=0, steps=20000, every=100, fx=30
     for step in range(0, steps + 1, every):
         pos = tilted_layer(theta + noise * rng.normal())
         wall_pos = np.array([[0.0, -0.2 * step * 5e-5], [3.0, 0.2 * step * 5e-5], [0.0, 0.0]])
-        wall_force = np.array([[fx, -50.0], [-fx, 80.0], [0.0, 200.0]]) + rng.normal(0, 5.0, (3, 2))
+        wall_force = np.array([[fx, -50.0], [-fx, 80.0], [0.0, 200.0]]) + rng.normal(0, 3.0, (3, 2))
         rec.sample(step, step * 5e-5, math.nan, wall_pos, wall_force, contacts + int(rng.integers(-2, 3)), 1e-3)
         rec.snapshot(step, pos, np.zeros((N, 2)))  # θ is read from the snapshots
     rec.finish(steps)
