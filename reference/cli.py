@@ -16,7 +16,7 @@ from pathlib import Path
 from . import engine, packing
 from .integrators import INTEGRATORS
 from .laws import LAWS
-from .progress import Progress
+from .progress import Progress, settling_reporter
 from .outputs import RunIncomplete, read_meta, removed_on_error
 from .scenes import SceneError, list_presets, list_sweeps, load_scene, parse_override, scene_hash
 from .scenes.schema import check_time_step, resolve
@@ -97,9 +97,7 @@ def obtain_packing(scene: dict, args, quiet: bool = False) -> dict:
     refused)."""
     seed = DEFAULT_SEED if args.seed is None else args.seed
     label = f"settling {scene['name']} (seed {seed})"
-    report = None if quiet else (lambda steps, ke: print(f"{label}: {steps} steps, KE/disc {ke:.2e} erg",
-                                                         file=sys.stderr, flush=True) if steps % 10000 == 0 else None)
-    start = packing.obtain_packing(scene, args.packing, seed, report)
+    start = packing.obtain_packing(scene, args.packing, seed, None if quiet else settling_reporter(label))
     if args.packing is not None and args.seed is not None and start.get("seed") not in (None, args.seed):
         raise SceneError(f"--seed {args.seed} contradicts {args.packing}, drawn from seed {start['seed']}; "
                          "drop --seed (the file's seed is recorded)")

@@ -55,6 +55,15 @@ class Progress:
             self.bar.close()
 
 
+def settling_reporter(label: str, every: int = 10000, stream=None):
+    """progress(steps, ke) for settling: one plain line every ``every`` settling steps (kinetic energy per disc,
+    erg), never a carriage return."""
+    def report(steps: int, ke: float) -> None:
+        if steps % every == 0:
+            print(f"{label}: {steps} steps, KE/disc {ke:.2e} erg", file=stream or sys.stderr, flush=True)
+    return report
+
+
 def format_seconds(seconds: float) -> str:
     """'42 s', '3.5 min', '2.1 h' ('?' when not known)."""
     if seconds != seconds or seconds == float("inf"):

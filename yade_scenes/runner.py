@@ -17,7 +17,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import zipfile
 from collections import deque
 from pathlib import Path
@@ -25,6 +24,7 @@ from pathlib import Path
 from reference.outputs import RunIncomplete, load_run, read_meta, write_json_atomic
 from reference.packing import (PackingError, explicit_packing, file_hash, load_packing, make_packing,
                                save_packing)
+from reference.progress import Progress, settling_reporter
 from reference.scenes import SceneError, load_scene, parse_override
 
 from .build import LAWS
@@ -111,44 +111,6 @@ def check_out_dir(out: Path) -> None:
             status = None
         if status == "complete":
             raise BadInput(f"{out} already holds a complete run; choose another --out")
-
-
-# -- progress -------------------------------------------------------------------------------------------------
-class Progress:
-    """A progress bar on stderr: tqdm when installed, else one rewritten line."""
-
-    def __init__(self, total: int, label: str):
-        self.total, self.label, self.done = total, label, 0
-        self.started = time.perf_counter()
-        try:
-            from tqdm import tqdm
-            self.bar = tqdm(total=total, desc=label, unit="step", file=sys.stderr, dynamic_ncols=True,
-                            disable=None)
-        except ImportError:
-            self.bar = None
-
-    def update(self, done: int) -> None:
-        if self.bar is not None:
-            self.bar.update(done - self.done)
-        else:
-            rate = done / max(time.perf_counter() - self.started, 1e-9)
-            sys.stderr.write(f"\r{self.label}: {done}/{self.total} steps ({rate:.0f} steps/s)")
-            sys.stderr.flush()
-        self.done = done
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-        else:
-            sys.stderr.write("\n")
-
-
-def settle_progress():
-    """progress(step, ke) for make_packing: one rewritten line on stderr."""
-    def show(step, ke):
-        sys.stderr.write(f"\rsettling the packing: {step} steps, kinetic energy per disc {ke:.2e} erg")
-        sys.stderr.flush()
-    return show
 
 
 # -- worker -------------------------------------------------------------------------------------------------
@@ -244,7 +206,8 @@ def new_job(args) -> tuple[dict, Path]:
     check_law(scene, law)
     out = Path(args.out)
     check_out_dir(out)
-    packing, made = obtain_packing(scene, args.packing, seed, None if args.quiet else settle_progress())
+    packing, made = obtain_packing(scene, args.packing, seed,
+                                   None if args.quiet else settling_reporter(f"settling {scene['name']} (seed {seed})"))
     if made and not args.quiet and scene["particles"]["radii"] != "explicit":
         sys.stderr.write("\n")
     try:

@@ -18,13 +18,10 @@ import time
 import numpy as np
 
 from reference.engine import MAX_OVERLAP_RATIO   # the reference's blow-up bound, and why 0.9
+from reference.scenes.drive import drive_frequency
 
 from .build import BuiltScene, register_callable
 from .layout import FIRST_PARTICLE
-
-
-class BlowUp(RuntimeError):
-    """The run failed its check at a sample: non-finite state or an overlap beyond the bound."""
 
 
 def wall_forces(O) -> np.ndarray:
@@ -46,11 +43,9 @@ def wall_positions(O) -> np.ndarray:
 
 
 def drive_phase(scene: dict, t: float) -> float:
-    """Phase φ = f t mod 1 of the first vibrating wall (bottom, left, right), NaN when nothing vibrates."""
-    for name in ("bottom", "left", "right"):
-        if scene["walls"][name]["motion"] == "sine":
-            return (scene["walls"][name]["frequency"] * t) % 1.0
-    return math.nan
+    """Phase φ = f t mod 1 of the drive (:func:`reference.scenes.drive.drive_frequency`), NaN without one."""
+    f = drive_frequency(scene)
+    return math.nan if f is None else (f * t) % 1.0
 
 
 def particle_contacts(O) -> int:

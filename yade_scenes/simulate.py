@@ -8,12 +8,13 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from reference.forces import BlowUp  # the one blow-up error of both engines
 from reference.outputs import Recorder
 from reference.packing import packing_info
 
 from . import checkpoint
 from .build import build, first_step, initial_evaluation, register_callable
-from .sampler import BlowUp, Sampler, attach_sampler
+from .sampler import Sampler, attach_sampler
 from .yadeimport import yade_version
 
 ENGINE = "yade"

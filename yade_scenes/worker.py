@@ -79,7 +79,7 @@ def main() -> int:
     from .yadeimport import import_yade
     yade = import_yade(job.get("threads", 1))
     from reference.packing import load_packing
-    from .sampler import BlowUp
+    from reference.forces import BlowUp
     from .simulate import run_simulation
 
     try:
