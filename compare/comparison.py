@@ -15,7 +15,6 @@ cycles after the transient.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -475,7 +474,3 @@ def format_table(c: Comparison) -> str:
     else:
         lines.append("set-ups identical (same engine, law, integrator and scene)")
     return "\n".join(lines)
-
-
-def existing(paths) -> list[str]:
-    return [str(p) for p in paths if os.path.exists(p)]

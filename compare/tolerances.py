@@ -140,9 +140,6 @@ KINETIC_ENERGY = Tolerance("kinetic energy per disc", "erg", K_SIGMA, 0.10, "mea
 COM_HEIGHT = Tolerance("centre-of-mass height", "cm", K_SIGMA, 0.02)
 PACKING_PROFILE = Tolerance("packing fraction per height bin", "1", K_SIGMA_PROFILE, 0.02)
 
-TOLERANCES = {t.name: t for t in (HEAP_ANGLE, COORDINATION, WALL_FORCE, COORDINATION_PROFILE, SHEAR_FORCE_PROFILE,
-                                  CONTRAST, SHEAR_SUMMARY, KINETIC_ENERGY, COM_HEIGHT, PACKING_PROFILE)}
-
 
 def welch_dof(se_a: float, se_b: float, dof_a: float, dof_b: float) -> float:
     """Welch–Satterthwaite degrees of freedom of se_c = sqrt(se_a² + se_b²); a side with se = 0 adds none."""

@@ -63,10 +63,6 @@ class LeeHook:
         """(k_n, k_s, γ_n, γ_s, μ) of one parameter set."""
         return (p["kn"], p["ks"], p["gn"], p["gs"], p["mu"])
 
-    def reset(self) -> None:
-        """Forget every contact's shear history (after the step-0 force evaluation)."""
-        self.ds = {}
-
     def state(self) -> dict:
         """The per-contact shear history as arrays, for a checkpoint between steps (after step n-1, O.iter = n).
 
