@@ -30,4 +30,4 @@ def analyse(ctx: Context) -> str:
                         "Paper: after 80 000 steps (0.8 cm of wall travel) the surface slope has grown and fluctuates "
                         "around a non-zero value (θ > 0, rising towards the upward-moving right wall). We read the "
                         "runs at that step and over the analysis window after the build-up (from 3 cm of travel).",
-                        PAPER_STEP, jam_wall="left")
+                        PAPER_STEP, jam_wall="left", build_up_movie=True)

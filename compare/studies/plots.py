@@ -96,3 +96,13 @@ def per_cycle_panels(sets: dict, path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def movie(path, label: str, meta: dict, series: dict, every: int = 1, trails: int = 0, dpi: int = 60) -> None:
+    """A GIF of one run's snapshots (already truncated to the part to show) via :mod:`compare.movie`."""
+    from compare.export import snapshot_times, wall_top
+    from compare.movie import Panel, write_movie
+    from compare.observables.heap import snapshot_walls
+    panel = Panel(label, meta["scene"], series["snap_step"], snapshot_times(series), series["snap_pos"],
+                  series["radius"], snapshot_walls(series), wall_top(series), series["wall_pos"][0])
+    write_movie([panel], path, every=every, trails=trails, fps=8.0, dpi=dpi)

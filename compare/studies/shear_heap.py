@@ -16,7 +16,7 @@ from reference.scenes.drive import window_text
 
 from .common import (Context, fmt, label_of, over_seeds, runs_by_engine, table, theta_at, theta_windows, truncated,
                      verdict)
-from .plots import configurations
+from .plots import configurations, movie
 
 
 def jam_of(series: dict, scene: dict, wall: str) -> float:
@@ -27,7 +27,7 @@ def jam_of(series: dict, scene: dict, wall: str) -> float:
 
 
 def heap_section(ctx: Context, name: str, scene: str, engines, settings, claim: str, paper_step: int,
-                 jam_wall: str | None = None) -> str:
+                 jam_wall: str | None = None, build_up_movie: bool = False) -> str:
     """The paper's claim and a table per engine: θ at the paper's step, ⟨θ⟩ over the analysis window with its
     window, drift, second estimator and verdict (θ > 0); configurations at the paper's step and θ(t)."""
     runs = runs_by_engine(ctx, scene, engines, *settings)
@@ -51,8 +51,18 @@ def heap_section(ctx: Context, name: str, scene: str, engines, settings, claim: 
     configurations([(f"{label_of(e)} (seed {runs[e][0][0]['seed']})", runs[e][0][0]["scene"],
                      truncated(runs[e][0][1], paper_step)) for e in engines if runs[e]], fig1)
     heap_angle_series({label_of(e): runs[e] for e in engines if runs[e]}, fig2)
+    movie_line = []
+    if build_up_movie and runs[engines[0]]:
+        meta, series = runs[engines[0]][0]
+        gif = ctx.figure(f"{name}_build_up.gif")
+        until = analysis_window(meta["scene"], int(series["step"][-1]))[0]  # the build-up: up to the window
+        part = truncated(series, until)
+        movie(gif, f"{label_of(engines[0])}, seed {meta['seed']}", meta, part,
+              every=max(1, len(part["snap_step"]) // 60))
+        movie_line = [f"The build-up (first seed, {label_of(engines[0])}, up to the analysis window):",
+                      f"![build-up]({ctx.link(gif)})"]
     return "\n\n".join([
         claim, table(["engine", "seeds", f"θ at step {paper_step} (paper's)", "⟨θ⟩ analysis window", "window",
                       "stationarity", "⟨θ⟩ second estimator", "verdict: θ > 0"], rows),
         f"Configurations at step {paper_step} (the paper's), first seed of each engine:",
-        f"![configurations]({ctx.link(fig1)})", f"![theta]({ctx.link(fig2)})"])
+        f"![configurations]({ctx.link(fig1)})", f"![theta]({ctx.link(fig2)})", *movie_line])

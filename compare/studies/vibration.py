@@ -11,7 +11,7 @@ from reference.scenes.drive import drive_frequency, window_text
 
 from .common import (Context, fmt, label_of, over_seeds, runs_by_engine, single_scene_jobs, table, truncated,
                      verdict)
-from .plots import configurations, per_cycle_panels, phase_panels
+from .plots import configurations, movie, per_cycle_panels, phase_panels
 
 CONFIG_CYCLES, FLOW_CYCLES = 16, 15  # the paper's configuration after 16 cycles, displacements over 15
 
@@ -101,6 +101,14 @@ def analyse_vibration(ctx: Context, scene: str, engines: tuple[str, ...], expect
         phase_panels(curves, fig2)
         per_cycle_panels({label_of(e): [(m["seed"], r["strobe"]) for (m, _), r in zip(runs[e], results[e])]
                           for e in engines if results[e]}, fig3)
+    movie_line = []
+    if name == "fig2" and runs[engines[0]]:
+        meta, series = runs[engines[0]][0]
+        gif = ctx.figure(f"{name}_convection.gif")
+        last = min(CONFIG_CYCLES, results[engines[0]][0]["cycles"]) * results[engines[0]][0]["steps_per_cycle"]
+        movie(gif, f"{label_of(engines[0])}, seed {meta['seed']}", meta, truncated(series, last), trails=4)
+        movie_line = [f"The first {CONFIG_CYCLES} cycles (first seed, {label_of(engines[0])}; trails: the last "
+                      "4 snapshots, a cycle):", f"![convection]({ctx.link(gif)})"]
     windows = "; ".join(f"{label_of(e)}: {results[e][0]['window']}, {len(results[e])} seed(s)"
                         for e in engines if results[e])
     return "\n\n".join([
@@ -110,7 +118,7 @@ def analyse_vibration(ctx: Context, scene: str, engines: tuple[str, ...], expect
         table(["claim", "paper"] + [label_of(e) for e in engines], rows),
         f"![configurations]({ctx.link(fig1)})", f"![c and f_s]({ctx.link(fig2)})",
         "Stroboscopic heap angle and centre-minus-wall height against the cycle number (one colour per seed):",
-        f"![theta per cycle]({ctx.link(fig3)})"])
+        f"![theta per cycle]({ctx.link(fig3)})", *movie_line])
 
 
 def claim_estimate(runs: list[dict], key: str) -> Estimate | None:
