@@ -1,4 +1,4 @@
-"""Command line of the comparison harness: ``/usr/bin/python3 -m compare {runs,xval,demo}``.
+"""Command line of the comparison harness: ``/usr/bin/python3 -m compare COMMAND`` (every command is in ``--help``).
 
 * ``runs A B`` or ``runs --a DIR... --b DIR...``: compare two runs or two sets of runs (seeds) and print the table.
 * ``xval SCENE [--law L] [--seeds K] [--quick] [--steps N] [--out DIR]``: make packings, run the scene in the

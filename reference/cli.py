@@ -1,4 +1,4 @@
-"""Command line of the reference solver: ``/usr/bin/python3 -m reference {list,run,pack,batch}``.
+"""Command line of the reference solver: ``/usr/bin/python3 -m reference COMMAND`` (list, run, pack, batch).
 
 Exit status: 0 on success, 1 when a run fails (e.g. blow-up), 2 on bad input (bad arguments; a missing,
 corrupt or unfitting file; an unwritable output: one line on stderr, nothing written), 130 on Ctrl-C (one
@@ -18,7 +18,7 @@ from .integrators import INTEGRATORS
 from .laws import LAWS
 from .progress import Progress, settling_reporter
 from .outputs import RunIncomplete, read_meta, removed_on_error
-from .scenes import SceneError, list_presets, list_sweeps, load_scene, parse_override, scene_hash
+from .scenes import SceneError, catalogue_text, load_scene, parse_override, scene_hash
 from .scenes.schema import check_time_step, resolve
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -108,7 +108,8 @@ def obtain_packing(scene: dict, args, quiet: bool = False) -> dict:
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="python3 -m reference", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("list", help="list preset scenes and sweeps, one per line, name first")
+    listing = sub.add_parser("list", help="list preset scenes and sweeps, one per line: name, kind, description")
+    listing.add_argument("--json", action="store_true", help="a JSON list of {name, kind, description}")
     run = sub.add_parser("run", help="run a scene and write a run directory")
     scene_arguments(run)
     run.add_argument("--law", choices=sorted(LAWS), help=f"contact law (default {DEFAULT_LAW})")
@@ -131,11 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def command_list(_args) -> int:
-    for name, text in list_presets().items():
-        print(f"{name}\tscene\t{text}")
-    for name, text in list_sweeps().items():
-        print(f"{name}\tsweep\t{text}")
+def command_list(args) -> int:
+    print(catalogue_text(args.json))
     return EXIT_OK
 
 

@@ -195,4 +195,4 @@ def test_packing_with_explicit_positions_is_refused(tmp_path):
 def test_list_into_a_closed_pipe_ends_quietly():
     r = subprocess.run(f"{PYTHON} -m yade_scenes list | head -n 1", shell=True, cwd=REPO, capture_output=True,
                        text=True, timeout=60)
-    assert r.stdout.strip() == "presets:" and r.stderr == ""
+    assert r.stdout.startswith("asym-shear\tscene\t") and r.stdout.count("\n") == 1 and r.stderr == ""

@@ -71,7 +71,8 @@ def parser() -> argparse.ArgumentParser:
     scene_options(script)
     script.add_argument("--out", help="script file to write (.py)")
 
-    sub.add_parser("list", help="list the preset scenes and sweeps")
+    listing = sub.add_parser("list", help="list preset scenes and sweeps, one per line: name, kind, description")
+    listing.add_argument("--json", action="store_true", help="a JSON list of {name, kind, description}")
 
     table = sub.add_parser("batch-table", help="write a yade-batch table for a sweep")
     table.add_argument("sweep", help="sweep name (reference/scenes/sweeps) or .toml file")
@@ -91,14 +92,9 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def list_command() -> int:
-    from reference.scenes import list_presets, list_sweeps
-    print("presets:")
-    for name, text in list_presets().items():
-        print(f"  {name:18s} {text}")
-    print("sweeps:")
-    for name, text in list_sweeps().items():
-        print(f"  {name:18s} {text}")
+def list_command(args) -> int:
+    from reference.scenes import catalogue_text
+    print(catalogue_text(args.json))
     return 0
 
 
@@ -136,7 +132,7 @@ def dispatch(args) -> int:
         from .script import script_command
         return script_command(args)
     if args.command == "list":
-        return list_command()
+        return list_command(args)
     if args.command == "batch-table":
         return table_command(args)
     return batch_command(args)

@@ -20,7 +20,7 @@ WALLS = ("left", "right", "bottom")  # the order of walls in every array of the 
 WALL_AXIS = (0, 0, 1)                 # per wall: the coordinate that its plane fixes (x, x, y)
 WALL_KIND = ("side", "side", "bottom")  # per wall: its contact parameter set
 
-__all__ = ["SceneError", "load_scene", "load_sweep", "list_presets", "list_sweeps", "apply_overrides",
+__all__ = ["SceneError", "catalogue_text", "load_scene", "load_sweep", "list_presets", "list_sweeps", "apply_overrides",
            "parse_override", "scene_hash", "sweep_runs", "WALLS", "WALL_AXIS", "WALL_KIND"]
 
 
@@ -32,6 +32,16 @@ def list_presets() -> dict[str, str]:
 def list_sweeps() -> dict[str, str]:
     """Sweep names mapped to their one-line descriptions."""
     return {p.stem: read_toml(p).get("description", "") for p in sorted(SWEEPS.glob("*.toml"))}
+
+
+def catalogue_text(as_json: bool = False) -> str:
+    """Every preset scene and sweep, one per line as ``NAME<TAB>scene|sweep<TAB>DESCRIPTION`` (presets first),
+    or as a JSON list of {"name", "kind", "description"}: the one listing of both engines' ``list`` commands."""
+    entries = [{"name": n, "kind": "scene", "description": d} for n, d in list_presets().items()]
+    entries += [{"name": n, "kind": "sweep", "description": d} for n, d in list_sweeps().items()]
+    if as_json:
+        return json.dumps(entries, indent=1)
+    return "\n".join(f"{e['name']}\t{e['kind']}\t{e['description']}" for e in entries)
 
 
 def read_toml(path: Path) -> dict:
