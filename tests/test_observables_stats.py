@@ -73,10 +73,10 @@ def test_series_shorter_than_its_correlation_is_flagged_unreliable():
     assert stats.time_average(np.arange(4096), ar1(0.9, 4096, 3)).reliable
 
 
-def test_heap_angle_average_uses_steps_after_transient():
+def test_time_average_uses_steps_after_transient():
     step = np.arange(0, 1_000_000, 100)
     theta = np.where(step < 150_000, 0.0, 20.0) + np.random.default_rng(2).normal(0, 1, len(step))
-    est = stats.heap_angle_average({"step": step, "heap_angle": theta}, transient_steps=150_000)
+    est = stats.time_average(step, theta, 150_000)
     assert est.mean == pytest.approx(20.0, abs=0.1)
     assert est.window[0] == 150_000
 

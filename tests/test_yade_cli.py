@@ -79,7 +79,7 @@ def test_packing_that_does_not_fit_the_scene_is_bad_input(tmp_path, tiny_scene):
     packing = explicit_packing(scene)
     save_packing(tmp_path / "p.npz", packing)
     r = cli("run", "asym-shear", "--packing", tmp_path / "p.npz", "--out", tmp_path / "run")
-    assert r.returncode == 2 and "box.n" in r.stderr
+    assert r.returncode == 2 and "box.width = 1.0 but the scene has box.width = 3.0" in r.stderr
     assert not (tmp_path / "run").exists()
 
 

@@ -170,7 +170,7 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(box, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("")
     cases = [(["--seed", "-1"], "--seed"),
-             (["--packing", truncated], "not a packing file"),
+             (["--packing", truncated], "not a readable packing file"),
              (["--out-under-a-file"], "cannot write")]
     for extra, word in cases:
         out = blocker / "run" if extra == ["--out-under-a-file"] else tmp_path / "run"

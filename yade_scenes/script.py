@@ -27,6 +27,7 @@ from pathlib import Path
 from reference import outputs
 from reference.engine import MAX_OVERLAP_RATIO
 from reference.particles import disc_masses
+from reference.scenes import drive
 
 from . import build, lee_hook, sampler, yadeimport
 from .build import harmonic_engines_params, materials_for, wall_start
@@ -43,7 +44,8 @@ KINDS = ("particle", "side", "bottom")
 CARRIED = (
     (yadeimport, ("find_py_dir", "vector3"), ()),
     (outputs, ("Recorder",), ("state", "restore")),
-    (lee_hook, ("LeeHook",), ("state", "restore", "reset")),
+    (lee_hook, ("LeeHook",), ("state", "restore")),
+    (drive, ("drive_frequency",), ()),
     (sampler, ("Sampler",), ("state", "restore", "engine")),
     (build, ("initial_evaluation", "first_step"), ()),
 )
