@@ -122,7 +122,8 @@ def header(args, n_runs: int, run_seconds: float, total_seconds: float, failed: 
         "a value and ours differs from it by more than 2 SE), **not reproduced** (the opposite sign at 2 SE, or "
         "zero within 2 SE where 2 SE is below the paper's effect — then the section says whether it is a model "
         "property and why), **inconclusive** (with the smallest effect, 2 SE, the runs could have detected). A "
-        "claimed zero is reproduced when |value| ≤ 2 SE.",
+        "claimed zero is an equivalence test: reproduced when |value| + 2 SE is below the size that does not "
+        "matter (2° for an angle, one radius for a height), not reproduced when |value| − 2 SE is above it.",
     ]
     if failed:
         lines += ["", f"**{len(failed)} run(s) failed**; their table cells show '—':"]

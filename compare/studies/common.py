@@ -126,15 +126,20 @@ def final_snapshot(series: dict, scene: dict) -> tuple[np.ndarray, np.ndarray, f
     return series["snap_pos"][-1], walls, heap.heap_angle(series["snap_pos"][-1], series["radius"], walls, scene)
 
 
-def verdict(est: Estimate | None, expected: str, paper: float | None = None) -> str:
+ZERO_FLOOR_DEG = 2.0  # a claimed zero angle: effects below the heap-angle floor of compare/tolerances.py (2°)
+
+
+def verdict(est: Estimate | None, expected: str, paper: float | None = None, floor: float = ZERO_FLOOR_DEG) -> str:
     """The verdict vocabulary of the reproduction for one claim about an estimate (mean ± se over seeds).
 
     expected '>0' / '<0': reproduced when the sign holds at 2 se; not reproduced when the opposite sign holds
     at 2 se, or when the estimate is within 2 se of zero and 2 se is smaller than ``paper`` (the paper's effect
     size, when given: the runs could have seen it); inconclusive otherwise, with the smallest effect the runs
-    could have detected (2 se). expected '=0': reproduced when |mean| <= 2 se, not reproduced beyond.
-    With ``paper`` (the paper's value) a reproduced effect that differs from it by more than 2 se is
-    "reproduced but weaker/stronger (by how much)".
+    could have detected (2 se). With ``paper`` (the paper's value) a reproduced effect that differs from it by
+    more than 2 se is "reproduced but weaker/stronger (by how much)".
+    expected '=0' (an equivalence test against ``floor``, the size below which an effect does not matter, in
+    the estimate's unit): reproduced when |mean| + 2 se <= floor, not reproduced when |mean| − 2 se > floor,
+    inconclusive in between.
     """
     if est is None or not math.isfinite(est.mean):
         return "not run"
@@ -143,7 +148,11 @@ def verdict(est: Estimate | None, expected: str, paper: float | None = None) -> 
     if not math.isfinite(se):
         return f"inconclusive ({detect})"
     if expected == "=0":
-        return "reproduced" if abs(est.mean) <= 2 * se else f"not reproduced ({est.mean / se:+.1f} se from 0)"
+        if abs(est.mean) + 2 * se <= floor:
+            return f"reproduced (|value| + 2 se below {floor:g})"
+        if abs(est.mean) - 2 * se > floor:
+            return f"not reproduced (beyond {floor:g} at 2 se)"
+        return f"inconclusive (zero within {floor:g} neither shown nor excluded; 2 se = {2 * se:.2g})"
     sign = 1.0 if expected == ">0" else -1.0
     if sign * est.mean - 2 * se > 0:
         if paper is not None and abs(est.mean - paper) > 2 * se:

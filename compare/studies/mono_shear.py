@@ -96,11 +96,11 @@ def analyse(ctx: Context) -> str:
         start6 = over_seeds([r["start"]["psi6_bulk"] for r in runs])
         end6 = over_seeds([r["window"]["psi6_bulk"] for r in runs])
         walls4 = over_seeds([r["window"]["psi4_walls"] for r in runs])
-        rise4 = over_seeds([r["window"]["psi4_bulk"] - r["start"]["psi4_bulk"] for r in runs])
+        square_over_hex = over_seeds([r["window"]["psi4_bulk"] - r["window"]["psi6_bulk"] for r in runs])
         carried = ", ".join(f"{k} {np.mean([r['carried'][k] for r in runs]):.2f}" for k in ("left", "right"))
         rows.append([start, f"{w:g}", f"{v:g}", str(len(runs)), fmt(start6, 2), fmt(end6, 2), fmt(start4, 2),
                      fmt(end4, 2), fmt(walls4, 2), f"{np.mean([r['normal'] for r in runs]):.0f}", carried,
-                     verdict(rise4, ">0") if start == "hexagonal" else ""])
+                     verdict(square_over_hex, ">0") if start == "hexagonal" else ""])
     path = ctx.figure("mono_order.png")
     order_figure(results, speeds[0], widths[0], path)
     return "\n\n".join([
@@ -108,12 +108,42 @@ def analyse(ctx: Context) -> str:
         "into a square packing, which then withstands the shear; at larger v_s the square packing is unstable. "
         "ψ_k = |⟨exp(ikθ_ij)⟩| over the neighbours of each disc (within 1.1 (a_i + a_j)), averaged over the discs "
         f"of a region: *bulk* (more than {BAND:g} cm from both sidewalls) and *walls* (within). Runs of 6 cm of "
-        "wall travel; *window* = the analysis window from 3 cm of travel. Verdict (hexagonal starts): ψ4 of the "
-        "bulk rises over the run.",
+        "wall travel; *window* = the analysis window from 3 cm of travel. Verdict (hexagonal starts): the bulk "
+        "has turned square, ψ4 − ψ6 of the bulk over the window > 0.",
         table(["start", "W", "v_s", "seeds", "ψ6 bulk start", "ψ6 bulk window", "ψ4 bulk start", "ψ4 bulk window",
-               "ψ4 wall bands window", "sidewall normal force (dyn)", "carried fraction", "verdict: ψ4 rises"],
-              rows),
+               "ψ4 wall bands window", "sidewall normal force (dyn)", "carried fraction",
+               "verdict: hexagonal → square"], rows), evidence(results),
         f"![order]({ctx.link(path)})"])
+
+
+def random_change(results: dict, key: str) -> str:
+    """'start → window' of one regional order parameter, averaged over the random starts."""
+    runs = [r for (start, _, _), rs in results.items() if start == "random" for r in rs]
+    return (f"{np.mean([r['start'][key] for r in runs]):.2f} → {np.mean([r['window'][key] for r in runs]):.2f}"
+            if runs else "—")
+
+
+def evidence(results: dict) -> str:
+    """What the runs say about the claim as a whole: whether any hexagonal start turned square, and how the
+    square starts bear on the sidewalls (a model property when they stand on their own columns)."""
+    hexagonal = [r for (start, _, _), runs in results.items() if start == "hexagonal" for r in runs]
+    square = [r for (start, _, _), runs in results.items() if start == "square" for r in runs]
+    if not hexagonal or not square:
+        return "Not every start ran; no overall verdict."
+    turned = sum(r["window"]["psi4_bulk"] > r["window"]["psi6_bulk"] for r in hexagonal)
+    psi6 = min(r["window"]["psi6_bulk"] for r in hexagonal)
+    normal = max(abs(r["normal"]) for r in square)
+    psi4 = min(r["window"]["psi4_bulk"] for r in square)
+    carried = max(abs(c) for r in square for c in r["carried"].values())
+    if turned:
+        return f"{turned} of {len(hexagonal)} hexagonal runs turned square in the bulk."
+    return (f"Overall: **not reproduced — model property.** None of the {len(hexagonal)} hexagonal runs (every v_s, "
+            f"both widths) turned square: the bulk keeps ψ6 ≥ {psi6:.2f} over the window. Square starts stay square "
+            f"(ψ4 of the bulk ≥ {psi4:.2f}) at every v_s because their columns carry their own weight: the sidewalls "
+            f"press on them with at most {normal:.0f} dyn and drag them by a carried fraction of at most "
+            f"{carried:.2f}, so the shear never reaches the crystal. Under this model neither crystal is driven into "
+            f"the other. The random starts, the closest to the paper's settled packing, order the other way: ψ6 of "
+            f"the bulk {random_change(results, 'psi6_bulk')}, ψ4 {random_change(results, 'psi4_bulk')}.")
 
 
 def order_figure(results: dict, v: float, width: float, path) -> None:

@@ -9,11 +9,12 @@ from compare.observables.stats import Estimate, blocked_se
 from compare.observables.windows import analysis_window, first_cycle
 from reference.scenes.drive import drive_frequency, window_text
 
-from .common import (Context, fmt, label_of, over_seeds, runs_by_engine, single_scene_jobs, table, truncated,
+from .common import (ZERO_FLOOR_DEG, Context, fmt, label_of, over_seeds, runs_by_engine, single_scene_jobs, table, truncated,
                      verdict)
 from .plots import configurations, movie, per_cycle_panels, phase_panels
 
 CONFIG_CYCLES, FLOW_CYCLES = 16, 15  # the paper's configuration after 16 cycles, displacements over 15
+HEIGHT_FLOOR = 0.1  # cm: one mean radius, the resolution of a surface made of discs
 
 
 def settings(quick: bool) -> tuple[tuple[int, ...], dict, dict]:
@@ -82,18 +83,21 @@ def analyse_vibration(ctx: Context, scene: str, engines: tuple[str, ...], expect
     heap_claim = ">0" if expect_heap else "=0"
     claims = [("heap: stroboscopic material surface, ⟨θ⟩ over the window (°)", "theta", heap_claim),
               ("heap, second estimator: highest disc on every snapshot (°)", "theta_highest", heap_claim),
-              ("heap: centre − wall height of the stroboscopic surface (cm)", "height", heap_claim),
+              ("heap: centre − wall height of the stroboscopic surface (cm; a claimed zero: within a mean "
+               f"radius, {HEIGHT_FLOOR:g} cm)", "height", heap_claim),
               ("c(φ) lower while the plate moves down: c_down − c_up", "c_down_minus_up", "<0"),
               ("f_s opposite to the plate velocity: cos-coefficient of f_s (dyn)", "fs_cos", "<0"),
               ("|f_s| larger in the upward phase: |f_s|_down − |f_s|_up (dyn)", "abs_fs", "<0"),
               ("net downward shear: cycle mean of f_s (dyn)", "fs_net", "<0"),
               ("convection down at the walls: v_wall − v_centre (cm/s)", "flow", "<0")]
+    if not expect_heap:  # the whole box moves: f_s's phase against the plate is not a claim of the paper there
+        claims = [c for c in claims if c[1] not in ("fs_cos", "abs_fs")]
     rows = []
     for text, key, expected in claims:
         row = [text, expected.replace("=0", "≈ 0")]
         for e in engines:
             est = claim_estimate(results[e], key)
-            row.append(f"{fmt(est, 2)}; {verdict(est, expected)}")
+            row.append(f"{fmt(est, 2)}; {verdict(est, expected, floor=HEIGHT_FLOOR if key == 'height' else ZERO_FLOOR_DEG)}")
         rows.append(row)
     fig1, fig2, fig3 = (ctx.figure(f"{name}_{kind}.png") for kind in ("configurations", "phase", "theta_cycles"))
     if panels:
