@@ -15,6 +15,28 @@ if str(ROOT) not in sys.path:
 from reference.scenes import apply_overrides, resolve  # noqa: E402
 
 
+# The tier-1 box (30 discs, a moving sidewall and a vibrating plate, contacts opening and closing), shared by
+# the tier-1 and the YADE resume tests.
+TIER1_BOX = """
+name = "tier1-box"
+description = "tier-1 box: 30 discs, right wall up at 2 cm/s, bottom plate A = 0.1 cm at 20 Hz"
+[box]
+width = 1.2
+n = 30
+[walls.right]
+motion = "velocity"
+velocity = [0.0, 2.0]
+[walls.bottom]
+motion = "sine"
+amplitude = [0.0, 0.1]
+frequency = 20.0
+[run]
+steps = 2000
+sample_every = 10
+snapshot_every = 100
+"""
+
+
 def pytest_configure(config):
     config.addinivalue_line("markers", "yade: needs Debian's YADE 2023.02a")
     config.addinivalue_line("markers", "slow: takes minutes")

@@ -19,6 +19,7 @@ from compare import comparison
 from compare import tolerances as tol
 from compare.tier1 import format_table, one_row
 from reference import engine, packing
+from conftest import TIER1_BOX
 from reference.scenes import load_scene
 
 pytestmark = pytest.mark.yade
@@ -26,24 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 YADE_PY = Path("/usr/lib/x86_64-linux-gnu/yade-double/py")
 LAWS = ("hertz-mindlin", "lee1993")
 STEPS = 2000
-BOX = """
-name = "tier1-box"
-description = "tier-1 box: 30 discs, right wall up at 2 cm/s, bottom plate A = 0.1 cm at 20 Hz"
-[box]
-width = 1.2
-n = 30
-[walls.right]
-motion = "velocity"
-velocity = [0.0, 2.0]
-[walls.bottom]
-motion = "sine"
-amplitude = [0.0, 0.1]
-frequency = 20.0
-[run]
-steps = 2000
-sample_every = 10
-snapshot_every = 100
-"""
+BOX = TIER1_BOX
 PERTURBED = {  # 1 % changes, as scene overrides
     "k_n": {"contact.particle.kn": 1.01e6},
     "k_s": {"contact.particle.ks": 1.01e4},

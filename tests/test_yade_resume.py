@@ -17,6 +17,7 @@ import pytest
 from reference import packing
 from reference.outputs import RunIncomplete, load_run, read_meta
 from reference.scenes import load_scene
+from conftest import TIER1_BOX
 
 pytestmark = pytest.mark.yade
 REPO = Path(__file__).resolve().parents[1]
@@ -24,25 +25,7 @@ PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.execut
 YADE_PY = Path("/usr/lib/x86_64-linux-gnu/yade-double/py/yade/__init__.py")
 needs_yade = pytest.mark.skipif(not YADE_PY.exists(), reason="YADE is not installed")
 LAWS = ("hertz-mindlin", "lee1993")
-BOX = """
-name = "checkpoint-box"
-description = "30 discs, right wall up at 2 cm/s, bottom plate A = 0.1 cm at 20 Hz"
-[box]
-width = 1.2
-n = 30
-[walls.right]
-motion = "velocity"
-velocity = [0.0, 2.0]
-[walls.bottom]
-motion = "sine"
-amplitude = [0.0, 0.1]
-frequency = 20.0
-[run]
-steps = 2000
-sample_every = 10
-snapshot_every = 100
-checkpoint_every = 500
-"""
+BOX = TIER1_BOX.replace("snapshot_every = 100\n", "snapshot_every = 100\ncheckpoint_every = 500\n")
 KILL_STEP = 1200
 
 
