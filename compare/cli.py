@@ -19,7 +19,7 @@ import tempfile
 from pathlib import Path
 
 from compare import comparison
-from reference.cli import OneLineParser, guarded
+from reference.cli import OneLineParser, guarded, writable
 from reference.outputs import RunIncomplete, set_differences
 from reference.packing import PackingError
 from reference.scenes import SceneError, parse_override
@@ -122,6 +122,7 @@ def command_xval(args) -> int:
         raise comparison.BadInput(f"--seeds must be >= 1 (got {args.seeds})")
     if out.exists() and not out.is_dir():
         raise comparison.BadInput(f"--out {out} is a file; give a directory for the cross-validation")
+    writable(out, f"--out {out}")
     power = {"max_seeds": args.max_seeds, "minutes": args.minutes} if args.power else None
     result = xval.cross_validate(args.scene, out, args.law, args.seeds, args.quick, args.steps, overrides,
                                  power=power)
@@ -141,6 +142,8 @@ def command_demo(args) -> int:
 
 def command_xval_all(args) -> int:
     from compare import report, xval
+    for directory, option in ((Path(args.out), "--out"), (Path(args.report_dir), "--report-dir")):
+        writable(directory, f"{option} {directory}")  # before an hour of runs, not after the first preset
     command = f"/usr/bin/python3 -m compare xval-all --out {args.out} --report-dir {args.report_dir}"
     results = xval.cross_validate_all(args.out, only=args.only,
                                       done=lambda rs: report.write_xval_table(rs, args.report_dir, command))
