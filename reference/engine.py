@@ -64,6 +64,7 @@ class Simulation:
 
     def advance(self, steps: int) -> None:
         for _ in range(steps):
+            self.field.set_step(self.step_count)
             self.evaluation = self.integrator.step(self.t, self.histories)
             self.histories = self.evaluation.histories
             self.step_count += 1
@@ -92,7 +93,8 @@ class Simulation:
         wall_pos, energy = self.field.wall_positions(t), self.kinetic_energy()
         for b, (recorder, part) in enumerate(zip(recorders, slices)):
             recorder.sample(self.step_count, t, walls.phase(self.scenes[b], t), wall_pos[b], ev.wall_force[b],
-                            int(ev.n_contacts[b]), float(energy[b]))
+                            int(ev.n_contacts[b]), float(energy[b]),
+                            self.field.schedules.value(b, max(self.step_count - 1, 0)))  # that of the forces
 
     def snapshot(self, recorders: list[Recorder], slices: list[slice]) -> None:
         for recorder, part in zip(recorders, slices):

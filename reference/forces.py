@@ -23,6 +23,7 @@ from .contacts import NeighbourList
 from .laws import HISTORY_SHAPE, LAWS
 from .mapping import mindlin_contact_parameters
 from .particles import disc_masses
+from .schedules import Schedules
 
 PARAMETER_SETS = ("particle", "side", "bottom")  # contact kinds 0, 1, 2
 WALL_KIND = np.array([1, 1, 2])                    # left, right -> side set; bottom -> bottom set
@@ -111,6 +112,7 @@ class ForceField:
         self.x_offset = self.box_offsets()
         self.wall_motion = walls.WallMotion(self.scenes)
         self.wall_params = self.parameters_for_walls()
+        self.schedules = Schedules(self.scenes, self.system)
 
     def no_histories(self) -> Histories:
         """The histories before any contact: no candidate pairs, every wall history 0."""
@@ -175,6 +177,11 @@ class ForceField:
             for k in names:
                 out[k][:, w] = self.per_system(lambda s, a: self.wall_parameters(s, kind, a)[k])
         return out
+
+    def set_step(self, step: int) -> None:
+        """Make the parameters those of step ``step`` (a scheduled wall friction; nothing without a schedule)."""
+        if self.schedules:
+            self.schedules.apply(self.wall_params, step)
 
     # -- pipeline ---------------------------------------------------------------------------------
     def evaluate(self, pos: np.ndarray, vel: np.ndarray, wall_pos: np.ndarray, wall_vel: np.ndarray,

@@ -8,7 +8,8 @@ A run is a directory holding ``meta.json`` and ``series.npz``. ``meta.json`` is 
 Series (T samples): ``t`` (T,), ``step`` (T,), ``phase`` (T,) NaN without vibration, ``wall_pos`` (T, 3, 2),
 ``wall_force`` (T, 3, 2) force of each wall (left, right, bottom) on the particles, ``coordination`` (T,)
 particle–particle contacts per particle, ``n_contacts`` (T,) particle–particle contacts, ``kinetic_energy`` (T,)
-erg. Snapshots (S): ``snap_step`` (S,), ``snap_pos`` (S, N, 2), ``snap_vel`` (S, N, 2);
+erg; in a run whose scene has a ``schedule`` also ``schedule_value`` (T,), the scheduled parameter that
+the sample's forces were computed with. Snapshots (S): ``snap_step`` (S,), ``snap_pos`` (S, N, 2), ``snap_vel`` (S, N, 2);
 and ``radius`` (N,). The writer records raw series and snapshots only: every observable (the heap angle
 included) is computed from them in ``compare/observables/``. Standard library and numpy only, so that YADE's
 Python imports it too.
@@ -84,6 +85,7 @@ class Recorder:
         self.meta = {**meta, "project_version": PROJECT_VERSION, "host": socket.gethostname(),
                      "python": platform.python_version(), "numpy": np.__version__, "status": "running"}
         self.series = {key: [] for key in SERIES_KEYS}
+        self.scheduled = []  # schedule_value per sample (runs with a schedule only)
         self.snaps = {key: [] for key in SNAPSHOT_KEYS}
         self.started = time.perf_counter()
         self.first_step = 0  # the step this process started from (a resumed run's checkpoint step)
@@ -101,13 +103,16 @@ class Recorder:
         self.started = time.perf_counter()
 
     def sample(self, step: int, t: float, phase: float, wall_pos: np.ndarray, wall_force: np.ndarray,
-               n_contacts: int, kinetic_energy: float) -> None:
-        """Record one sample; wall_pos and wall_force (3, 2) in cm and dyn, kinetic_energy in erg."""
+               n_contacts: int, kinetic_energy: float, schedule_value: float | None = None) -> None:
+        """Record one sample; wall_pos and wall_force (3, 2) in cm and dyn, kinetic_energy in erg;
+        ``schedule_value`` the scheduled parameter of the forces (None without a schedule)."""
         values = dict(t=t, step=step, phase=phase, wall_pos=np.array(wall_pos, float),
                       wall_force=np.array(wall_force, float), coordination=2.0 * n_contacts / len(self.radius),
                       n_contacts=n_contacts, kinetic_energy=kinetic_energy)
         for key, value in values.items():
             self.series[key].append(value)
+        if schedule_value is not None:
+            self.scheduled.append(schedule_value)
 
     def snapshot(self, step: int, pos: np.ndarray, vel: np.ndarray) -> None:
         """Record positions and velocities, each (N, 2)."""
@@ -126,6 +131,8 @@ class Recorder:
         out["snap_pos"] = np.asarray(self.snaps["snap_pos"], float).reshape(-1, n, 2)
         out["snap_vel"] = np.asarray(self.snaps["snap_vel"], float).reshape(-1, n, 2)
         out["radius"] = self.radius
+        if self.scheduled:
+            out["schedule_value"] = np.asarray(self.scheduled, float)
         return out
 
     def state(self) -> dict:
@@ -138,6 +145,7 @@ class Recorder:
             self.series[key] = list(state[f"rec_{key}"])
         for key in SNAPSHOT_KEYS:
             self.snaps[key] = list(state[f"rec_{key}"])
+        self.scheduled = list(state.get("rec_schedule_value", []))
 
     def finish(self, steps_done: int, extra: dict | None = None) -> dict:
         """Write ``series.npz`` then mark the run complete; returns the final meta. ``wall_clock_s`` and

@@ -63,9 +63,13 @@ def resolve_scene(name: str, sets: list[str], steps: int | None) -> dict:
         overrides = dict(parse_override(text) for text in sets)
         if steps is not None:
             overrides["run.steps"] = steps
-        return load_scene(name, overrides)
+        scene = load_scene(name, overrides)
     except SceneError as err:
         raise BadInput(str(err)) from None
+    if scene.get("schedule"):  # YADE's friction lives in each interaction's physics, set when it is created
+        raise BadInput(f"'schedule.key' = '{scene['schedule']['key']}': a scheduled parameter is run by the "
+                       "reference engine only")
+    return scene
 
 
 def obtain_packing(scene: dict, packing_file: str | None, seed: int, progress=None) -> tuple[dict, bool]:

@@ -70,6 +70,7 @@ def wall(motion="fixed", velocity=(0.0, 0.0), amplitude=(0.0, 0.0), frequency=0.
 
 
 STARTS = ("random", "hexagonal", "square")
+SCHEDULED_KEYS = ("contact.side.mu", "contact.bottom.mu")  # what a schedule may change during a run
 LATTICES = ("hexagonal", "square")
 
 SCHEMA: dict = {
@@ -129,6 +130,16 @@ SCHEMA: dict = {
         "as_given": Field(str, "", "explicit positions only: why they are used as given instead of settled (e.g. "
                           "'impact test: the velocities are the initial condition'); empty = settle them"),
     },
+    "schedule": {
+        "key": Field(str, "", "a wall friction that changes during the run: " + " | ".join(SCHEDULED_KEYS)
+                     + "; empty = none (reference engine only)", one_of("", *SCHEDULED_KEYS)),
+        "steps": Field(list, [], "schedule points in steps of the driven phase, the first 0 (derived when "
+                       "schedule.travel or schedule.cycles is given)"),
+        "travel": Field(list, [], "schedule points in cm of sidewall travel, the first 0"),
+        "cycles": Field(list, [], "schedule points in cycles of the drive, the first 0"),
+        "values": Field(list, [], "the key's value at each point (the first = the key's own value); linear in "
+                        "between, constant after the last point"),
+    },
     "observables": {
         "heap": Field(str, "tilted", "tilted: one slope (asymmetric shear) | peaked: two halves (symmetric piles)",
                       one_of("tilted", "peaked")),
@@ -185,6 +196,7 @@ def resolve(raw: dict, schema: dict = SCHEMA, prefix: str = "") -> dict:
         out[key] = check_leaf(path, value, spec)
     if not prefix:
         resolve_lengths(raw, out)
+        resolve_schedule(raw.get("schedule", {}), out)
         check_scene(out)
     return out
 
@@ -215,6 +227,57 @@ def resolve_lengths(raw: dict, scene: dict) -> None:
         if steps_key == "steps" and steps < 1:
             raise SceneError(f"'{table}.{travel_key}/{cycles_key}' gives a run of {steps} steps")
         t[steps_key] = steps
+
+
+def resolve_schedule(raw: dict, scene: dict) -> None:
+    """Check ``schedule`` and derive ``schedule.steps`` from its travel or cycles points, in place.
+
+    An empty schedule is removed from the scene (readers use ``scene.get("schedule")``). A schedule is a list
+    of points (steps, or cm of travel, or cycles: one of them, the first 0, increasing)
+    with the key's value at each; it must start at the key's own value, so that the packing and the first step
+    see the same friction, and end within the run. A given steps list must equal the derived one.
+    """
+    from .drive import steps_of
+    sch = scene["schedule"]
+    units = [u for u in ("steps", "travel", "cycles") if sch[u]]
+    if not sch["key"]:
+        if units or sch["values"]:
+            raise SceneError("'schedule.key' is empty: give the key a schedule changes, or no schedule points")
+        del scene["schedule"]  # no schedule: left out, so that such a scene keeps its identity (scene_hash)
+        return
+    given = [u for u in units if u in raw]
+    if sum(u != "steps" for u in given) > 1 or not units:
+        raise SceneError("give the schedule points once: one of 'schedule.steps', 'schedule.travel', "
+                         "'schedule.cycles'")
+    unit = next((u for u in given if u != "steps"), "steps")
+    points = sch[unit]
+    if any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) for x in points):
+        raise SceneError(f"'schedule.{unit}' must be a list of numbers; got {points!r}")
+    if points[0] != 0 or any(b <= a for a, b in zip(points, points[1:])):
+        raise SceneError(f"'schedule.{unit}' must start at 0 and increase; got {points!r}")
+    if unit == "steps":
+        steps = [int(x) for x in points]
+    else:
+        try:
+            steps = [0] + [steps_of(scene, **{unit: float(x)}) for x in points[1:]]
+        except ValueError as err:
+            raise SceneError(f"'schedule.{unit}' cannot be used: {err}") from None
+        if "steps" in raw and raw["steps"] != steps:
+            raise SceneError(f"'schedule.steps' = {raw['steps']} conflicts with 'schedule.{unit}' ({steps}); "
+                             "give one of them")
+    if any(b <= a for a, b in zip(steps, steps[1:])) or steps[-1] > scene["run"]["steps"]:
+        raise SceneError(f"'schedule.{unit}' gives steps {steps}: they must increase and end within the run "
+                         f"(run.steps = {scene['run']['steps']})")
+    values = sch["values"]
+    if len(values) != len(steps) or any(isinstance(v, bool) or not isinstance(v, (int, float)) or
+                                        not math.isfinite(v) or v < 0 for v in values):
+        raise SceneError(f"'schedule.values' must hold {len(steps)} numbers >= 0 (one per point); got {values!r}")
+    table, name, param = sch["key"].split(".")
+    start = scene[table][name][param]
+    if values[0] != start:
+        raise SceneError(f"'schedule.values[0]' = {values[0]:g} must equal '{sch['key']}' = {start:g} "
+                         "(the value the run starts with)")
+    sch["steps"], sch["values"] = steps, [float(v) for v in values]
 
 
 def check_leaf(path: str, value, spec: Field):
