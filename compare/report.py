@@ -46,6 +46,17 @@ def classification(c: Comparison) -> str:
     return "\n".join(out)
 
 
+def engine_section(c: Comparison | None) -> str:
+    """The engine table with its classification, or why there is none."""
+    if c is None:
+        return "Not run (no reference law+leapfrog set): the engines' equality rests on tier 1 (TIER1.md)."
+    return markdown_table(c) + "\n\n" + classification(c)
+
+
+def engine_verdict(c: Comparison | None) -> str:
+    return "not run (tier 1 stands for it)" if c is None else f"**{overall_text(c)}**"
+
+
 def write_report(result: dict, out: Path) -> Path:
     """Write OUT/report.md and OUT/figures/*.png; returns the report's path."""
     out = Path(out)
@@ -53,12 +64,14 @@ def write_report(result: dict, out: Path) -> Path:
     fig_dir.mkdir(parents=True, exist_ok=True)
     runs, cfg, law = result["runs"], result["settings"], result["law"]
     labels = {"ref-tier2": "reference lee1993+gear5", "ref-c2c": f"reference {law}+leapfrog", "yade": f"YADE {law}"}
+    labels = {k: v for k, v in labels.items() if k in runs}
     figs = [figures.configurations([runs[k][0] for k in labels], [labels[k] + f" (seed {runs[k][0].meta.get('seed')})"
                                                                    for k in labels], fig_dir / "configurations.png"),
             figures.heap_angle_series({labels[k]: runs[k] for k in labels}, fig_dir / "heap_angle.png")]
     if "c(phi)" in result["tier2"].values_a:
-        values = {labels["ref-tier2"]: result["tier2"].values_a, labels["ref-c2c"]: result["engine"].values_a,
-                  labels["yade"]: result["tier2"].values_b}
+        values = {labels["ref-tier2"]: result["tier2"].values_a, labels["yade"]: result["tier2"].values_b}
+        if result["engine"] is not None:
+            values[labels["ref-c2c"]] = result["engine"].values_a
         figs.append(figures.phase_profiles(values, fig_dir / "phase_profiles.png"))
     t = result.get("timing", {})
     lines = [f"# Cross-validation: {result['scene']} ({law})", "",
@@ -69,8 +82,7 @@ def write_report(result: dict, out: Path) -> Path:
              f"- wall-clock: packings {t.get('packings_s', 0):.0f} s, runs {t.get('runs_s', 0):.0f} s", "",
              "Error bars: seed means with the standard error from the seed spread (never less than the runs' own "
              "block/cycle errors combined); tolerances and their derivations: `compare/tolerances.py`.", "",
-             "## Engine comparison (code-to-code: same law, both leapfrog)", "", markdown_table(result["engine"]), "",
-             classification(result["engine"]), "",
+             "## Engine comparison (code-to-code: same law, both leapfrog)", "", engine_section(result["engine"]), "",
              "## Tier 2: reference Eq. (1) + Gear vs YADE", "", markdown_table(result["tier2"]), "",
              classification(result["tier2"]), ""]
     if result.get("power"):
@@ -158,7 +170,7 @@ def write_xval_table(results: list[dict], report_dir: Path, command: str) -> Pat
         lines += [f"## {r['label']} — YADE {r['law']}", "",
                   f"{len(cfg['seeds'])} seeds, {cfg['n']} discs, {cfg['steps']} steps; {r['note']}; "
                   f"window: {r['tier2'].window}; {r['minutes']:.1f} min. Engine table (same law, both leapfrog): "
-                  f"**{overall_text(r['engine'])}**.", "",
+                  f"{engine_verdict(r['engine'])}.", "",
                   "| observable | A | B | A − B | se_c | detectable | floor | verdict |",
                   "|---|---|---|---|---|---|---|---|"] + xval_rows(r["tier2"]) + [
                   "", f"Tier 2: **{overall_text(r['tier2'])}**.", ""]

@@ -45,18 +45,27 @@ Per observable (numbers below):
   known engine differences (leapfrog vs Gear and the O(dθ²) shear rotation) change only contacts whose overlap is
   within round-off of zero (< 1e-3 of Z), whereas the law options (clamped vs literal normal force, truncated
   shear) shift Z by up to ~0.1 (attraction keeps near-zero overlaps closed longer).
-* mean wall forces (:data:`WALL_FORCE`), relative to the total weight W = Σ m g: floor 0.02 W. The vertical wall
-  forces sum to W on time average (momentum balance over a stationary window), so their split is what is
-  compared; 2 % of W is the size of the inertial correction of a window of a few 10⁴ steps (d(momentum)/dt of a
-  heap drifting by ~0.1 cm).
+* mean wall forces (:data:`WALL_FORCE`), relative to the total weight W = Σ m g: floor 0.1 W. The vertical wall
+  forces sum to W on time average (momentum balance over a stationary window), so what a user reads from them is
+  how W is split among the walls and how hard the moving walls drag: in the sheared heaps the loads are 0.2–1.7 W
+  (asym-shear at v_s = 10, reference Eq. (1): F_left_y = −0.8 W, F_bottom_y = 1.7 W, F_right_x = −0.2 W), and a
+  shift of a tenth of W in that split is the smallest a user acts on (it moves a load of 0.2–1.7 W by 6–50 %).
+  The earlier 0.02 W was the inertial correction of a window (d(momentum)/dt of a heap drifting by ~0.1 cm): a
+  limit of what a time mean resolves, not a difference that matters; it lay below the seed spread of one run's
+  mean (0.1–0.3 W over 3 cm of travel), so no affordable protocol could decide it.
 * phase profiles c(φ) per bin (:data:`COORDINATION_PROFILE`): 20 bins compared at once, so k = 3.5 (per bin
   two-sided p = 4.7e-4, family-wise 1 % for 20 bins, Bonferroni); floor 0.15 (1.5× the mean's: a bin holds 1/20
   of a cycle).
-* f_s(φ) per bin (:data:`SHEAR_FORCE_PROFILE`): k = 3.5, floor 0.05 W: the paper's f_s swing over a cycle is
-  ~0.5 W, so 0.05 W is a 10 % change of its shape; the right-wall force is a train of impacts, so one bin of a few
-  cycles fluctuates by ~0.2 W (measured: 240 discs, 5 cycles, 2 seeds: per-bin se 0.16–0.24 W) and deciding it
-  needs tens of cycles × seeds.
-* cycle summaries c_down − c_up, f_s net and its cosine coefficient: k = 3, floors as the means above.
+* f_s(φ) per bin (:data:`SHEAR_FORCE_PROFILE`): k = 3.5, floor 0.1 W. What f_s(φ) is read for (Fig. 2) is
+  whether the walls' shear is net downward, the mechanism of heaping: its cycle mean (fs_net) was −0.12 W in
+  vibrated-bottom (heaps) and −0.015 W in vibrated-box (no heap) (240 discs, W = 3650 dyn, reference Eq. (1),
+  3 seeds, 12 cycles: −444 and −56 dyn), so heaping and no heaping differ by ~0.1 W, and a bin resolved to
+  0.1 W tells them apart (the paper's swing over a cycle is ~0.5 W: 0.1 W is a fifth of it). The right-wall
+  force is a train of impacts, so one bin of a few cycles fluctuates by ~0.2 W (measured: 240 discs, 5 cycles,
+  2 seeds: per-bin se 0.16–0.24 W) and deciding it needs tens of cycles × seeds.
+* cycle summaries: c_down − c_up (:data:`CONTRAST`, floor 0.1 as the mean coordination's); f_s net and its
+  cosine coefficient (:data:`SHEAR_SUMMARY`, floor 0.05 W: half the heaping/no-heaping difference of fs_net
+  above, so an "agree" excludes a difference that would turn one into the other); k = 3.
 * bulk observables (:mod:`compare.observables.bulk`): kinetic energy per disc (:data:`KINETIC_ENERGY`, floor
   10 % of the larger mean: the energy of a sheared or vibrated layer is set by the drive, and a 10 % change is the
   effect of a 5 % change of the drive speed), centre-of-mass height (:data:`COM_HEIGHT`, floor 0.02 cm = 0.1
@@ -131,11 +140,11 @@ class Tolerance:
 
 HEAP_ANGLE = Tolerance("heap angle", "deg", K_SIGMA, 2.0)
 COORDINATION = Tolerance("coordination", "contacts/particle", K_SIGMA, 0.1)
-WALL_FORCE = Tolerance("wall force", "dyn", K_SIGMA, 0.02, "weight")
+WALL_FORCE = Tolerance("wall force", "dyn", K_SIGMA, 0.10, "weight")
 COORDINATION_PROFILE = Tolerance("c(phi) per bin", "contacts/particle", K_SIGMA_PROFILE, 0.15)
-SHEAR_FORCE_PROFILE = Tolerance("f_s(phi) per bin", "dyn", K_SIGMA_PROFILE, 0.05, "weight")
+SHEAR_FORCE_PROFILE = Tolerance("f_s(phi) per bin", "dyn", K_SIGMA_PROFILE, 0.10, "weight")
 CONTRAST = Tolerance("c_down - c_up", "contacts/particle", K_SIGMA, 0.1)
-SHEAR_SUMMARY = Tolerance("f_s summary", "dyn", K_SIGMA, 0.02, "weight")
+SHEAR_SUMMARY = Tolerance("f_s summary", "dyn", K_SIGMA, 0.05, "weight")
 KINETIC_ENERGY = Tolerance("kinetic energy per disc", "erg", K_SIGMA, 0.10, "mean")
 COM_HEIGHT = Tolerance("centre-of-mass height", "cm", K_SIGMA, 0.02)
 PACKING_PROFILE = Tolerance("packing fraction per height bin", "1", K_SIGMA_PROFILE, 0.02)

@@ -79,11 +79,12 @@ def settings(scene_name: str, quick: bool, seeds: int | None, steps: int | None,
             "transient": transient, "n": scene["box"]["n"]}
 
 
-def run_sets(law: str) -> dict:
-    """Names of the run sets: key -> (engine, law, integrator)."""
-    return {"ref-tier2": ("reference", TIER2_LAW, TIER2_INTEGRATOR),
+def run_sets(law: str, engine_table: bool = True) -> dict:
+    """Names of the run sets: key -> (engine, law, integrator); without ``engine_table`` no ref-c2c set."""
+    sets = {"ref-tier2": ("reference", TIER2_LAW, TIER2_INTEGRATOR),
             "ref-c2c": ("reference", law, "leapfrog"),
             "yade": ("yade", law, None)}
+    return sets if engine_table else {k: v for k, v in sets.items() if k != "ref-c2c"}
 
 
 def short_vibration(scene_name: str, cfg: dict) -> bool:
@@ -93,16 +94,17 @@ def short_vibration(scene_name: str, cfg: dict) -> bool:
     return f > 0 and cfg["steps"] * scene["run"]["dt"] * f < HEAP_CYCLES
 
 
-def seed_jobs(scene_name: str, law: str, seeds: list[int], over: dict) -> dict:
+def seed_jobs(scene_name: str, law: str, seeds: list[int], over: dict, engine_table: bool = True) -> dict:
     """The jobs of every run set for these seeds: key -> [Job] (see :func:`run_sets`)."""
     return {key: [Job.make(engine, run_law, scene_name, s, over, integ or "leapfrog", key) for s in seeds]
-            for key, (engine, run_law, integ) in run_sets(law).items()}
+            for key, (engine, run_law, integ) in run_sets(law, engine_table).items()}
 
 
 def run_and_compare(scene_name: str, law: str, seeds: list[int], over: dict, root: Path, skip: tuple,
-                    parallel: int) -> tuple[dict, dict, comparison.Comparison, comparison.Comparison]:
-    """Run (or find complete) every set for these seeds under ``root``; (dirs, runs, engine, tier 2)."""
-    sets = seed_jobs(scene_name, law, seeds, over)
+                    parallel: int, engine_table: bool = True) -> tuple[dict, dict, comparison.Comparison | None,
+                                                                     comparison.Comparison]:
+    """Run (or find complete) every set for these seeds under ``root``; (dirs, runs, engine or None, tier 2)."""
+    sets = seed_jobs(scene_name, law, seeds, over, engine_table)
     outcome = execute([j for js in sets.values() for j in js], root, parallel, log)
     if outcome.failed:
         first = outcome.failed[0]
@@ -110,24 +112,27 @@ def run_and_compare(scene_name: str, law: str, seeds: list[int], over: dict, roo
                         f"{first.job.seed}: {first.message}", 1)
     dirs = {key: [j.run_dir(root) for j in js] for key, js in sets.items()}
     loaded = {k: comparison.load_runs(v) for k, v in dirs.items()}
-    return (dirs, loaded, comparison.compare_sets(loaded["ref-c2c"], loaded["yade"], skip=skip),
-            comparison.compare_sets(loaded["ref-tier2"], loaded["yade"], skip=skip))
+    engine = comparison.compare_sets(loaded["ref-c2c"], loaded["yade"], skip=skip) if engine_table else None
+    return dirs, loaded, engine, comparison.compare_sets(loaded["ref-tier2"], loaded["yade"], skip=skip)
 
 
 def undecided(*tables: comparison.Comparison) -> list[str]:
     """Names of the rows still inconclusive in any of the tables."""
-    return sorted({name for c in tables for name in c.names("inconclusive")})
+    return sorted({name for c in tables if c is not None for name in c.names("inconclusive")})
 
 
 def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int | None = None,
                    quick: bool = False, steps: int | None = None, overrides: dict | None = None,
-                   parallel: int = 2, power: dict | None = None, runs_root: Path | None = None) -> dict:
+                   parallel: int = 2, power: dict | None = None, runs_root: Path | None = None,
+                   engine_table: bool = True) -> dict:
     """Run everything and return {'settings', 'dirs', 'engine': Comparison, 'tier2': Comparison, 'trajectory'}.
 
     power: None (the given seeds), or {'max_seeds': K, 'minutes': M}: after the first batch, add batches of as
     many seeds again until no row of either table is inconclusive, K seeds are reached, or M minutes have
     passed; ``result['power']`` records each batch (seeds, undecided rows). runs_root: where packings and runs
     go (default ``out``; several cross-validations can share one root, and so the reference's tier-2 runs).
+    engine_table: False skips the reference law+leapfrog set (``result['engine']`` and the trajectories are
+    then None), for scenes where tier 1 already shows the engines identical and the set is the costliest.
     """
     cfg = settings(scene_name, quick, seeds, steps, overrides or {})
     out = Path(out)
@@ -141,7 +146,8 @@ def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int 
     skip = ("heap_angle",) if short_vibration(scene_name, cfg) else ()
     seeds_now, batch, history = list(cfg["seeds"]), len(cfg["seeds"]), []
     while True:
-        dirs, loaded, engine_cmp, tier2_cmp = run_and_compare(scene_name, law, seeds_now, over, root, skip, parallel)
+        dirs, loaded, engine_cmp, tier2_cmp = run_and_compare(scene_name, law, seeds_now, over, root, skip, parallel,
+                                                              engine_table)
         open_rows = undecided(engine_cmp, tier2_cmp)
         history.append({"seeds": len(seeds_now), "undecided": open_rows,
                         "minutes": (time.perf_counter() - t_start) / 60})
@@ -154,10 +160,11 @@ def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int 
         log(f"undecided: {', '.join(open_rows)}; adding seeds up to {seeds_now[-1]}")
     cfg["seeds"] = seeds_now
     t_runs = time.perf_counter() - t_start
+    traj = None
     try:
-        traj = comparison.compare_trajectories(loaded["ref-c2c"][0], loaded["yade"][0])
+        if engine_table:
+            traj = comparison.compare_trajectories(loaded["ref-c2c"][0], loaded["yade"][0])
     except comparison.BadInput as err:
-        traj = None
         log(f"trajectory comparison skipped: {err}")
     result = {"scene": scene_name, "law": law, "settings": cfg, "dirs": dirs, "runs": loaded, "engine": engine_cmp,
               "tier2": tier2_cmp, "trajectory": traj, "quick": quick, "power": history if power else None,
@@ -171,30 +178,44 @@ def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int 
 
 # -- tier 2 on every preset ------------------------------------------------------------------------------------
 SHEAR_FAST = {"walls.left.velocity": [0.0, -10.0], "walls.right.velocity": [0.0, 10.0]}
-SMALL_VIBRATED = {"box.width": 4.0, "box.n": 240, "run.cycles": 16, "observables.transient_cycles": 4}
+SYM_FAST = {"walls.left.velocity": [0.0, -10.0], "walls.right.velocity": [0.0, -10.0]}
+LONG_VIBRATED = {"box.width": 4.0, "box.n": 240, "run.cycles": 50, "observables.transient_cycles": 10}
 BOTH_LAWS = ("lee1993", "hertz-mindlin")
 NATIVE = ("hertz-mindlin",)
-HOOK_CUT = ("YADE lee1993 cut: its per-step Eq. (1) hook ran 12 000 steps of 150 discs in ~2 min here (load of "
-            "parallel work), so {steps} steps x {seeds} seeds would take ~{minutes} min")
-# (label, preset, overrides, seeds, YADE laws, what was cut and why). Windows come from the scenes' own keys
-# (cm of wall travel, cycles); shortened runs override those keys, never steps. Budget: <= 25 min on 2 cores.
+HOOK_SPEED = 1.05e5  # particle-steps/s of YADE's per-step Eq. (1) hook here (3000 steps x 150 discs in 4.3 s)
+
+
+def hook_cut(seeds: int, steps: int, n: int) -> str:
+    """Why YADE lee1993 is not run on a preset: its cost at HOOK_SPEED, and what stands in for it."""
+    minutes = seeds * steps * n / HOOK_SPEED / 60
+    return (f"YADE lee1993 not run: its hook runs ~{HOOK_SPEED:.1e} particle-steps/s (native ~1.4e6), so "
+            f"{seeds} seeds x {steps} steps x {n} discs would take ~{minutes:.0f} CPU-min; tier 1 "
+            "(compare/reproduction/TIER1.md) shows the hook replicates Eq. (1) per contact on every preset, and "
+            "asym-shear at v_s = 10 decides its tier-2 rows")
+
+
+# (label, preset, overrides, seeds, YADE laws, engine table, what was cut and why). Windows from the scenes' own
+# transients (3 cm of travel, 10 cycles); the lengths are chosen from the seed spreads of 3 cm windows with 3-4
+# seeds (XVAL.md before): the spread of ⟨θ⟩ over seeds was ~2.3° per seed at v_s = 10 and falls like
+# 1/sqrt(window) once the heap stands, so 21 cm and 10 seeds give detectable ≈ (k_ν + t_0.8) · 0.9°·sqrt(2/10)
+# ≈ 1.8° <= the 2° floor. Budget: ~45 CPU-minutes (measured speeds: reference batches 0.6-1e6, YADE native
+# ~1.4e6 particle-steps/s).
 ALL_PRESETS = (
-    ("asym-shear, v_s = 10", "asym-shear", SHEAR_FAST, 4, BOTH_LAWS,
-     "v_s = 10 cm/s: 6 cm of travel in 12 000 steps (the scene's own travel and transient)"),
-    ("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5}, 3, NATIVE,
-     "3 cm of travel (60 000 steps) instead of 6, window the last 1.5 cm; "
-     + HOOK_CUT.format(steps="60 000", seeds=3, minutes=30)),
-    ("mono-shear, v_s = 10", "mono-shear", SHEAR_FAST, 4, NATIVE,
-     "v_s = 10 cm/s as for asym-shear (v_s = 0.2 needs 600 000 steps); "
-     + HOOK_CUT.format(steps="12 000", seeds=4, minutes=8)),
-    ("vibrated-bottom", "vibrated-bottom", SMALL_VIBRATED, 3, NATIVE,
-     "4 cm box of 240 discs (Fig. 2's layer depth), 16 cycles, the first 4 excluded; "
-     + HOOK_CUT.format(steps="16 000", seeds=3, minutes=15)),
-    ("vibrated-box", "vibrated-box", SMALL_VIBRATED, 3, NATIVE,
-     "4 cm box of 240 discs, 16 cycles, the first 4 excluded; " + HOOK_CUT.format(steps="16 000", seeds=3, minutes=15)),
-    ("asym-shear, v_s = 0.2", "asym-shear", {"run.travel": 2.5, "observables.transient_travel": 1.5}, 3, NATIVE,
-     "2.5 cm of travel (250 000 steps), window the last 1 cm; " + HOOK_CUT.format(steps="250 000", seeds=3,
-                                                                                    minutes=120)),
+    ("asym-shear, v_s = 10", "asym-shear", {**SHEAR_FAST, "run.travel": 24.0}, 10, BOTH_LAWS, True,
+     "v_s = 10 cm/s, 24 cm of travel (48 000 steps), window the last 21 cm"),
+    ("asym-shear, v_s = 0.2", "asym-shear", {}, 6, NATIVE, False,
+     "the scene's own 6 cm of travel (600 000 steps), window the last 3 cm; no engine table (the reference "
+     "hertz-mindlin+leapfrog set is the costliest, ~16 CPU-min, and tier 1 and the v_s = 10 engine table show "
+     "the engines equal); " + hook_cut(6, 600000, 150)),
+    ("mono-shear, v_s = 10", "mono-shear", {**SHEAR_FAST, "run.travel": 20.0}, 8, NATIVE, True,
+     "v_s = 10 cm/s, 20 cm of travel (40 000 steps), window the last 17 cm; " + hook_cut(8, 40000, 150)),
+    ("sym-shear, v_s = 10", "sym-shear", {**SYM_FAST, "run.travel": 20.0}, 8, NATIVE, True,
+     "both walls down at 10 cm/s, 20 cm of travel (40 000 steps), window the last 17 cm; "
+     + hook_cut(8, 40000, 150)),
+    ("vibrated-bottom", "vibrated-bottom", LONG_VIBRATED, 6, NATIVE, True,
+     "4 cm box of 240 discs (Fig. 2's layer depth), 50 cycles, the first 10 excluded; " + hook_cut(6, 50000, 240)),
+    ("vibrated-box", "vibrated-box", LONG_VIBRATED, 6, NATIVE, True,
+     "4 cm box of 240 discs, 50 cycles, the first 10 excluded; " + hook_cut(6, 50000, 240)),
 )
 
 
@@ -203,13 +224,14 @@ def cross_validate_all(out: Path, parallel: int = 2, only: list[str] | None = No
     preset so that the reference's lee1993+gear5 runs serve both laws. ``only``: preset labels to run;
     ``done(results)`` is called after each (preset, law), so that a table of what is finished can be written."""
     results = []
-    for label, preset, over, seeds, laws, note in ALL_PRESETS:
+    for label, preset, over, seeds, laws, engine_table, note in ALL_PRESETS:
         if only and label not in only:
             continue
         root = Path(out) / label.replace(" ", "").replace(",", "_").replace("=", "")
         for law in laws:
             t0 = time.perf_counter()
-            r = cross_validate(preset, root / law, law, seeds, overrides=over, parallel=parallel, runs_root=root)
+            r = cross_validate(preset, root / law, law, seeds, overrides=over, parallel=parallel, runs_root=root,
+                               engine_table=engine_table)
             r.update(label=label, note=note, minutes=(time.perf_counter() - t0) / 60)
             results.append(r)
             if done is not None:

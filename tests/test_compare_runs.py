@@ -109,7 +109,7 @@ def test_sets_of_seeds_inconclusive_agree_and_disagree(runs, capsys):
     assert theta.a == pytest.approx(20.0, abs=0.1)
     assert theta.a_se == pytest.approx(0.8 / math.sqrt(3), rel=0.15)
     assert theta.verdict == "inconclusive" and theta.detectable > tol.HEAP_ANGLE.floor
-    # 6 seeds a side: the wall forces' noise (5 dyn per sample) is then decided against 0.02 W = 2.3 dyn too
+    # 6 seeds a side: the wall forces' noise (3 dyn per sample) is then decided against 0.1 W = 11.5 dyn too
     tight_a = [runs(f"ta{k}", theta=20.0 + 0.1 * (k - 2.5), seed=30 + k) for k in range(6)]
     tight_b = [runs(f"tb{k}", theta=20.5 + 0.1 * (k - 2.5), seed=40 + k) for k in range(6)]
     assert cli.main(["runs", "--a", *tight_a, "--b", *tight_b]) == 0
@@ -164,7 +164,7 @@ def test_tolerance_rule():
     assert d.se_combined == pytest.approx(0.5) and d.allowed == 2.0 and d.verdict == "disagree"
     assert d.detectable == pytest.approx((3.0 + 0.8416) * 0.5, rel=1e-3)
     assert tol.decide(0.0, 1.0, 1.0, math.inf, math.inf, t).allowed == pytest.approx(3 * math.sqrt(2))  # k se
-    assert tol.WALL_FORCE.threshold(weight=1000.0) == pytest.approx(20.0)
+    assert tol.WALL_FORCE.threshold(weight=1000.0) == pytest.approx(100.0)
     assert tol.KINETIC_ENERGY.threshold(magnitude=5.0) == pytest.approx(0.5)
     with pytest.raises(ValueError):
         tol.WALL_FORCE.threshold()
