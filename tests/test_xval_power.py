@@ -228,7 +228,7 @@ def fake_runs(decided_at):
     """A stand-in for xval.run_and_compare whose rows are decided once ``decided_at`` seeds are reached."""
     calls = []
 
-    def run_and_compare(scene, law, seeds, over, root, skip, parallel):
+    def run_and_compare(scene, law, seeds, over, root, skip, parallel, engine_table=True):
         calls.append(list(seeds))
         c = table("agree" if len(seeds) >= decided_at else "inconclusive")
         return {}, {"ref-c2c": [None], "yade": [None]}, c, c
