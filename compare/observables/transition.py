@@ -1,0 +1,208 @@
+"""Tests for the order of a transition in a control parameter x (the sidewall friction μ_pw): a jump of the
+order parameter, bimodal values at one x, a hysteresis loop, and the build-up (relaxation) time.
+
+Pure functions of numbers already measured (per-seed values, per-point means with errors, θ and x along one
+run). Conventions: means and errors in the order parameter's unit (degrees for ⟨θ⟩); x in its own unit
+(dimensionless friction); random draws only from an explicit seed.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+# -- bimodality -------------------------------------------------------------------------------------------
+EM_ITERATIONS = 300  # per start; log L within 1e-4 of 2000 iterations on 40-sample bimodal sets
+EM_STARTS = (0.2, 0.35, 0.5, 0.65, 0.8)  # starting splits of the sorted samples (quantiles)
+MIN_SHARE = 0.2  # the smaller component of a bimodal sample holds at least this share (2 of 8 seeds)
+BOOTSTRAP_DRAWS = 199  # p-values in steps of 1/200: enough to tell p < 0.05 from p > 0.1
+
+
+@dataclass(frozen=True)
+class Bimodality:
+    """Likelihood-ratio test of two equal-variance Gaussian components against one.
+
+    statistic: 2 (log L₂ − log L₁); p_value from a parametric bootstrap of the one-Gaussian fit; means (2,),
+    weight of the first component, sigma (common), separation |m₁ − m₂|/σ (a mixture of two equal halves is
+    bimodal only beyond 2); n samples.
+    """
+
+    statistic: float
+    p_value: float
+    means: tuple[float, float]
+    weight: float
+    sigma: float
+    separation: float
+    n: int
+
+    @property
+    def bimodal(self) -> bool:
+        """Two components at 5 %, separated enough that the density has two maxima, each holding at least
+        :data:`MIN_SHARE` of the samples (one seed in eight far from the rest is an outlier, not a state)."""
+        return self.p_value < 0.05 and self.separation > 2.0 and min(self.weight, 1 - self.weight) >= MIN_SHARE
+
+
+def two_gaussians(xs: np.ndarray) -> tuple[np.ndarray, ...]:
+    """EM fits of two Gaussians with one common variance to each row of xs (B, n): (log L, m₁, m₂, weight of
+    component 1, σ), each (B,).
+
+    Started from splits of the sorted samples into a lower and an upper group at the quantiles
+    :data:`EM_STARTS` (deterministic), :data:`EM_ITERATIONS` iterations each; the best likelihood is kept.
+    The common variance keeps the likelihood bounded (no component can collapse on one sample).
+    """
+    xs = np.sort(np.atleast_2d(np.asarray(xs, float)), axis=1)
+    b, n = xs.shape
+    floor = 1e-12 * np.maximum(xs.var(axis=1), 1e-300)[:, None]
+    best = None
+    for split in sorted({min(max(int(round(q * n)), 1), n - 1) for q in EM_STARTS}):
+        lower = np.arange(n) < split
+        m = np.stack((xs[:, lower].mean(axis=1), xs[:, ~lower].mean(axis=1)), axis=1)[:, None, :]  # (B, 1, 2)
+        w = np.array([split / n, 1 - split / n])[None, None, :]
+        var = np.maximum(np.mean((xs - np.where(lower, m[:, 0, :1], m[:, 0, 1:])) ** 2, axis=1), floor[:, 0])
+        var = var[:, None, None]
+        for _ in range(EM_ITERATIONS):
+            dens = w * np.exp(-0.5 * (xs[:, :, None] - m) ** 2 / var) / np.sqrt(2 * np.pi * var)  # (B, n, 2)
+            r = dens / np.maximum(dens.sum(axis=2, keepdims=True), 1e-300)
+            nk = np.maximum(r.sum(axis=1, keepdims=True), 1e-12)                                  # (B, 1, 2)
+            w, m = nk / n, (r * xs[:, :, None]).sum(axis=1, keepdims=True) / nk
+            var = np.maximum((r * (xs[:, :, None] - m) ** 2).sum(axis=(1, 2)) / n, floor[:, 0])[:, None, None]
+        dens = w * np.exp(-0.5 * (xs[:, :, None] - m) ** 2 / var) / np.sqrt(2 * np.pi * var)
+        loglik = np.log(np.maximum(dens.sum(axis=2), 1e-300)).sum(axis=1)
+        fit = (loglik, m[:, 0, 0], m[:, 0, 1], w[:, 0, 0] if w.shape[0] == b else np.full(b, w[0, 0, 0]),
+               np.sqrt(var[:, 0, 0]))
+        if best is None:
+            best = fit
+        else:
+            better = fit[0] > best[0]
+            best = tuple(np.where(better, f, g) for f, g in zip(fit, best))
+    return best
+
+
+def gaussian_logliks(xs: np.ndarray) -> np.ndarray:
+    """Maximum log-likelihood of one Gaussian for each row of xs (B, n): (B,)."""
+    var = np.maximum(xs.var(axis=1), 1e-300)
+    return -0.5 * xs.shape[1] * (np.log(2 * np.pi * var) + 1.0)
+
+
+def bimodality(samples, seed: int = 0, draws: int = BOOTSTRAP_DRAWS) -> Bimodality:
+    """:class:`Bimodality` of samples (n,), n ≥ 4; the bootstrap draws ``draws`` samples of size n from the
+    fitted single Gaussian with ``numpy.random.default_rng(seed)``."""
+    x = np.asarray(samples, float)
+    if len(x) < 4:
+        raise ValueError(f"a bimodality test needs at least 4 samples (got {len(x)})")
+    (loglik,), (m1,), (m2,), (w,), (sigma,) = two_gaussians(x[None, :])
+    stat = max(2.0 * float(loglik - gaussian_logliks(x[None, :])[0]), 0.0)
+    null = np.random.default_rng(seed).normal(np.mean(x), np.std(x), (draws, len(x)))
+    null_stat = 2.0 * (two_gaussians(null)[0] - gaussian_logliks(null))
+    p = (1 + int(np.sum(null_stat >= stat - 1e-9))) / (draws + 1)
+    return Bimodality(stat, p, (float(m1), float(m2)), float(w), float(sigma),
+                      abs(m1 - m2) / sigma if sigma > 0 else math.inf, len(x))
+
+
+# -- a jump of the mean ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Jump:
+    """The best discontinuous fit of means y(x): flat below x_c, a jump J and a linear rise s above, against
+    the best continuous one (flat, then a linear rise from a kink anywhere).
+
+    x_c: position of the jump (between two grid points); jump ± jump_se; chi2_step, chi2_kink: weighted χ² of
+    the two fits; delta_chi2 = chi2_kink − chi2_step (≥ 0; about χ²₁ when there is no jump); largest adjacent
+    step of the data (largest_step ± largest_step_se, between x_lo and x_hi).
+
+    The evidence for a jump is delta_chi2 (the step fit has one more parameter); jump_se is conditional on
+    x_c. On a grid of spacing h a continuous rise of slope S within one interval is indistinguishable from a
+    jump of S h: that is the resolution of the test.
+    """
+
+    x_c: float
+    jump: float
+    jump_se: float
+    chi2_step: float
+    chi2_kink: float
+    delta_chi2: float
+    largest_step: float
+    largest_step_se: float
+    x_lo: float
+    x_hi: float
+
+
+def weighted_fit(design: np.ndarray, y: np.ndarray, se: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Weighted least squares y ≈ design @ p: (p, covariance of p, χ²); design (n, k), y and se (n,)."""
+    w = 1.0 / se
+    a, b = design * w[:, None], y * w
+    p, *_ = np.linalg.lstsq(a, b, rcond=None)
+    cov = np.linalg.pinv(a.T @ a)
+    return p, cov, float(np.sum((a @ p - b) ** 2))
+
+
+def kink_design(x: np.ndarray, x_c: float) -> np.ndarray:
+    """Columns (1, max(x − x_c, 0)): a constant, then a linear rise from x_c."""
+    return np.column_stack((np.ones_like(x), np.maximum(x - x_c, 0.0)))
+
+
+def jump_fit(x, y, se, kink_points: int = 400) -> Jump:
+    """:class:`Jump` for means y ± se (n,) at increasing x (n,), n ≥ 4; the kink of the continuous fit is
+    scanned on ``kink_points`` points across the range, the jump at every midpoint of the grid."""
+    x, y, se = (np.asarray(v, float) for v in (x, y, se))
+    best_step = None
+    for x_c in 0.5 * (x[1:] + x[:-1]):
+        design = np.column_stack((kink_design(x, x_c), (x > x_c).astype(float)))
+        p, cov, chi2 = weighted_fit(design, y, se)
+        if best_step is None or chi2 < best_step[0]:
+            best_step = (chi2, x_c, p[2], math.sqrt(max(cov[2, 2], 0.0)))
+    chi2_kink = min(weighted_fit(kink_design(x, x_c), y, se)[2] for x_c in np.linspace(x[0], x[-1], kink_points))
+    steps, steps_se = np.diff(y), np.hypot(se[1:], se[:-1])
+    k = int(np.argmax(steps))
+    chi2_step, x_c, jump, jump_se = best_step
+    return Jump(float(x_c), float(jump), jump_se, chi2_step, chi2_kink, max(chi2_kink - chi2_step, 0.0),
+                float(steps[k]), float(steps_se[k]), float(x[k]), float(x[k + 1]))
+
+
+# -- hysteresis --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Loop:
+    """A ramp up and down of x within one run: θ binned in x on each branch and the loop area.
+
+    centres (K,) of the x bins; up, down (K,) the branch means (NaN where a branch has no sample); area =
+    Σ (down − up) Δx over the bins both branches cover (positive: the order parameter stays higher on the way
+    down, the signature of a first-order loop), in (order-parameter unit) × (x unit).
+    """
+
+    centres: np.ndarray
+    up: np.ndarray
+    down: np.ndarray
+    area: float
+
+
+def branch_means(x: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Mean of y (n,) in each bin of x (n,) between ``edges`` (K+1,), NaN for an empty bin."""
+    k = np.digitize(x, edges) - 1
+    inside = (k >= 0) & (k < len(edges) - 1)
+    total = np.bincount(k[inside], y[inside], len(edges) - 1)
+    count = np.bincount(k[inside], minlength=len(edges) - 1)
+    with np.errstate(invalid="ignore"):
+        return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
+def hysteresis_loop(x, y, turn: int, edges) -> Loop:
+    """:class:`Loop` of a run whose control x (n,) rises up to sample ``turn`` and falls after it; y (n,)."""
+    x, y, edges = (np.asarray(v, float) for v in (x, y, edges))
+    up, down = branch_means(x[:turn + 1], y[:turn + 1], edges), branch_means(x[turn:], y[turn:], edges)
+    both = np.isfinite(up) & np.isfinite(down)
+    area = float(np.sum((down - up)[both] * np.diff(edges)[both]))
+    return Loop(0.5 * (edges[1:] + edges[:-1]), up, down, area)
+
+
+# -- relaxation --------------------------------------------------------------------------------------------
+def build_up_time(t, theta, plateau: float, smooth: int = 1) -> float:
+    """Time (t's unit) at which θ, averaged over ``smooth`` consecutive samples, first reaches (1 − 1/e) of
+    ``plateau`` (> 0), starting from the first sample; NaN when it never does or the plateau is not positive.
+    t, theta (n,)."""
+    t, theta = np.asarray(t, float), np.asarray(theta, float)
+    if not plateau > 0 or len(theta) < smooth:
+        return math.nan
+    kernel = np.ones(smooth) / smooth
+    level = np.convolve(theta, kernel, mode="valid")
+    hit = np.flatnonzero(level >= (1 - math.exp(-1)) * plateau)
+    return float(t[hit[0] + smooth - 1]) if len(hit) else math.nan
