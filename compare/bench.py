@@ -8,9 +8,12 @@ Cases:
 
 * ``ref-single``: the reference, lee1993 + gear5, one system, on asym-shear (N = 150) and vibrated-bottom (N = 800),
   through :func:`reference.engine.run` (with its sampling and run directory, as a user runs it);
+* ``yade-bare``: ``python3 -m yade_scenes.bare`` (:mod:`yade_scenes.bare`): the same scene, packing and native law
+  with no per-step Python and YADE's default collider settings, O.run timed; the baseline of ``yade-native``;
 * ``yade-native`` / ``yade-lee``: ``python3 -m yade_scenes run SCENE --law hertz-mindlin|lee1993`` from the same
   packing files, OMP_NUM_THREADS=1; the time is YADE's stepping time from meta.json (``stepping_s``: build,
-  module import and process start excluded; sampling included, as for the reference);
+  module import and process start excluded; sampling included, as for the reference); yade-bare and
+  yade-native repeats alternate, so that both see the same load;
 * ``ref-batch``: the reference, B = 32 systems of 150 discs (the μ_pw sweep points × seeds) in one vectorised
   step (:func:`reference.engine.run_batch`), one process (one core);
 * ``sweep-ref`` / ``sweep-yade-batch``: the same 32 short sweep runs, both cores: two ``python3 -m reference batch``
@@ -18,11 +21,13 @@ Cases:
   wall-clock of the whole command, process start included;
 * ``lammps``: ``lmp -in`` (serial) on the same scenes and packings, a speed peer (see :mod:`compare.bench_lammps`).
 
-Every timed case runs ``repeat`` times (3, 1 with ``--quick``) and keeps the best. Particle-steps/s =
-N · B · steps / wall-clock. ``scaling`` runs lee1993 + gear5 for N = 150 … 20000 in child processes (discs in
-rows, :func:`reference.packing.rows_packing`, settled briefly; ru_maxrss and tracemalloc peak), ``profile`` is
-cProfile of 1000 steps. Packings: :func:`reference.packing.make_packing` (``settled``) or
-:func:`reference.packing.rows_packing` (``lattice``, the quick default), cached in ``--packings``.
+Every timed case runs ``repeat`` times (3, also with ``--quick``) and reports the median wall-clock with the
+minimum and maximum, and the 1-minute load average before and after; rates and ratios come from the medians.
+Particle-steps/s = N · B · steps / wall-clock. ``scaling`` runs lee1993 + gear5 for N = 150 … 100000 in child
+processes (discs in rows, :func:`reference.packing.rows_packing`, settled briefly: a short run of a big box;
+ru_maxrss and tracemalloc peak), ``profile`` is cProfile of 1000 steps. Packings:
+:func:`reference.packing.make_packing` (``settled``) or :func:`reference.packing.rows_packing` (``lattice``, the
+quick default), cached in ``--packings``.
 
 This module is the command line, the configuration and the :class:`Bench` in progress; the measurements are
 :mod:`compare.bench_cases`, the ratios, targets and ``bench.md`` :mod:`compare.bench_report`.
@@ -38,14 +43,14 @@ import time
 from pathlib import Path
 
 from compare.bench_cases import (group_batch, group_lammps, group_profile, group_reference, group_scaling,
-                                 group_sweep, group_yade)
+                                 group_sweep, group_yade, group_yade_lee)
 from compare.bench_report import SCENES, SWEEP, machine_info, markdown, ratios, targets
 
 # Each group: a function of the Bench that adds its cases; run in this order by run_all.
 GROUP_RUNNERS = (
     ("reference", group_reference),
-    ("yade", lambda bench: group_yade(bench, "hertz-mindlin")),
-    ("yade-lee", lambda bench: group_yade(bench, "lee1993")),
+    ("yade", group_yade),
+    ("yade-lee", group_yade_lee),
     ("batch", group_batch),
     ("lammps", group_lammps),
     ("sweep", group_sweep),
@@ -60,9 +65,9 @@ FULL = {"repeat": 3, "packing_mode": "settled",
         "yade_lee_steps": {"asym-shear": 1000, "vibrated-bottom": 200},
         "lammps_steps": {"asym-shear": 20000, "vibrated-bottom": 5000},
         "batch_B": 32, "batch_steps": 5000, "sweep_jobs": 32, "sweep_steps": 5000,
-        "scaling_N": [150, 1000, 5000, 20000], "scaling_particle_steps": 1_500_000, "scaling_settle": 2000,
+        "scaling_N": [150, 1000, 5000, 20000, 100000], "scaling_particle_steps": 1_500_000, "scaling_settle": 2000,
         "profile_steps": 1000}
-QUICK = {"repeat": 1, "packing_mode": "lattice",
+QUICK = {"repeat": 3, "packing_mode": "lattice",
          "ref_steps": {"asym-shear": 2000, "vibrated-bottom": 600},
          "yade_steps": {"asym-shear": 5000, "vibrated-bottom": 1000},
          "yade_lee_steps": {"asym-shear": 200, "vibrated-bottom": 40},
@@ -78,7 +83,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="short version (about 2-3 minutes)")
     parser.add_argument("--only", help=f"comma-separated groups to run (default all): {','.join(GROUPS)}")
     parser.add_argument("--scenes", help=f"comma-separated scenes (default {','.join(SCENES)})")
-    parser.add_argument("--repeat", type=int, help="repetitions per timed case (best is kept)")
+    parser.add_argument("--repeat", type=int, help="repetitions per timed case (the median is reported)")
     parser.add_argument("--scale", type=float, default=1.0, help="multiply every step count by this factor")
     parser.add_argument("--packings", type=Path, help="packing cache directory (default OUT/packings)")
     parser.add_argument("--packing-mode", choices=("settled", "lattice"),

@@ -16,6 +16,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from compare.bench_report import SWEEP
 from compare.jobs import PYTHON, ROOT, child_env, toml_value
 
@@ -23,16 +25,35 @@ TIMING_ONLY = {"observables.transient_steps": 0, "observables.window_steps": 0}
 
 
 # -- timing helpers -------------------------------------------------------------------------------------------
-def best_of(repeat: int, fn) -> tuple[float, list[float]]:
+def load1() -> float:
+    """The 1-minute load average now."""
+    return round(os.getloadavg()[0], 2)
+
+
+def repeated(repeat: int, fn) -> dict:
+    """``fn()`` (which returns seconds) ``repeat`` times: the times (s) and the 1-minute load average before the
+    first and after the last."""
+    start = load1()
     times = [float(fn()) for _ in range(max(1, repeat))]
-    return min(times), times
+    return {"times": times, "loadavg": [start, load1()]}
 
 
-def case(name, scene, engine, law, integrator, n, b, steps, times, timing, note="") -> dict:
-    best = min(times)
+def spread(times: list[float]) -> tuple[float, float, float]:
+    """(median, min, max) of repeated wall-clock times (s); the median of an even count is the mean of the two
+    middle values."""
+    return float(np.median(times)), float(min(times)), float(max(times))
+
+
+def case(name, scene, engine, law, integrator, n, b, steps, run, timing, note="") -> dict:
+    """One case entry; ``run`` is :func:`repeated`'s result. Rates come from the median wall-clock; the rates of
+    the slowest and fastest repeat are kept beside it."""
+    med, lo, hi = spread(run["times"])
+    work = n * b * steps
     return {"case": name, "scene": scene, "engine": engine, "law": law, "integrator": integrator, "N": int(n),
-            "B": int(b), "steps": int(steps), "wall_clock_s": best, "particle_steps_per_s": n * b * steps / best,
-            "repeats": len(times), "all_wall_clock_s": times, "timing": timing, "note": note}
+            "B": int(b), "steps": int(steps), "wall_clock_s": med, "wall_clock_min_s": lo, "wall_clock_max_s": hi,
+            "particle_steps_per_s": work / med, "particle_steps_per_s_range": [work / hi, work / lo],
+            "repeats": len(run["times"]), "all_wall_clock_s": run["times"], "loadavg": run["loadavg"],
+            "timing": timing, "note": note}
 
 
 def reference_single(scene: dict, pk: dict, steps: int, work: Path) -> float:
@@ -95,25 +116,55 @@ def yade_run(scene_name: str, law: str, pk_file: Path, steps: int, work: Path) -
     return float(meta["stepping_s"])
 
 
+def yade_bare_run(scene_name: str, pk_file: Path, steps: int) -> float:
+    """One ``python3 -m yade_scenes.bare`` of ``steps`` steps; returns its O.run time (s)."""
+    proc = subprocess.run([PYTHON, "-m", "yade_scenes.bare", scene_name, str(pk_file), str(steps)], cwd=ROOT,
+                          env=child_env(), capture_output=True, text=True)
+    lines = [x for x in proc.stdout.splitlines() if x.startswith("{")]
+    if proc.returncode != 0 or not lines:
+        raise RuntimeError(f"yade_scenes.bare failed (rc {proc.returncode}): {proc.stderr[-1500:]}")
+    return float(json.loads(lines[-1])["stepping_s"])
+
+
 # -- the groups -----------------------------------------------------------------------------------------------
 def group_reference(bench) -> None:
     for name in bench.cfg["scenes"]:
         scene, _, pk = bench.scene_packing(name)
         steps = bench.cfg["ref_steps"][name]
-        _, times = best_of(bench.cfg["repeat"], lambda: reference_single(scene, pk, steps, bench.work))
-        bench.add(case("ref-single", name, "reference", "lee1993", "gear5", len(pk["radius"]), 1, steps, times,
+        run = repeated(bench.cfg["repeat"], lambda: reference_single(scene, pk, steps, bench.work))
+        bench.add(case("ref-single", name, "reference", "lee1993", "gear5", len(pk["radius"]), 1, steps, run,
                       "engine.run (sampling + run directory included)"))
 
 
-def group_yade(bench, law: str) -> None:
-    key = "yade_steps" if law == "hertz-mindlin" else "yade_lee_steps"
-    tag = "yade-native" if law == "hertz-mindlin" else "yade-lee"
+def group_yade(bench) -> None:
+    """yade-bare and yade-native (hertz-mindlin) on each scene, their repeats interleaved (bare, native, bare,
+    ...) so that a change of the machine's load falls on both alike."""
+    steps_of = bench.cfg["yade_steps"]
     for name in bench.cfg["scenes"]:
         _, path, pk = bench.scene_packing(name)
-        steps = bench.cfg[key][name]
-        _, times = best_of(bench.cfg["repeat"], lambda: yade_run(name, law, path, steps, bench.work))
-        bench.add(case(tag, name, "yade", law, "leapfrog (NewtonIntegrator)", len(pk["radius"]), 1, steps, times,
-                      "meta stepping_s: O.run only, OMP_NUM_THREADS=1, sampler included"))
+        steps, times = steps_of[name], {"bare": [], "native": []}
+        start = load1()
+        for _ in range(max(1, bench.cfg["repeat"])):
+            times["bare"].append(yade_bare_run(name, path, steps))
+            times["native"].append(yade_run(name, "hertz-mindlin", path, steps, bench.work))
+        load = [start, load1()]
+        n = len(pk["radius"])
+        bench.add(case("yade-bare", name, "yade", "hertz-mindlin", "leapfrog (NewtonIntegrator)", n, 1, steps,
+                       {"times": times["bare"], "loadavg": load},
+                       "python3 -m yade_scenes.bare: O.run only, no per-step Python, YADE's default Verlet distance"))
+        bench.add(case("yade-native", name, "yade", "hertz-mindlin", "leapfrog (NewtonIntegrator)", n, 1, steps,
+                       {"times": times["native"], "loadavg": load},
+                       "meta stepping_s: O.run only, OMP_NUM_THREADS=1, sampler included",
+                       "repeats interleaved with yade-bare"))
+
+
+def group_yade_lee(bench) -> None:
+    for name in bench.cfg["scenes"]:
+        _, path, pk = bench.scene_packing(name)
+        steps = bench.cfg["yade_lee_steps"][name]
+        run = repeated(bench.cfg["repeat"], lambda: yade_run(name, "lee1993", path, steps, bench.work))
+        bench.add(case("yade-lee", name, "yade", "lee1993", "leapfrog (NewtonIntegrator)", len(pk["radius"]), 1,
+                       steps, run, "meta stepping_s: O.run only, OMP_NUM_THREADS=1, sampler included"))
 
 
 def group_batch(bench) -> None:
@@ -126,8 +177,8 @@ def group_batch(bench) -> None:
         pk = load_packing(path, scene)
         members.append(engine.Member(scene, pk["radius"], pk["pos"], pk["vel"], Path("."), m["seed"]))
     n = len(members[0].radius)
-    _, times = best_of(bench.cfg["repeat"], lambda: reference_batch(members, bench.work))
-    bench.add(case("ref-batch", SWEEP, "reference", "lee1993", "gear5", n, b, steps, times,
+    run = repeated(bench.cfg["repeat"], lambda: reference_batch(members, bench.work))
+    bench.add(case("ref-batch", SWEEP, "reference", "lee1993", "gear5", n, b, steps, run,
                   "engine.run_batch, one process", f"{b} systems: sweep points x seeds"))
 
 
@@ -136,8 +187,8 @@ def group_sweep(bench) -> None:
     jobs, steps = bench.cfg["sweep_jobs"], bench.cfg["sweep_steps"]
     runs = bench.sweep_packings(jobs)
     n = runs[0][1]["box"]["n"]
-    _, times = best_of(bench.cfg["repeat"], lambda: reference_sweep(runs, steps, bench.work))
-    bench.add(case("sweep-ref", SWEEP, "reference", "lee1993", "gear5", n, jobs, steps, times,
+    run = repeated(bench.cfg["repeat"], lambda: reference_sweep(runs, steps, bench.work))
+    bench.add(case("sweep-ref", SWEEP, "reference", "lee1993", "gear5", n, jobs, steps, run,
                   "2 x 'python3 -m reference batch' (jobs/2 members each) in parallel; process start included"))
     yade_batch_sweep(bench, runs, steps, n)
 
@@ -182,6 +233,7 @@ def yade_batch_sweep(bench, runs: list, steps: int, n: int) -> None:
                      "out": str(out)})
     table = root / "bench.table"
     table.write_text(format_table(rows, SWEEP, "compare/bench.py"))
+    start = load1()
     t0 = time.perf_counter()
     proc = subprocess.run([PYTHON, "-m", "yade_scenes", "batch", str(table), "-j", "2", "--log-dir",
                            str(root / "logs")], cwd=ROOT, env=child_env(), capture_output=True, text=True)
@@ -192,7 +244,8 @@ def yade_batch_sweep(bench, runs: list, steps: int, n: int) -> None:
     stepping = sum(float(read_meta(r["out"])["stepping_s"]) for r in rows)
     bench.extra["yade_batch_stepping_s_sum"] = stepping
     bench.add(case("sweep-yade-batch", SWEEP, "yade", "hertz-mindlin", "leapfrog (NewtonIntegrator)", n, len(runs),
-                  steps, [dt], "'python3 -m yade_scenes batch TABLE -j 2' (yade-batch), whole command",
+                  steps, {"times": [dt], "loadavg": [start, load1()]},
+                  "'python3 -m yade_scenes batch TABLE -j 2' (yade-batch), whole command (once: its jobs are its repeats)",
                   f"sum of the jobs' O.run stepping: {stepping:.1f} s"))
     shutil.rmtree(root, ignore_errors=True)
 
@@ -212,20 +265,28 @@ def group_lammps(bench) -> None:
                 raise RuntimeError(f"LAMMPS lost atoms: {r['atoms']} of {len(pk['radius'])}")
             shutil.rmtree(work, ignore_errors=True)
             return r["loop_s"]
-        _, times = best_of(bench.cfg["repeat"], once)
+        run = repeated(bench.cfg["repeat"], once)
         bench.add(case("lammps", name, "lammps", "granular hertz+linear_history", "velocity-Verlet (fix nve)",
-                      len(pk["radius"]), 1, steps, times, "LAMMPS 'Loop time' (run only), serial",
+                      len(pk["radius"]), 1, steps, run, "LAMMPS 'Loop time' (run only), serial",
                       "speed peer, not a physics match"))
+
+
+def scaling_spec(n: int, cfg: dict) -> dict:
+    """What the scaling worker runs at N = n: a box of width 3 cm at N <= 150, else n/80 cm (16 rows of discs, so
+    that the walls' share stays small), timed over scaling_particle_steps / n steps (at least 300) and settled
+    for at most scaling_settle steps and at most 2e7 particle-steps (a short settling of the big boxes)."""
+    return {"n": n, "width": 3.0 if n <= 150 else n / 80.0,
+            "steps": max(300, int(cfg["scaling_particle_steps"] / n)),
+            "settle": max(100, min(cfg["scaling_settle"], int(2e7 / n))), "seed": 1}
 
 
 def group_scaling(bench) -> None:
     rows = []
     for n in bench.cfg["scaling_N"]:
-        width = 3.0 if n <= 150 else n / 80.0
-        steps = max(300, int(bench.cfg["scaling_particle_steps"] / n))
-        spec = {"n": n, "width": width, "steps": steps, "settle": bench.cfg["scaling_settle"], "seed": 1}
-        code = ("import json, sys; from compare.bench import scaling_worker; "
+        spec = scaling_spec(n, bench.cfg)
+        code = ("import json, sys; from compare.bench_cases import scaling_worker; "
                 "print('@@' + json.dumps(scaling_worker(json.loads(sys.argv[1]))))")
+        start = load1()
         proc = subprocess.run([PYTHON, "-c", code, json.dumps(spec)], cwd=ROOT, env=child_env(), capture_output=True,
                               text=True)
         line = [x for x in proc.stdout.splitlines() if x.startswith("@@")]
@@ -233,14 +294,23 @@ def group_scaling(bench) -> None:
             raise RuntimeError(f"scaling worker N={n} failed: {proc.stderr[-1500:]}")
         row = json.loads(line[0][2:])
         rows.append(row)
-        bench.log(f"scaling N={n:<6d} W={width:<6g} {row['us_per_particle_step']:.3f} us/particle-step, "
-                 f"{row['contacts_per_disc']:.2f} contacts/disc, maxrss {row['maxrss_mb']:.0f} MB")
-        bench.add(case("scaling", f"asym-shear W={width:g}", "reference", "lee1993", "gear5", n, 1, row["steps"],
-                      row["times"], "Simulation.advance in a child process (best chunk)", "lattice packing"))
-    base = rows[0]["us_per_particle_step"]
+        bench.log(f"scaling N={n:<6d} W={spec['width']:<6g} {row['us_per_particle_step']:.3f} us/particle-step, "
+                  f"{row['contacts_per_disc']:.2f} contacts/disc, maxrss {row['maxrss_mb']:.0f} MB")
+        bench.add(case("scaling", f"asym-shear W={spec['width']:g}", "reference", "lee1993", "gear5", n, 1,
+                       row["steps"], {"times": row["times"], "loadavg": [start, load1()]},
+                       "Simulation.advance in a child process (3 chunks)",
+                       f"lattice packing settled {row['settle_steps']} steps"))
+    bench.extra["scaling"] = relative_costs(rows)
+
+
+def relative_costs(rows: list[dict], base_n: int = 1000) -> list[dict]:
+    """``rows`` with ``relative_cost``: µs per particle-step over that of the row N = base_n (the first row
+    when there is none), and ``flat``: within ±30 % of it (None for rows below base_n)."""
+    base = next((r for r in rows if r["N"] == base_n), rows[0])
     for r in rows:
-        r["relative_cost"] = r["us_per_particle_step"] / base
-    bench.extra["scaling"] = rows
+        r["relative_cost"] = r["us_per_particle_step"] / base["us_per_particle_step"]
+        r["flat"] = None if r["N"] < base["N"] else bool(abs(r["relative_cost"] - 1.0) <= 0.3)
+    return rows
 
 
 def group_profile(bench) -> None:
@@ -286,10 +356,10 @@ def scaling_worker(spec: dict) -> dict:
     sim.advance(5)
     peak = tracemalloc.get_traced_memory()[1] - base
     tracemalloc.stop()
-    best = min(times)
+    med = float(np.median(times))
     return {"N": n, "width": width, "steps": chunk, "times": times, "settle_steps": int(spec["settle"]),
-            "settle_s": settle_s, "us_per_particle_step": best / (n * chunk) * 1e6,
-            "particle_steps_per_s": n * chunk / best,
+            "settle_s": settle_s, "us_per_particle_step": med / (n * chunk) * 1e6,
+            "particle_steps_per_s": n * chunk / med,
             "contacts_per_disc": float(sim.evaluation.n_contacts.sum()) / n,
             "candidates_per_disc": len(sim.field.neighbours.i) / n,
             "neighbour_builds": sim.field.neighbours.builds,

@@ -16,6 +16,9 @@ SWEEP = "sweep-mu-pw"
 TARGETS = (
     ("ref/yade-native (vibrated-bottom)", ">=", 1.0),
     ("ref-batch per core/lammps (N=150)", ">=", 1.0),
+    ("yade-native/yade-bare (asym-shear)", ">=", 0.95),
+    ("yade-native/yade-bare (vibrated-bottom)", ">=", 0.95),
+    ("yade-lee/yade-native (asym-shear)", ">=", 0.1),
     ("sweep wall-clock ref/yade-batch", "<=", 0.5),
     ("ref/yade-lee (asym-shear)", ">=", 30.0),
     ("ref/yade-lee (vibrated-bottom)", ">=", 30.0),
@@ -47,6 +50,10 @@ def ratios(cases: list[dict]) -> list[dict]:
         add(f"ref/yade-lee ({scene})", rate("ref-single", scene), rate("yade-lee", scene),
             "particle-steps/s, same law")
         add(f"ref/lammps ({scene})", rate("ref-single", scene), rate("lammps", scene), "particle-steps/s")
+        add(f"yade-native/yade-bare ({scene})", rate("yade-native", scene), rate("yade-bare", scene),
+            "particle-steps/s, repeats interleaved")
+        add(f"yade-lee/yade-native ({scene})", rate("yade-lee", scene), rate("yade-native", scene),
+            "particle-steps/s, exact Eq. (1) hook against the native law")
     batch = rate("ref-batch", SWEEP)
     add("ref-batch per core/lammps (N=150)", batch, rate("lammps", "asym-shear"), "particle-steps/s per core")
     add("ref-batch per core/lammps (N=800)", batch, rate("lammps", "vibrated-bottom"), "particle-steps/s per core")
@@ -81,16 +88,25 @@ def markdown(result: dict) -> str:
              f"Machine: {result['machine']['cpu']}, {result['machine']['cores']} cores, load average "
              f"{result['machine']['loadavg_start']} at start, {result['machine']['loadavg_end']} at end; "
              f"{result['machine']['numpy']}; {result['machine'].get('lammps', '')}. "
-             f"Mode: {'quick' if result['config']['quick'] else 'full'}, best of {result['config']['repeat']}; "
-             f"packings: {result['config']['packing_mode']}. Total {result['elapsed_s']:.0f} s.", "",
-             "## Cases", "",
-             "| case | scene | engine | law | N | B | steps | wall-clock s (best) | particle-steps/s | timing |",
-             "|---|---|---|---|---:|---:|---:|---:|---:|---|"]
+             f"Mode: {'quick' if result['config']['quick'] else 'full'}, median of {result['config']['repeat']} "
+             f"repeats (min–max beside it); packings: {result['config']['packing_mode']}. "
+             f"Total {result['elapsed_s']:.0f} s.", ""]
+    single = find(result["cases"], "ref-single", "asym-shear")
+    if single is not None:
+        lines += [f"ref-single at N = {single['N']} (asym-shear): {fmt_rate(single['particle_steps_per_s'])} "
+                  "particle-steps/s.", ""]
+    lines += ["## Cases", "",
+              "| case | scene | engine | law | N | B | steps | wall-clock s median (min–max) | particle-steps/s "
+              "median (min–max) | load 1-min start → end | timing |",
+              "|---|---|---|---|---:|---:|---:|---:|---:|---:|---|"]
     for c in result["cases"]:
         if c["case"] == "scaling":
             continue
+        slow, fast = c["particle_steps_per_s_range"]
         lines.append(f"| {c['case']} | {c['scene']} | {c['engine']} | {c['law']} | {c['N']} | {c['B']} | "
-                     f"{c['steps']} | {c['wall_clock_s']:.3f} | {fmt_rate(c['particle_steps_per_s'])} | "
+                     f"{c['steps']} | {c['wall_clock_s']:.3f} ({c['wall_clock_min_s']:.3f}–{c['wall_clock_max_s']:.3f}) | "
+                     f"{fmt_rate(c['particle_steps_per_s'])} ({fmt_rate(slow)}–{fmt_rate(fast)}) | "
+                     f"{c['loadavg'][0]:.2f} → {c['loadavg'][1]:.2f} | "
                      f"{c['timing']}{'; ' + c['note'] if c['note'] else ''} |")
     lines += ["", "## Ratios", "", "| ratio | value | measure |", "|---|---:|---|"]
     lines += [f"| {r['ratio']} | {r['value']:.3g} | {r['what']} |" for r in result["ratios"]]
@@ -104,12 +120,17 @@ def markdown(result: dict) -> str:
     scaling = result["extra"].get("scaling")
     if scaling:
         lines += ["", "## Scaling (reference lee1993 + gear5, asym-shear walls, lattice packing settled briefly)", "",
-                  "| N | W cm | steps timed | µs / particle-step | relative | particle-steps/s | contacts/disc | "
-                  "candidates/disc | ru_maxrss MB | RSS after import MB | tracemalloc peak per step MB |",
-                  "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+                  "A short run of a box of width N/80 cm (16 rows of discs) from N = 1000; cost per particle-step "
+                  "(median of 3 chunks) relative to N = 1000; target: flat within ±30 % from N = 1000.", "",
+                  "| N | W cm | settle steps | steps timed | µs / particle-step | relative | within ±30 % | "
+                  "particle-steps/s | contacts/disc | candidates/disc | ru_maxrss MB | RSS after import MB | "
+                  "tracemalloc peak per step MB |",
+                  "|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|"]
         for r in scaling:
-            lines.append(f"| {r['N']} | {r['width']:g} | {r['steps']} | {r['us_per_particle_step']:.3f} | "
-                         f"{r['relative_cost']:.2f} | {fmt_rate(r['particle_steps_per_s'])} | "
+            flat = "–" if r["flat"] is None else "yes" if r["flat"] else "NO"
+            lines.append(f"| {r['N']} | {r['width']:g} | {r['settle_steps']} | {r['steps']} | "
+                         f"{r['us_per_particle_step']:.3f} | {r['relative_cost']:.2f} | {flat} | "
+                         f"{fmt_rate(r['particle_steps_per_s'])} | "
                          f"{r['contacts_per_disc']:.2f} | {r['candidates_per_disc']:.2f} | {r['maxrss_mb']:.0f} | "
                          f"{r['rss_after_import_mb']:.0f} | {r['tracemalloc_step_peak_mb']:.2f} |")
     prof = result["extra"].get("profile")

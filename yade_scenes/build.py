@@ -14,7 +14,7 @@ Pipeline (one step), one literal engine list per law in :func:`build`::
 
     ForceResetter
     [lee1993] PyRunner: LeeHook.pre()        kno, kso, betan, shearElastic of every live contact
-    InsertionSortCollider(Sphere, Wall)
+    InsertionSortCollider(Sphere, Wall)      Verlet distance VERLET_FRACTION of the smallest radius
     InteractionLoop(Ig2 Sphere-Sphere / Wall-Sphere ScGeom, no anti-ratcheting;
                     Ip2_FrictMat_FrictMat_MindlinPhys; Law2_ScGeom_MindlinPhys_Mindlin)
     [lee1993] PyRunner: LeeHook.fix()        exact Eq. (1) for new contacts and literal attraction
@@ -47,6 +47,12 @@ from .yadeimport import vector3
 LAWS = ("hertz-mindlin", "lee1993")
 PLACEHOLDER_YOUNG = 1e8                    # dyn/cm^2; lee1993 overrides kno/kso of every contact
 PLACEHOLDER_POISSON = 0.5
+# InsertionSortCollider's Verlet distance as a fraction of the smallest radius (YADE's negative convention).
+# Measured side by side (3 interleaved repeats, 0.02-1.0 of r_min, native law): asym-shear is flat within the
+# noise (±5 %) from 0.02 to 0.5 and 6 % slower at 1.0; vibrated-bottom is fastest at 0.5 (0.2: -12 %, 0.1: -26 %,
+# 1.0: -25 %), where the plate's 1e-3 cm per step rebuilds a thinner list too often and a thicker one carries
+# twice the virtual interactions. 0.5 is also YADE's default, which the bare baseline of the benchmark keeps.
+VERLET_FRACTION = 0.5
 HOOK_PREFIX = "_yade_scenes_"              # PyRunner commands run in __main__'s namespace
 
 
@@ -219,7 +225,8 @@ def build(yade, scene: dict, packing: dict, law: str) -> BuiltScene:
     if law == "hertz-mindlin":
         O.engines = [
             w.ForceResetter(label="forceResetter"),
-            w.InsertionSortCollider([w.Bo1_Sphere_Aabb(), w.Bo1_Wall_Aabb()], label="collider"),
+            w.InsertionSortCollider([w.Bo1_Sphere_Aabb(), w.Bo1_Wall_Aabb()], verletDist=-VERLET_FRACTION,
+                                    label="collider"),
             interaction_loop(yade, ids, mat),
             *harmonic_engines(yade, scene),
             w.NewtonIntegrator(damping=0.0, gravity=gravity, label="newton"),
@@ -231,7 +238,8 @@ def build(yade, scene: dict, packing: dict, law: str) -> BuiltScene:
             w.ForceResetter(label="forceResetter"),
             w.PyRunner(command=register_callable("lee_pre", built.hook.pre), iterPeriod=1, initRun=True,
                        label="leePre"),
-            w.InsertionSortCollider([w.Bo1_Sphere_Aabb(), w.Bo1_Wall_Aabb()], label="collider"),
+            w.InsertionSortCollider([w.Bo1_Sphere_Aabb(), w.Bo1_Wall_Aabb()], verletDist=-VERLET_FRACTION,
+                                    label="collider"),
             interaction_loop(yade, ids, mat),
             w.PyRunner(command=register_callable("lee_fix", built.hook.fix), iterPeriod=1, initRun=True,
                        label="leeFix"),

@@ -9,6 +9,12 @@ the first vibrating wall (bottom first), NaN without vibration.
 
 The :class:`Sampler` is a ``PyRunner`` placed after ``NewtonIntegrator`` with ``iterPeriod = sample_every`` and
 ``firstIterRun = sample_every - 1``: it runs at the end of the step during which O.iter = k - 1.
+
+A sample costs a few YADE calls in C++ and no loop over the discs or contacts in Python (which cost 3 ms per
+sample at N = 800, a third of 25 steps): the kinetic energy is ``utils.kineticEnergy`` (½ Σ m v², the discs do
+not rotate and the walls have no mass), positions and velocities are read only at the snapshots, and the blow-up
+check runs on bounds (:func:`overlap_bound`) that fall back to the exact per-contact loop only when they come
+near the limit.
 """
 from __future__ import annotations
 
@@ -21,7 +27,7 @@ from reference.engine import MAX_OVERLAP_RATIO   # the reference's blow-up bound
 from reference.scenes.drive import drive_frequency
 
 from .build import BuiltScene, register_callable
-from .layout import FIRST_PARTICLE
+from .layout import FIRST_PARTICLE, WALL_AXIS
 
 
 def wall_forces(O) -> np.ndarray:
@@ -79,13 +85,15 @@ class Sampler:
         run = self.scene["run"]
         self.dt, self.every, self.snap_every = run["dt"], run["sample_every"], run["snapshot_every"]
         self.radius = [math.inf] * FIRST_PARTICLE + [float(a) for a in built.radius]   # per body id, cm
-        self.mass = np.asarray(built.mass, float)
+        self.r_max = float(max(built.radius))
+        from yade import utils      # importable only once YADE is (yadeimport, or the yade launcher)
+        self.utils = utils
         self.refresh()
         self.last_progress = 0.0
         self.samples = 0
         self.seconds = 0.0                  # time spent in record(), s
         self.failure = None                 # why the run stopped, or None
-        self.max_overlap_ratio = 0.0        # largest overlap / smaller radius seen at the samples
+        self.max_overlap_bound = 0.0        # largest bound of overlap / smaller radius at the samples
 
     def refresh(self) -> None:
         """Take the discs' State objects from YADE's current scene (again after ``O.load``)."""
@@ -94,13 +102,13 @@ class Sampler:
     def state(self) -> dict:
         """Series so far and counters, for a checkpoint."""
         return {**self.recorder.state(), "sampler_counts": np.array([self.samples, self.seconds,
-                                                                     self.max_overlap_ratio])}
+                                                                     self.max_overlap_bound])}
 
     def restore(self, state: dict) -> None:
         """Continue from :meth:`state` in YADE's reloaded scene."""
         self.refresh()
         self.recorder.restore(state)
-        samples, self.seconds, self.max_overlap_ratio = state["sampler_counts"].tolist()
+        samples, self.seconds, self.max_overlap_bound = state["sampler_counts"].tolist()
         self.samples = int(samples)
 
     def steps_done(self) -> int:
@@ -114,21 +122,28 @@ class Sampler:
         self.seconds += time.perf_counter() - started
 
     def measure(self, k: int) -> None:
-        pos, vel = positions_velocities(self.states)
-        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
+        # a non-finite velocity makes the kinetic energy non-finite (masses > 0), and positions become non-finite
+        # only through velocities (pos += v dt), which stay non-finite once they are
+        ke = float(self.utils.kineticEnergy())
+        snap = k % self.snap_every == 0
+        if snap:
+            pos, vel = positions_velocities(self.states)
+        if not math.isfinite(ke) or (snap and not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel)))):
             self.stop(f"non-finite positions or velocities at step {k}")
             return
-        ratio = max_overlap_ratio(self.O, self.radius)
-        self.max_overlap_ratio = max(self.max_overlap_ratio, ratio)
-        if ratio > MAX_OVERLAP_RATIO:
-            self.stop(f"overlap of {ratio:.2f} radii at step {k} (bound {MAX_OVERLAP_RATIO}); "
-                      "reduce run.dt or check the stiffnesses")
-            return
+        bound = overlap_bound(self.O, self.utils, self.r_max)
+        self.max_overlap_bound = max(self.max_overlap_bound, bound)
+        # the exact loop 1 % below the limit, so that the round-off of the bound can never hide a crossing
+        if bound > 0.99 * MAX_OVERLAP_RATIO:
+            ratio = max_overlap_ratio(self.O, self.radius)
+            if ratio > MAX_OVERLAP_RATIO:
+                self.stop(f"overlap of {ratio:.2f} radii at step {k} (bound {MAX_OVERLAP_RATIO}); "
+                          "reduce run.dt or check the stiffnesses")
+                return
         t = k * self.dt
-        ke = float(0.5 * np.sum(self.mass * np.einsum("ij,ij->i", vel, vel)))
         self.recorder.sample(k, t, drive_phase(self.scene, t), wall_positions(self.O), wall_forces(self.O),
                              particle_contacts(self.O), ke)
-        if k % self.snap_every == 0:
+        if snap:
             self.recorder.snapshot(k, pos, vel)
         self.samples += 1
         if self.progress is not None:
@@ -158,6 +173,24 @@ def attach_sampler(yade, built: BuiltScene, sampler: Sampler) -> None:
     engine = sampler.engine(yade)
     built.O.engines = list(built.O.engines) + [engine]
     built.engines["sampler"] = engine
+
+
+def overlap_bound(O, utils, r_max: float) -> float:
+    """An upper bound of every contact's overlap / smaller radius, from three C++ reductions.
+
+    Disc pairs: YADE's ``maxOverlapRatio`` is max δ / h with h = 2 r_1 r_2 / (r_1 + r_2), the harmonic mean,
+    and min(r_1, r_2) >= h / 2, so 2 max δ/h bounds δ / min(r_1, r_2). Walls: a disc of radius r at distance d
+    of a wall overlaps it by r - d, so δ / r = 1 - d / r <= 1 - d_min / r_max, with d_min the distance of the
+    nearest centre (``aabbExtrema`` of the centres) when all discs lie on one side of the wall; inf otherwise.
+    ``r_max``: the largest disc radius, cm.
+    """
+    bound = 2.0 * utils.maxOverlapRatio()
+    lo, hi = utils.aabbExtrema(0.0, True)
+    for k, axis in enumerate(WALL_AXIS):
+        w = O.bodies[k].state.pos[axis]
+        gap = lo[axis] - w if w <= lo[axis] else w - hi[axis] if w >= hi[axis] else -math.inf
+        bound = max(bound, 1.0 - gap / r_max)
+    return bound if math.isfinite(bound) else math.inf
 
 
 def max_overlap_ratio(O, radius: list) -> float:

@@ -30,7 +30,7 @@ from reference.particles import disc_masses
 from reference.scenes import drive
 
 from . import build, lee_hook, sampler, yadeimport
-from .build import harmonic_engines_params, materials_for, wall_start
+from .build import VERLET_FRACTION, harmonic_engines_params, materials_for, wall_start
 from .layout import FIRST_PARTICLE, WALL_AXIS, WALL_KIND, WALLS
 from .runner import DEFAULT_LAW, BadInput, check_law, obtain_packing, resolve_scene
 from .simulate import scene_meta
@@ -249,7 +249,8 @@ def engines_text(scene: dict, law: str, mat: dict) -> str:
     lines = ["O.engines = [",
              "    ForceResetter(label='forceResetter'),",
              *(["    PyRunner(command='lee_pre()', iterPeriod=1, initRun=True, label='leePre'),"] if lee else []),
-             "    InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], label='collider'),",
+             "    InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], "
+             f"verletDist={-VERLET_FRACTION!r}, label='collider'),",
              "    InteractionLoop(",
              "        [Ig2_Sphere_Sphere_ScGeom(avoidGranularRatcheting=False), "
              "Ig2_Wall_Sphere_ScGeom(noRatch=False, hertzian=True)],",

@@ -13,7 +13,7 @@ from reference.outputs import Recorder
 from reference.packing import packing_info
 
 from . import checkpoint
-from .build import build, first_step, initial_evaluation, register_callable
+from .build import VERLET_FRACTION, build, first_step, initial_evaluation, register_callable
 from .sampler import Sampler, attach_sampler
 from .yadeimport import yade_version
 
@@ -28,6 +28,8 @@ def scene_meta(scene: dict, law: str, seed, packing: dict, mapped: dict | None) 
             "packing": packing_info(packing),
             "sampling": {"step0_wall_force": "0-step evaluation at the initial state",
                          "positions": "after the step", "wall_force": "computed during the step"}}
+    meta["collider"] = {"verlet_fraction_of_min_radius": VERLET_FRACTION,
+                        "verlet_dist_cm": VERLET_FRACTION * float(min(packing["radius"]))}
     if mapped is not None:
         meta["materials"] = mapped
     if law == "lee1993":
@@ -76,7 +78,7 @@ def run_simulation(yade, scene: dict, packing: dict, law: str, out_dir, seed=Non
         if built.O.iter != total:
             raise RuntimeError(f"YADE stopped at step {built.O.iter} of {total}")
         extra = {"stepping_s": stepping, "steps_per_s": total / max(stepping, 1e-12), "samples": sampler.samples,
-                 "sampling_s": sampler.seconds, "max_overlap_ratio": sampler.max_overlap_ratio}
+                 "sampling_s": sampler.seconds, "max_overlap_bound": sampler.max_overlap_bound}
         if built.hook is not None:
             extra["lee_corrections"] = built.hook.corrections
     except BaseException as err:
