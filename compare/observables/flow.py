@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .heap import snapshot_walls
+
 DOWN_AT_WALLS, UP_AT_WALLS, NONE = "down-at-walls", "up-at-walls", "none"
 
 
@@ -132,3 +134,19 @@ def snapshot_flow(series: dict, dt: float, frequency: float, k_cycles: int = 15,
     wall_pos = np.asarray(series["wall_pos"], float)
     return band_flow(series["snap_pos"][i], series["snap_pos"][j], elapsed, wall_pos[0, 0, 0], wall_pos[0, 1, 0],
                      band, min_z)
+
+
+def wall_band_velocity(series: dict, wall_index: int, band: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Mean vertical velocity (cm/s) of the discs whose centres lie within ``band`` cm of a sidewall, at each
+    snapshot: (snap_step (S,), v (S,), NaN where the band is empty). Eulerian: the band is taken at each
+    snapshot from that snapshot's sidewall position. wall_index 0 (left) or 1 (right); band defaults to two
+    mean diameters (4 ⟨a⟩)."""
+    band = 4.0 * float(np.mean(series["radius"])) if band is None else band
+    x = series["snap_pos"][:, :, 0]
+    wall_x = snapshot_walls(series)[:, wall_index, 0][:, None]
+    inside = np.abs(x - wall_x) < band
+    vy = series["snap_vel"][:, :, 1]
+    count = inside.sum(axis=1)
+    with np.errstate(invalid="ignore"):
+        v = np.where(count > 0, (vy * inside).sum(axis=1) / np.maximum(count, 1), np.nan)
+    return series["snap_step"], v
