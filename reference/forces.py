@@ -15,6 +15,7 @@ positions: the neighbour list and the per-pair parameters of its candidates.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -58,18 +59,47 @@ class Histories:
     wall: np.ndarray
 
 
-@dataclass(frozen=True)
 class Evaluation:
-    """Result of one force evaluation, for B systems. force (N, 2) dyn on each disc; wall_force (B, 3, 2) dyn,
-    force of each wall on the particles; n_contacts (B,) particle–particle contacts; max_overlap_ratio (B,): the
-    largest overlap / smaller radius of the contacts of each system; histories: the contact histories after
-    this evaluation (those of the next step, if the step is accepted)."""
+    """Result of one force evaluation, for B systems: ``force`` (N, 2) dyn on each disc and ``histories``, the
+    contact histories after this evaluation (those of the next step, if the step is accepted).
 
-    force: np.ndarray
-    wall_force: np.ndarray
-    n_contacts: np.ndarray
-    max_overlap_ratio: np.ndarray
-    histories: Histories
+    The diagnostics, needed only at samples, are computed on first use from arrays this evaluation owns:
+    ``wall_force`` (B, 3, 2) dyn, force of each wall on the particles of each system; ``n_contacts`` (B,)
+    particle–particle contacts; ``max_overlap_ratio`` (B,), the largest overlap / smaller radius of the
+    contacts of each system (0 where it has none).
+    """
+
+    def __init__(self, force: np.ndarray, histories: Histories, candidates: Candidates, overlap: np.ndarray,
+                 touching: np.ndarray, weights: np.ndarray):
+        self.force, self.histories = force, histories
+        self._candidates, self._overlap, self._touching, self._weights = candidates, overlap, touching, weights
+
+    @cached_property
+    def wall_force(self) -> np.ndarray:
+        return self._candidates.wall_force(self._weights)
+
+    @cached_property
+    def n_contacts(self) -> np.ndarray:
+        c = self._candidates
+        return np.bincount(c.pair_system[self._touching[:c.m]], minlength=c.n_systems)
+
+    @cached_property
+    def max_overlap_ratio(self) -> np.ndarray:
+        c = self._candidates
+        ratio = np.where(self._touching, self._overlap, 0.0) / c.contact_radius
+        return np.maximum(segment_max(ratio[:c.m], c.pair_system, c.n_systems),
+                          segment_max(ratio[c.m:], c.wall_system, c.n_systems))
+
+
+def segment_max(values: np.ndarray, system: np.ndarray, n_systems: int) -> np.ndarray:
+    """Largest of ``values`` (C,) per system (B,), 0 where a system has none (values are >= 0); ``system``
+    (C,) must be non-decreasing, so that each system's values are one segment."""
+    out = np.zeros(n_systems)
+    if len(values):
+        first = np.searchsorted(system, np.arange(n_systems))
+        present = first < np.searchsorted(system, np.arange(n_systems), side="right")
+        out[present] = np.maximum.reduceat(values, first[present])
+    return out
 
 
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -113,6 +143,7 @@ class ForceField:
         self.wall_motion = walls.WallMotion(self.scenes)
         self.wall_params = self.parameters_for_walls()
         self.schedules = Schedules(self.scenes, self.system)
+        self.candidates = None  # made at the first neighbour-list build
 
     def no_histories(self) -> Histories:
         """The histories before any contact: no candidate pairs, every wall history 0."""
@@ -182,12 +213,38 @@ class ForceField:
         """Make the parameters those of step ``step`` (a scheduled wall friction; nothing without a schedule)."""
         if self.schedules:
             self.schedules.apply(self.wall_params, step)
+            if self.candidates is not None:
+                self.candidates.take_wall_parameter(self.wall_params, "mu")
 
     # -- pipeline ---------------------------------------------------------------------------------
     def evaluate(self, pos: np.ndarray, vel: np.ndarray, wall_pos: np.ndarray, wall_vel: np.ndarray,
                  histories: Histories) -> Evaluation:
         """Contact forces for positions and velocities (N, 2); wall_pos and wall_vel (B, 3, 2); ``histories``
-        those of the last accepted step (left unchanged; the new ones are in the result)."""
+        those of the last accepted step (left unchanged; the new ones are in the result).
+
+        The law runs once on every candidate (pairs and walls together); a candidate that does not touch
+        gets exact zeros (force and history), so each disc's force is the sum of its contacts' forces in the
+        order of the contact list (pairs as i, pairs as j, walls), with zeros in between.
+        """
+        self.update_neighbours(pos)
+        c = self.candidates
+        pair_history = histories.pair
+        if histories.keys is not self.pair_keys:  # made for another candidate list: map ds onto this one
+            pair_history = self.neighbours.carry(histories.keys, histories.pair)
+        overlap, vn, vs = c.geometry(pos, vel, wall_pos, wall_vel)
+        touching = overlap > 0
+        fn, fs, new = self.law(np.maximum(overlap, 0.0), vn, vs, c.m_e, c.histories(pair_history, histories.wall),
+                               c.params, self.dt, **self.law_options, **self.normal_arg(c.nx, c.ny))
+        weights = c.force_weights(np.where(touching, fn, 0.0), np.where(touching, fs, 0.0))
+        # one scatter for every contact and both components: +f on i, -f on j, +f on the disc at a wall
+        force = np.bincount(c.scatter, weights, 2 * self.n).reshape(self.n, 2)
+        new = np.where(touching.reshape(-1, *(1,) * len(self.history_shape)), new, 0.0)
+        return Evaluation(force, Histories(self.pair_keys, new[:c.m], c.wall_histories(new[c.m:])), c, overlap,
+                          touching, weights)
+
+    def update_neighbours(self, pos: np.ndarray) -> None:
+        """Rebuild the neighbour list and the candidates when a disc has moved too far; raise :class:`BlowUp`
+        on positions beyond :data:`MAX_COORDINATE` at a rebuild."""
         search = pos if self.x_offset is None else np.column_stack((pos[:, 0] + self.x_offset, pos[:, 1]))
         if self.neighbours.update(search):
             wild = ~np.all(np.abs(search) < MAX_COORDINATE, axis=1)  # also catches NaN
@@ -195,41 +252,12 @@ class ForceField:
                 raise BlowUp(f"positions beyond {MAX_COORDINATE:g} cm (or non-finite) at a neighbour-list rebuild",
                              np.unique(self.system[wild]))
             self.adopt_neighbours()
-        pair_history = histories.pair
-        if histories.keys is not self.pair_keys:  # made for another candidate list: map ds onto this one
-            pair_history = self.neighbours.carry(histories.keys, histories.pair)
-        ci, cj, (px, py), ratio_pp, pair_history = self.pair_forces(pos, vel, pair_history)
-        cw, wall, (wx, wy), ratio_w, wall_history = self.wall_forces(pos, vel, wall_pos, wall_vel, histories.wall)
-        # one scatter for every contact: +f on i, -f on j, +f on the disc at a wall
-        on = np.concatenate((ci, cj, cw))
-        force = np.column_stack((np.bincount(on, np.concatenate((px, -px, wx)), self.n),
-                                 np.bincount(on, np.concatenate((py, -py, wy)), self.n)))
-        slot, bins = self.system[cw] * 3 + wall, 3 * self.n_systems
-        wall_force = np.column_stack((np.bincount(slot, wx, bins), np.bincount(slot, wy, bins)))
-        n_contacts = np.bincount(self.system[ci], minlength=self.n_systems)
-        return Evaluation(force, wall_force.reshape(self.n_systems, 3, 2), n_contacts,
-                          np.maximum(self.max_per_system(ratio_pp, ci), self.max_per_system(ratio_w, cw)),
-                          Histories(self.pair_keys, pair_history, wall_history))
-
-    def max_per_system(self, values: np.ndarray, disc: np.ndarray) -> np.ndarray:
-        """Largest of ``values`` (C,) per system (B,), 0 where a system has none; ``disc`` (C,) must be
-        non-decreasing (contacts come in disc order), so that each system's contacts are one segment."""
-        out = np.zeros(self.n_systems)
-        if len(values):
-            system = self.system[disc]
-            first = np.searchsorted(system, np.arange(self.n_systems))
-            present = first < np.searchsorted(system, np.arange(self.n_systems), side="right")
-            out[present] = np.maximum.reduceat(values, first[present])
-        return out
 
     def adopt_neighbours(self) -> None:
-        """Per-pair arrays that follow the neighbour list: keys, parameters, radius sums and minima."""
-        i, j = self.neighbours.i, self.neighbours.j
+        """The candidates that follow the neighbour list: pair keys, wall candidates and their constants."""
         self.pair_keys = self.neighbours.keys
-        self.pair_params = self.pair_parameters(i, j)
-        self.radius_sum = self.radius[i] + self.radius[j]
-        self.radius_min = np.minimum(self.radius[i], self.radius[j])
-        self.wall_candidates = self.discs_near_walls(self.neighbours.pos_at_build)
+        disc, wall = self.discs_near_walls(self.neighbours.pos_at_build)
+        self.candidates = Candidates(self, self.neighbours.i, self.neighbours.j, disc, wall)
 
     def discs_near_walls(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(disc, wall) pairs that may touch before the next rebuild: within radius + skin of the nearest
@@ -281,47 +309,105 @@ class ForceField:
         contact (reference.laws, "Histories"); nothing for a law with a scalar history."""
         return {"n": np.column_stack((nx, ny))} if self.history_shape else {}
 
-    def pair_forces(self, pos, vel, history):
-        """Particle–particle contacts, given the ``history`` (M, *H) of the candidate pairs: (i, j, (fx, fy) on
-        i, overlap / smaller radius, each (C,), new history (M, *H)).
 
-        Real arithmetic only: numpy's SIMD kernels for complex abs/division differ from its scalar ones in the
-        last bit, which would make runs depend on memory alignment.
-        """
-        i, j = self.neighbours.i, self.neighbours.j
-        rx, ry = pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1]
-        dist = np.sqrt(rx * rx + ry * ry)
-        overlap = self.radius_sum - dist
-        touching = np.flatnonzero(overlap > 0)
-        ci, cj, ov = i[touching], j[touching], overlap[touching]
-        nx, ny = rx[touching] / dist[touching], ry[touching] / dist[touching]
-        vx, vy = vel[ci, 0] - vel[cj, 0], vel[ci, 1] - vel[cj, 1]
-        mi, mj = self.mass[ci], self.mass[cj]
-        params = {k: (p[touching] if isinstance(p, np.ndarray) else p) for k, p in self.pair_params.items()}
-        # s = (ny, -nx): v·s = vx ny - vy nx
-        fn, fs, new = self.law(ov, vx * nx + vy * ny, vx * ny - vy * nx, mi * mj / (mi + mj),
-                               history[touching], params, self.dt, **self.law_options, **self.normal_arg(nx, ny))
-        out = np.zeros((len(i), *self.history_shape))
-        out[touching] = new
-        return ci, cj, (fn * nx + fs * ny, fn * ny - fs * nx), ov / self.radius_min[touching], out
+class Candidates:
+    """Every contact that may occur before the next neighbour-list rebuild, as one flat list of C = M + K
+    candidates: the M candidate pairs (i < j, in pair-key order) then the K (disc, wall) candidates (disc
+    by disc, walls in order), with everything that stays fixed until the rebuild, so that a step gathers,
+    computes and scatters each quantity in one pass over all of them.
 
-    def wall_forces(self, pos, vel, wall_pos, wall_vel, history):
-        """Disc–wall contacts, given the ``history`` (N, 3, *H): (disc, wall, (fx, fy) on the disc,
-        overlap / radius, each (C,), new history (N, 3, *H))."""
-        near, near_wall = self.wall_candidates
-        axis, sign = walls.AXIS[near_wall], walls.NORMALS[near_wall, walls.AXIS[near_wall]]
-        system = self.system[near]
-        gap = (pos[near, axis] - wall_pos[system, near_wall, axis]) * sign
-        overlap = self.radius[near] - gap
-        touching = np.flatnonzero(overlap > 0)
-        disc, wall, ov = near[touching], near_wall[touching], overlap[touching]
-        n, s = walls.NORMALS[wall], walls.TANGENTS[wall]
-        v = vel[disc] - wall_vel[system[touching], wall]
-        flat = disc * 3 + wall  # one flat index instead of 2-D fancy indexing (N, 3) arrays
-        params = {k: p.ravel()[flat] for k, p in self.wall_params.items()}
-        per_slot = (3 * self.n, *self.history_shape)  # (N, 3, *H) as one row per (disc, wall)
-        fn, fs, new = self.law(ov, dot(v, n), dot(v, s), self.mass[disc], history.reshape(per_slot)[flat],
-                               params, self.dt, **self.law_options, **self.normal_arg(n[:, 0], n[:, 1]))
+    Arrays indexed by candidate: ``m_e`` (C,) effective mass, g; ``params`` the law's parameters, (C,) each;
+    ``contact_radius`` (C,) the smaller radius (a pair) or the disc's (a wall), cm; ``nx, ny`` (C,) the unit
+    normals (pairs: written by :meth:`geometry`; walls: fixed). Flat indices address (N, 2) arrays as
+    2 * disc + axis and (B, 3, 2) wall arrays as 2 * (3 * system + wall) + axis.
+
+    Real arithmetic only: numpy's SIMD kernels for complex abs/division differ from its scalar ones in the
+    last bit, which would make runs depend on memory alignment. Each quantity is computed with the same
+    operations, in the same order, as for a single contact.
+    """
+
+    def __init__(self, field: ForceField, i: np.ndarray, j: np.ndarray, disc: np.ndarray, wall: np.ndarray):
+        self.n, self.n_systems, self.history_shape = field.n, field.n_systems, field.history_shape
+        self.m, self.k = len(i), len(disc)
+        axis = walls.AXIS[wall]
+        self.pair_gather = np.stack((2 * i, 2 * i + 1, 2 * j, 2 * j + 1))          # (4, M): x_i, y_i, x_j, y_j
+        self.radius_sum = field.radius[i] + field.radius[j]
+        self.pair_system, self.wall_system = field.system[i], field.system[disc]
+        self.wall_flat = disc * 3 + wall                                            # a row of (N, 3) arrays
+        self.wall_slot = self.wall_system * 3 + wall                                # a row of (B, 3) arrays
+        self.wall_gather, self.wall_point = 2 * disc + axis, 2 * self.wall_slot + axis
+        self.wall_vel_gather = np.stack((2 * disc, 2 * disc + 1))                   # (2, K)
+        self.wall_vel_point = np.stack((2 * self.wall_slot, 2 * self.wall_slot + 1))
+        self.wall_sign, self.wall_radius = walls.NORMALS[wall, axis], field.radius[disc]
+        self.contact_radius = np.concatenate((np.minimum(field.radius[i], field.radius[j]), self.wall_radius))
+        mi, mj = field.mass[i], field.mass[j]
+        self.m_e = np.concatenate((mi * mj / (mi + mj), field.mass[disc]))
+        pair_params = field.pair_parameters(i, j)
+        self.params = {k: np.concatenate((np.broadcast_to(v, (self.m,)), field.wall_params[k].ravel()[self.wall_flat]))
+                       for k, v in pair_params.items()}
+        c = self.m + self.k
+        self.nx, self.ny = np.empty(c), np.empty(c)
+        self.nx[self.m:], self.ny[self.m:] = walls.NORMALS[wall, 0], walls.NORMALS[wall, 1]
+        self.vx, self.vy = np.empty(c), np.empty(c)
+        self.scratch = np.empty((2, c))
+        on = np.concatenate((i, j, disc))  # the contact order of each disc's sum
+        self.scatter = np.concatenate((2 * on, 2 * on + 1))
+
+    def take_wall_parameter(self, wall_params: dict, key: str) -> None:
+        """Take parameter ``key`` of the wall candidates again from ``wall_params`` (N, 3) (a schedule)."""
+        np.take(wall_params[key].ravel(), self.wall_flat, out=self.params[key][self.m:])
+
+    def histories(self, pair: np.ndarray, wall: np.ndarray) -> np.ndarray:
+        """The candidates' histories (C, *H) from those of the pairs (M, *H) and of the walls (N, 3, *H)."""
+        return np.concatenate((pair, wall.reshape(3 * self.n, *self.history_shape)[self.wall_flat]))
+
+    def wall_histories(self, new: np.ndarray) -> np.ndarray:
+        """The (N, 3, *H) wall histories from the wall candidates' (K, *H); 0 at every other (disc, wall)."""
         out = np.zeros((self.n, 3, *self.history_shape))
-        out.reshape(per_slot)[flat] = new
-        return disc, wall, (fn * n[:, 0] + fs * s[:, 0], fn * n[:, 1] + fs * s[:, 1]), ov / self.radius[disc], out
+        out.reshape(3 * self.n, *self.history_shape)[self.wall_flat] = new
+        return out
+
+    def geometry(self, pos: np.ndarray, vel: np.ndarray, wall_pos: np.ndarray, wall_vel: np.ndarray):
+        """Overlap, normal and tangential relative velocity of every candidate, (C,) each (cm, cm/s), from
+        positions and velocities (N, 2) and the walls' (B, 3, 2); writes the pairs' normals into ``nx, ny``.
+        n points from j (or the wall) to i, s = (ny, -nx): v·s = vx ny - vy nx."""
+        m, nx, ny, vx, vy = self.m, self.nx, self.ny, self.vx, self.vy
+        overlap = np.empty(m + self.k)
+        g = np.take(pos.reshape(-1), self.pair_gather)
+        rx, ry = g[0] - g[2], g[1] - g[3]
+        dist = np.sqrt(rx * rx + ry * ry)
+        np.subtract(self.radius_sum, dist, out=overlap[:m])
+        np.divide(rx, dist, out=nx[:m])
+        np.divide(ry, dist, out=ny[:m])
+        v = np.take(vel.reshape(-1), self.pair_gather)
+        np.subtract(v[0], v[2], out=vx[:m])
+        np.subtract(v[1], v[3], out=vy[:m])
+        gap = (np.take(pos.reshape(-1), self.wall_gather) - np.take(wall_pos.reshape(-1), self.wall_point)) * self.wall_sign
+        np.subtract(self.wall_radius, gap, out=overlap[m:])
+        v = np.take(vel.reshape(-1), self.wall_vel_gather) - np.take(wall_vel.reshape(-1), self.wall_vel_point)
+        vx[m:], vy[m:] = v[0], v[1]
+        a, b = self.scratch
+        vn = np.add(np.multiply(vx, nx, out=a), vy * ny, out=a)
+        vs = np.subtract(np.multiply(vx, ny, out=b), vy * nx, out=b)
+        return overlap, vn, vs
+
+    def force_weights(self, fn: np.ndarray, fs: np.ndarray) -> np.ndarray:
+        """The force components of every contact in the order of :attr:`scatter`: x then y, each as
+        (+f of the pairs on i, -f on j, +f of the walls), (2 (2M + K),), dyn; from fn, fs (C,) along n, s."""
+        m, length = self.m, 2 * self.m + self.k
+        out = np.empty(2 * length)
+        a, b = self.scratch
+        for start, (p, q, sign) in zip((0, length), ((self.nx, self.ny, np.add), (self.ny, self.nx, np.subtract))):
+            np.multiply(fn, p, out=a)  # x: fn nx + fs ny; y: fn ny - fs nx
+            np.multiply(fs, q, out=b)
+            sign(a[:m], b[:m], out=out[start:start + m])
+            np.negative(out[start:start + m], out=out[start + m:start + 2 * m])
+            sign(a[m:], b[m:], out=out[start + 2 * m:start + length])
+        return out
+
+    def wall_force(self, weights: np.ndarray) -> np.ndarray:
+        """Force of each wall on the particles of each system, (B, 3, 2), dyn, from :meth:`force_weights`."""
+        length, bins = 2 * self.m + self.k, 3 * self.n_systems
+        fx, fy = weights[2 * self.m:length], weights[length + 2 * self.m:]
+        return np.column_stack((np.bincount(self.wall_slot, fx, bins),
+                                np.bincount(self.wall_slot, fy, bins))).reshape(self.n_systems, 3, 2)
