@@ -30,5 +30,13 @@ test-fast: setup
 reproduce: setup
 	$(PY) -m compare reproduce --out reproduction
 
+# LAMMPS is the benchmark's speed peer only: installed here (as root; else the sudo line), never for `make test`.
 bench: setup
+	@dpkg-query -W -f='$${Status}\n' lammps 2>/dev/null | grep -q 'install ok installed' || \
+	if [ "$$(id -u)" = 0 ]; then \
+	  echo "installing Debian package: lammps"; \
+	  apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q lammps; \
+	else \
+	  echo "missing Debian package; run: sudo apt-get install -y lammps"; exit 1; \
+	fi
 	$(PY) -m compare bench --out bench
