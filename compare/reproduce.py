@@ -3,6 +3,7 @@
 ``python3 -m compare reproduce --out DIR [--quick] [--report-dir DIR] [--workers 2]`` runs the jobs of every
 study in :mod:`compare.studies` (finished runs in DIR are reused, so an interrupted reproduction restarts where
 it stopped), then writes ``REPRODUCTION.md`` and ``figures/`` into the report directory (default: DIR).
+``--report beyond`` does the same for the studies beyond the paper and writes ``BEYOND.md``.
 Runs that fail (e.g. a blow-up of a variant beyond the integrator's stability) are listed in the report; the
 exit status is 0 once the report is written, 2 on bad input.
 """
@@ -18,8 +19,9 @@ from pathlib import Path
 
 from compare.comparison import BadInput
 from compare.jobs import execute
-from compare.studies import STUDIES
+from compare.studies import BEYOND, STUDIES
 from compare.studies.common import Context
+from reference.outputs import RunIncomplete, read_meta
 
 EXIT_OK = 0
 
@@ -30,16 +32,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--report-dir", type=Path, help="where REPRODUCTION.md and figures/ go (default: --out)")
     parser.add_argument("--workers", type=int, default=2, help="parallel tasks (default 2: both cores)")
     parser.add_argument("--only", nargs="+", metavar="STUDY", help="run only these studies (module names)")
+    parser.add_argument("--report", choices=tuple(REPORTS), default="paper",
+                        help="paper: the reproduction (REPRODUCTION.md, default); beyond: the studies beyond the "
+                             "paper (BEYOND.md)")
 
 
 def log(message: str) -> None:
     print(f"[reproduce {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
 
 
-def selected(only: list[str] | None) -> list:
+def selected(only: list[str] | None, report: str = "paper") -> list:
+    studies = REPORTS[report][0]
     if not only:
-        return STUDIES
-    names = {s.__name__.rsplit(".", 1)[-1]: s for s in STUDIES}
+        return studies
+    names = {s.__name__.rsplit(".", 1)[-1]: s for s in studies}
     unknown = sorted(set(only) - set(names))
     if unknown:
         raise BadInput(f"unknown study {unknown[0]!r} (choose from {', '.join(names)})")
@@ -47,7 +53,8 @@ def selected(only: list[str] | None) -> list:
 
 
 def main(args) -> int:
-    studies = selected(args.only)
+    studies = selected(args.only, args.report)
+    report_name, title = REPORTS[args.report][1:]
     if args.workers < 1:
         raise BadInput(f"--workers must be >= 1 (got {args.workers})")
     for flag, path in (("--out", args.out), ("--report-dir", args.report_dir)):
@@ -73,10 +80,11 @@ def main(args) -> int:
     for study in studies:
         log(f"analysing {study.TITLE}")
         sections.append(f"## {study.TITLE}\n\n{study.analyse(ctx)}")
-    text = header(args, len(set(jobs)), run_seconds, time.perf_counter() - started, report.failed) + "\n\n".join(sections)
+    text = header(args, jobs, run_seconds, time.perf_counter() - started, report.failed, title) + \
+        "\n\n".join(sections)
     report_dir.mkdir(parents=True, exist_ok=True)
-    (report_dir / "REPRODUCTION.md").write_text(text + "\n")
-    log(f"report: {report_dir / 'REPRODUCTION.md'} ({time.perf_counter() - started:.0f} s in all, "
+    (report_dir / report_name).write_text(text + "\n")
+    log(f"report: {report_dir / report_name} ({time.perf_counter() - started:.0f} s in all, "
         f"{len(report.failed)} runs failed: listed in the report)")
     return EXIT_OK
 
@@ -93,16 +101,52 @@ def accumulated_run_seconds(out: Path, seconds: float) -> float:
     return earlier + seconds
 
 
-def header(args, n_runs: int, run_seconds: float, total_seconds: float, failed: list) -> str:
+REPORTS = {"paper": (STUDIES, "REPRODUCTION.md", "Reproduction of Lee (1993), *Heap formation in granular media*"),
+           "beyond": (BEYOND, "BEYOND.md", "Beyond Lee (1993): the order of the μ_pw transition, a heaping map, "
+                                           "the drift of the sheared heap")}
+
+
+def header(args, jobs: list, run_seconds: float, total_seconds: float, failed: list, title: str) -> str:
     mode = "quick (one seed, short runs, fewer points)" if args.quick else "full"
+    flag = "" if args.report == "paper" else f" --report {args.report}"
     lines = [
-        "# Reproduction of Lee (1993), *Heap formation in granular media*",
+        f"# {title}",
         "",
-        f"Produced by `/usr/bin/python3 -m compare reproduce --out {args.out}{' --quick' if args.quick else ''}` "
-        f"({mode}) on {platform.node() or 'this machine'}: {n_runs} runs taking {run_seconds / 60:.1f} min of "
-        f"wall-clock with {args.workers} parallel tasks (summed over restarts; this invocation "
+        f"Produced by `/usr/bin/python3 -m compare reproduce{flag} --out {args.out}{' --quick' if args.quick else ''}` "
+        f"({mode}) on {platform.node() or 'this machine'}: {len(set(jobs))} runs taking {run_seconds / 60:.1f} min of "
+        f"wall-clock in this command with {args.workers} parallel tasks (summed over restarts; this invocation "
         f"{total_seconds / 60:.1f} min).",
+        f"The runs' own compute: {run_cost_minutes(jobs, args.out):.0f} core-minutes (each run's share of its "
+        "vectorised batch's wall-clock, summed).",
         "",
+    ]
+    lines += PAPER_PROTOCOL if args.report == "paper" else BEYOND_PROTOCOL
+    if failed:
+        lines += ["", f"**{len(failed)} run(s) failed**; their table cells show '—':"]
+        lines += [f"- {o.job.engine}/{o.job.law} {o.job.scene} `{o.job.label}` seed {o.job.seed}: "
+                  f"{o.message.split(': ', 2)[-1]}" for o in failed]
+    return "\n".join(lines) + "\n\n"
+
+
+def run_cost_minutes(jobs: list, root: Path) -> float:
+    """Core-minutes of the finished runs: each run's batch wall-clock divided by the batch's members."""
+    total = 0.0
+    for j in set(jobs):
+        try:
+            meta = read_meta(j.run_dir(root))
+        except RunIncomplete:
+            continue
+        total += float(meta.get("wall_clock_s") or 0.0) / max(int(meta.get("batch_size") or 1), 1)
+    return total / 60.0
+
+
+BEYOND_PROTOCOL = [
+    "Engine: the reference solver of Eq. (1) with the paper's Gear predictor–corrector, batched (many systems in "
+    "one vectorised step; each system's series are those of its solo run, bit for bit). Options are the defaults "
+    "unless a section says otherwise: disc mass, literal F_n, total ds. Every table states its window (steps, "
+    "seconds, cm of travel or cycles); values are mean ± standard error over seeds.",
+]
+PAPER_PROTOCOL = [
         "Engines: the reference solver of Eq. (1) with the paper's Gear predictor–corrector; YADE 2023.02a with "
         "its native Hertz–Mindlin law (parameters mapped from Eq. (1), a different model: radius-dependent "
         "stiffness, δ^1/4 damping, truncated incremental shear spring, F_n ≥ 0); YADE with the exact Eq. (1) "
@@ -124,12 +168,7 @@ def header(args, n_runs: int, run_seconds: float, total_seconds: float, failed: 
         "property and why), **inconclusive** (with the smallest effect, 2 SE, the runs could have detected). A "
         "claimed zero is an equivalence test: reproduced when |value| + 2 SE is below the size that does not "
         "matter (2° for an angle, one radius for a height), not reproduced when |value| − 2 SE is above it.",
-    ]
-    if failed:
-        lines += ["", f"**{len(failed)} run(s) failed**; their table cells show '—':"]
-        lines += [f"- {o.job.engine}/{o.job.law} {o.job.scene} `{o.job.label}` seed {o.job.seed}: "
-                  f"{o.message.split(': ', 2)[-1]}" for o in failed]
-    return "\n".join(lines) + "\n\n"
+]
 
 
 if __name__ == "__main__":

@@ -1,0 +1,259 @@
+"""The order of the μ_pw transition (the paper's open question): a jump of ⟨θ⟩, bimodal seeds, hysteresis
+under a slow ramp of μ_pw, and the build-up time near the threshold; finite size from a box twice as wide.
+
+Runs (reference, Eq. (1) + Gear, Fig. 1b's scene: μ_pp = 0.2, v_s = 0.2, bottom μ = 0):
+* ``sweep-mu-pw-fine``: μ_pw = 1.0 … 2.5 in steps of 0.1, 8 seeds, 6 cm of travel, window 3–6 cm;
+* ``hysteresis-mu-pw``: one run per seed holds μ_pw = 1.0 for 3 cm, ramps it to 2.5 and back (a scene
+  ``schedule``) at 0.125 and 0.25 per cm of travel, 8 seeds;
+* ``sweep-mu-pw-wide``: W = 6, n = 300 (same layer depth) at a few μ_pw, 4 seeds.
+"""
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from compare.figures import COLOURS  # noqa: E402
+from compare.observables import diagnostics, flow, heap, stats, summary, transition  # noqa: E402
+from compare.observables.windows import analysis_window  # noqa: E402
+from reference.scenes.drive import steps_per_cm  # noqa: E402
+
+from .common import Context, fmt, job, load, over_seeds, table  # noqa: E402
+from .sweeps import points, sweep_jobs  # noqa: E402
+
+TITLE = "Order of the μ_pw transition: jump, bimodality, hysteresis, build-up time"
+FINE, RAMPS, WIDE = "sweep-mu-pw-fine", "hysteresis-mu-pw", "sweep-mu-pw-wide"
+QUICK_POINTS = ("mu_pw=1.0", "mu_pw=2.5")
+QUICK_RAMP = {"run.travel": 0.6, "schedule.travel": [0.0, 0.1, 0.35, 0.6], "observables.transient_travel": 0.1}
+LOOP_EDGES = np.round(np.arange(1.0, 2.501, 0.1), 2)  # μ_pw bins of the hysteresis loop
+JUMP_DELTA_CHI2 = 9.0    # Δχ² of one extra parameter beyond which a jump is resolved (3 σ for χ²₁)
+BIMODAL_DRAWS = 999      # bootstrap draws of the per-point bimodality tests (p in steps of 0.001)
+SMOOTH_CM = 0.25         # θ(t) averaged over this much travel before the build-up time is read
+
+
+def ramp_points(quick: bool) -> list[dict]:
+    runs = points(RAMPS, "reference", False, ())
+    if quick:
+        runs = [dict(r, overrides={**r["overrides"], **QUICK_RAMP}) for r in runs if r["seed"] == 1][:1]
+    return runs
+
+
+def jobs(quick: bool) -> list:
+    ramps = [job("reference", r["scene"], r["seed"], r["overrides"], r["label"]) for r in ramp_points(quick)]
+    wide = [] if quick else sweep_jobs(WIDE, ("reference",), False, ())
+    return sweep_jobs(FINE, ("reference",), quick, QUICK_POINTS) + ramps + wide
+
+
+def run_observables(series: dict, scene: dict) -> dict:
+    """Per run: ⟨θ⟩ (deg), the carried fraction of each wall column, the mean vertical velocity of the discs
+    within two diameters of each wall (in units of v_s, over the window), the build-up time (cm of travel)
+    and θ's integrated autocorrelation time over the window (cm of travel)."""
+    first, last = analysis_window(scene, int(series["step"][-1]))
+    per_cm = steps_per_cm(scene)
+    v_s = 1.0 / (per_cm * scene["run"]["dt"])
+    est = summary.heap_estimate(series, scene)
+    columns = diagnostics.wall_columns(series, scene, first, last)
+    out = {"theta": est, "carried_left": columns["left"].carried_fraction,
+           "carried_right": columns["right"].carried_fraction}
+    for index, name in enumerate(("left", "right")):
+        steps, v = flow.wall_band_velocity(series, index)
+        inside = (steps >= first) & (steps <= last) & np.isfinite(v)
+        out[f"v_{name}"] = float(np.mean(v[inside])) / v_s
+    steps, theta = heap.theta_series(series, scene)
+    smooth = max(int(round(SMOOTH_CM * per_cm / scene["run"]["snapshot_every"])), 1)
+    out["build_up_cm"] = transition.build_up_time(steps / per_cm, theta, est.mean, smooth)
+    inside = (steps >= first) & (steps <= last)
+    tau = stats.integrated_autocorr_time(theta[inside]) * scene["run"]["snapshot_every"] / per_cm
+    out["tau_cm"], out["tau_reliable"] = tau, inside.sum() * scene["run"]["snapshot_every"] / per_cm >= 50 * tau
+    return out
+
+
+def per_point(ctx: Context, sweep: str, quick_labels=()) -> dict:
+    """{μ_pw: [run observables per seed]} of a sweep's finished runs."""
+    out: dict = {}
+    for r in points(sweep, "reference", ctx.quick, quick_labels):
+        loaded = load(ctx, job("reference", r["scene"], r["seed"], r["overrides"], r["label"]))
+        if loaded:
+            meta, series = loaded
+            out.setdefault(r["overrides"]["contact.side.mu"], []).append(run_observables(series, meta["scene"]))
+    return dict(sorted(out.items()))
+
+
+def loop_of(series: dict, scene: dict) -> transition.Loop:
+    """The θ(μ_pw) loop of one ramped run over the snapshots after the hold."""
+    sch = scene["schedule"]
+    steps, theta = heap.theta_series(series, scene)
+    mu = np.interp(steps, sch["steps"], sch["values"])
+    keep = steps >= sch["steps"][1]
+    turn = int(np.argmin(np.abs(steps[keep] - sch["steps"][2])))
+    return transition.hysteresis_loop(mu[keep], theta[keep], turn, LOOP_EDGES)
+
+
+def ramp_loops(ctx: Context) -> dict:
+    """{ramp label: [Loop per seed]}."""
+    out: dict = {}
+    for r in ramp_points(ctx.quick):
+        loaded = load(ctx, job("reference", r["scene"], r["seed"], r["overrides"], r["label"]))
+        if loaded:
+            meta, series = loaded
+            out.setdefault(r["label"], []).append(loop_of(series, meta["scene"]))
+    return out
+
+
+def mean_of(values) -> stats.Estimate | None:
+    return over_seeds([v for v in values if v is not None and math.isfinite(v)])
+
+
+def sweep_table(fine: dict) -> tuple[str, dict]:
+    """The per-point table (⟨θ⟩, bimodality, carried fractions, wall velocities, build-up and τ) and the
+    per-point θ estimates."""
+    rows, theta = [], {}
+    for mu, runs in fine.items():
+        values = [r["theta"].mean for r in runs]
+        theta[mu] = over_seeds(values)
+        bi = transition.bimodality(values, seed=0, draws=BIMODAL_DRAWS) if len(values) >= 4 else None
+        rows.append([f"{mu:.1f}", str(len(runs)), fmt(theta[mu], unit="°"),
+                     " ".join(f"{v:.0f}" for v in sorted(values)),
+                     "—" if bi is None else f"p = {bi.p_value:.3f}, sep {bi.separation:.1f}σ, share "
+                                            f"{min(bi.weight, 1 - bi.weight):.2f}{' **bimodal**' if bi.bimodal else ''}",
+                     fmt(mean_of(r["carried_left"] for r in runs), 2), fmt(mean_of(r["carried_right"] for r in runs), 2),
+                     fmt(mean_of(r["v_left"] for r in runs), 2), fmt(mean_of(r["v_right"] for r in runs), 2),
+                     fmt(mean_of(r["build_up_cm"] for r in runs), 2),
+                     fmt(mean_of(r["tau_cm"] for r in runs), 2)])
+    header = ["μ_pw", "seeds", "⟨θ⟩", "per-seed ⟨θ⟩ (°)", "bimodality (mixture LRT)", "carried, left (down)",
+              "carried, right (up)", "v_y/v_s at left wall", "v_y/v_s at right wall", "build-up (cm)", "τ_θ (cm)"]
+    return table(header, rows), theta
+
+
+def figure_sweep(ctx: Context, fine: dict, wide: dict, path) -> None:
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for mu, runs in fine.items():
+        ax.plot([mu] * len(runs), [r["theta"].mean for r in runs], ".", color="0.6", ms=4)
+    for label, data, colour in (("W = 3, n = 150", fine, COLOURS[0]), ("W = 6, n = 300", wide, COLOURS[1])):
+        est = {mu: over_seeds([r["theta"].mean for r in runs]) for mu, runs in data.items()}
+        est = {mu: e for mu, e in est.items() if e is not None}
+        if est:
+            ax.errorbar(list(est), [e.mean for e in est.values()],
+                        yerr=[e.se if math.isfinite(e.se) else 0 for e in est.values()], marker="o", ms=4,
+                        capsize=3, color=colour, label=f"{label}: mean ± se")
+    ax.set_xlabel("sidewall friction μ_pw")
+    ax.set_ylabel("⟨θ⟩ (deg), grey: single seeds")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.legend(fontsize=7)
+    for key, label, colour in (("carried_left", "carried fraction, left (down) wall", COLOURS[2]),
+                               ("carried_right", "carried fraction, right (up) wall", COLOURS[3]),
+                               ("v_left", "v_y / v_s at the left wall", COLOURS[4]),
+                               ("v_right", "v_y / v_s at the right wall", "tab:brown")):
+        est = {mu: mean_of(r[key] for r in runs) for mu, runs in fine.items()}
+        est = {mu: e for mu, e in est.items() if e is not None}
+        bx.errorbar(list(est), [e.mean for e in est.values()],
+                    yerr=[e.se if math.isfinite(e.se) else 0 for e in est.values()], marker="o", ms=3, capsize=2,
+                    color=colour, label=label)
+    bx.axhline(0, color="k", lw=0.5)
+    bx.set_xlabel("sidewall friction μ_pw")
+    bx.set_ylabel("wall-column order parameters")
+    bx.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def figure_loops(loops: dict, path) -> None:
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    for colour, (label, items) in zip(COLOURS, loops.items()):
+        up = np.nanmean([lp.up for lp in items], axis=0)
+        down = np.nanmean([lp.down for lp in items], axis=0)
+        ax.plot(items[0].centres, up, "-o", ms=3, color=colour, label=f"{label}: μ_pw rising")
+        ax.plot(items[0].centres, down, "--s", ms=3, color=colour, label=f"{label}: μ_pw falling")
+    ax.set_xlabel("sidewall friction μ_pw")
+    ax.set_ylabel("θ (deg), mean over seeds")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def answer(jump: transition.Jump | None, bimodal_points: list, areas: dict) -> str:
+    """First order, second order or undecided, from the three tests (see :func:`analyse`)."""
+    if jump is None or not areas:
+        return "**undecided** (runs missing)"
+    jumped = jump.delta_chi2 > JUMP_DELTA_CHI2
+    slow, fast = (areas.get(k) for k in ("ramp=0.125/cm", "ramp=0.25/cm"))
+    persists = slow is not None and slow.mean - 2 * slow.se > 0 and fast is not None and \
+        abs(slow.mean - fast.mean) < 2 * math.hypot(slow.se, fast.se) and slow.mean > 0.5 * fast.mean
+    vanishes = slow is not None and abs(slow.mean) < 2 * slow.se
+    if jumped and (bimodal_points or persists):
+        return "**first order** (a resolved jump, with " + ("bimodal seeds" if bimodal_points else
+                                                           "a loop that does not shrink with the ramp rate") + ")"
+    if not jumped and not bimodal_points and (vanishes or not persists):
+        return "**continuous (second order or a smooth crossover)** at this resolution"
+    return "**undecided**: the tests disagree (see above)"
+
+
+def analyse(ctx: Context) -> str:
+    fine = per_point(ctx, FINE, QUICK_POINTS)
+    wide = {} if ctx.quick else per_point(ctx, WIDE)
+    loops = ramp_loops(ctx)
+    if not fine:
+        return "No runs of the fine sweep are complete."
+    text, theta = sweep_table(fine)
+    mus = [mu for mu, e in theta.items() if e is not None and math.isfinite(e.se) and e.se > 0]
+    jump = transition.jump_fit(mus, [theta[m].mean for m in mus], [theta[m].se for m in mus]) if len(mus) >= 4 else None
+    bimodal_points = [mu for mu, runs in fine.items() if len(runs) >= 4 and
+                      transition.bimodality([r["theta"].mean for r in runs], 0, BIMODAL_DRAWS).bimodal]
+    areas = {label: over_seeds([lp.area for lp in items]) for label, items in loops.items()}
+    path_sweep, path_loops = ctx.figure("mu_pw_transition.png"), ctx.figure("mu_pw_hysteresis.png")
+    figure_sweep(ctx, fine, wide, path_sweep)
+    if loops:
+        figure_loops(loops, path_loops)
+    scene_window = "window 3–6 cm of travel (steps 300 000–600 000, 15–30 s)" if not ctx.quick else "quick runs"
+    parts = [
+        f"Fine sweep: μ_pw = 1.0 … 2.5 in steps of 0.1, {max(len(r) for r in fine.values())} seeds per point, "
+        f"6 cm of travel (600 000 steps, 30 s at v_s = 0.2), {scene_window}; ⟨θ⟩ per seed from the scene's "
+        "surface estimator; the seed spread gives the errors. Order parameters besides ⟨θ⟩: the carried fraction "
+        "of each moving wall's column (median vertical displacement of the touching discs over the wall's, "
+        "between snapshots 500 steps apart) and the mean vertical velocity of the discs within two diameters of "
+        "each wall, in units of v_s. *Build-up*: travel until θ (averaged over 0.25 cm) first reaches "
+        "(1 − 1/e) of its window mean; τ_θ: θ's integrated autocorrelation time over the window. Bimodality: "
+        "likelihood ratio of two equal-variance Gaussians against one over the 8 per-seed values, p from "
+        f"{BIMODAL_DRAWS} parametric-bootstrap draws; *bimodal* needs p < 0.05, a separation above 2σ and at "
+        "least 2 of 8 seeds in the smaller mode (with 16 points, p < 0.003 would survive a Bonferroni "
+        "correction).",
+        text,
+        f"![order parameters against mu_pw]({ctx.link(path_sweep)})",
+    ]
+    if jump is not None:
+        parts.append(
+            f"**Jump test** (means ± se against μ_pw): the best discontinuous fit (flat, a jump, a linear rise) "
+            f"puts the jump at μ_pw = {jump.x_c:.2f} with size {jump.jump:.1f} ± {jump.jump_se:.1f}°; the best "
+            f"continuous fit (flat, then a linear rise from a kink anywhere) leaves χ² = {jump.chi2_kink:.1f} "
+            f"against {jump.chi2_step:.1f}: Δχ² = {jump.delta_chi2:.1f} "
+            f"({'a jump is resolved' if jump.delta_chi2 > JUMP_DELTA_CHI2 else 'no jump resolved'}; threshold "
+            f"{JUMP_DELTA_CHI2:g}, 3σ for one extra parameter). Largest step between neighbouring points: "
+            f"{jump.largest_step:.1f} ± {jump.largest_step_se:.1f}° between μ_pw = {jump.x_lo:.1f} and "
+            f"{jump.x_hi:.1f}. Resolution: a continuous rise confined to one interval of 0.1 is a jump for this "
+            "test.")
+    if loops:
+        rows = [[label, str(len(items)), fmt(areas[label], 2, " °")] for label, items in loops.items()]
+        parts += [
+            "**Hysteresis**: μ_pw held at 1.0 for 3 cm, ramped linearly to 2.5 and back to 1.0 within one run "
+            "(scene `schedule`, recorded per sample as `schedule_value`), θ binned in μ_pw (bins of 0.1) on each "
+            "branch; loop area = Σ (θ_falling − θ_rising) Δμ_pw per seed (positive: the heap survives on the way "
+            "down), mean ± se over seeds. A first-order transition keeps a loop as the ramp slows; a lag of a "
+            "continuous transition shrinks with the ramp rate.",
+            table(["ramp (per cm of travel)", "seeds", "loop area"], rows),
+            f"![hysteresis loops]({ctx.link(path_loops)})"]
+    if wide:
+        rows = [[f"{mu:.1f}", str(len(runs)), fmt(over_seeds([r["theta"].mean for r in runs]), unit="°"),
+                 fmt(theta.get(mu), unit="°")] for mu, runs in wide.items()]
+        parts += ["**Finite size**: the same sweep in a box twice as wide (W = 6, n = 300: the same layer depth), "
+                  "6 cm of travel, window 3–6 cm.",
+                  table(["μ_pw", "seeds (W = 6)", "⟨θ⟩ W = 6", "⟨θ⟩ W = 3"], rows)]
+    parts.append(f"**Answer**: {answer(jump, bimodal_points, areas)}. Bimodal points: "
+                 f"{', '.join(f'{m:.1f}' for m in bimodal_points) or 'none'}.")
+    return "\n\n".join(parts)

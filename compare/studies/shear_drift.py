@@ -1,0 +1,207 @@
+"""The slow drift of the sheared heap: long runs at v_s = 0.2 (Fig. 1a's scene), θ(t) against the jamming of
+the wall columns, the jammed and moving episodes, and the shear-history and mass options.
+
+Runs (``drift-shear``, reference Eq. (1) + Gear, batched): 40 cm of travel (4 000 000 steps, 200 s), 4
+seeds, shear_history = total and truncated; mass = sphere at dt = 2e-5 over 20 cm (at dt = 5e-5 it blows up).
+"""
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from compare.figures import COLOURS  # noqa: E402
+from compare.observables import diagnostics, heap  # noqa: E402
+from compare.observables.stats import Estimate  # noqa: E402
+from reference.scenes.drive import steps_per_cm  # noqa: E402
+
+from .common import Context, fmt, job, load, over_seeds, table  # noqa: E402
+from .sweeps import points  # noqa: E402
+
+TITLE = "The slow drift of the sheared heap: long runs, jamming of the wall columns, options"
+SWEEP = "drift-shear"
+QUICK = {"run.travel": 0.6, "observables.transient_travel": 0.2}
+BLOCK_CM = 1.0            # θ and the jam fraction are compared over blocks of this much travel
+LATE_CM = (20.0, 40.0)    # the late window: a stationary state shows no drift here
+EARLY_CM = (3.0, 20.0)    # after the build-up (3 cm), before the late window
+WALLS = ("left", "right")
+
+
+def run_points(quick: bool) -> list[dict]:
+    runs = points(SWEEP, "reference", False, ())
+    if quick:
+        runs = [dict(r, overrides={**r["overrides"], **QUICK}) for r in runs if r["seed"] == 1]
+    return runs
+
+
+def jobs(quick: bool) -> list:
+    return [job("reference", r["scene"], r["seed"], r["overrides"], r["label"]) for r in run_points(quick)]
+
+
+def episodes(jammed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lengths (in intervals) of the runs of consecutive jammed and of moving intervals: (jammed (J,),
+    moving (M,)); jammed (n,) bool."""
+    if len(jammed) == 0:
+        return np.zeros(0, int), np.zeros(0, int)
+    change = np.flatnonzero(np.diff(jammed.astype(int))) + 1
+    starts = np.concatenate(([0], change))
+    lengths = np.diff(np.concatenate((starts, [len(jammed)])))
+    state = jammed[starts]
+    return lengths[state], lengths[~state]
+
+
+def block_means(x: np.ndarray, values: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Mean of values (n,) in each block of x between edges (K+1,); NaN for an empty block."""
+    k = np.digitize(x, edges) - 1
+    ok = (k >= 0) & (k < len(edges) - 1) & np.isfinite(values)
+    total = np.bincount(k[ok], values[ok], len(edges) - 1)
+    count = np.bincount(k[ok], minlength=len(edges) - 1)
+    with np.errstate(invalid="ignore"):
+        return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
+def analyse_run(series: dict, scene: dict) -> dict:
+    """θ(travel), per-1-cm blocks of θ and of each wall column's jam fraction, the episodes, and the window
+    means of θ (degrees; travel in cm)."""
+    per_cm = steps_per_cm(scene)
+    steps, theta = heap.theta_series(series, scene)
+    travel = steps / per_cm
+    end = travel[-1]
+    edges = np.arange(0.0, end + 1e-9, BLOCK_CM)
+    out = {"travel": travel, "theta": theta, "block_centres": 0.5 * (edges[1:] + edges[:-1]),
+           "theta_blocks": block_means(travel, theta, edges), "end_cm": end}
+    interval_cm = scene["run"]["snapshot_every"] / per_cm
+    for index, name in enumerate(WALLS):
+        ratios = diagnostics.carried_ratios(series, index)
+        mid = (series["snap_step"][:-1] + series["snap_step"][1:]) / 2 / per_cm
+        finite = np.isfinite(ratios)
+        jammed = ratios < diagnostics.JAM_RATIO
+        out[f"jam_blocks_{name}"] = block_means(mid[finite], jammed[finite].astype(float), edges)
+        after = finite & (mid >= EARLY_CM[0])
+        j, m = episodes(jammed[after])
+        out[f"episodes_{name}"] = (j * interval_cm, m * interval_cm)
+        out[f"jam_{name}"] = float(np.mean(jammed[after])) if after.any() else math.nan
+    for key, (a, b) in (("early", EARLY_CM), ("late", LATE_CM)):
+        inside = (travel >= a) & (travel <= b)
+        if inside.sum() >= 8 and travel[-1] >= b - 1e-6:
+            out[key] = float(np.mean(theta[inside]))
+            out[f"drift_{key}"] = diagnostics.drift(travel[inside], theta[inside])
+    return out
+
+
+def correlation(runs: list[dict], wall: str) -> tuple[float, int]:
+    """Pearson r between the 1-cm blocks of θ and of a wall column's jam fraction after the build-up, pooled
+    over runs (each run's blocks centred on its own means), and the number of blocks."""
+    xs, ys = [], []
+    for r in runs:
+        keep = (r["block_centres"] >= EARLY_CM[0]) & np.isfinite(r["theta_blocks"]) & \
+            np.isfinite(r[f"jam_blocks_{wall}"])
+        if keep.sum() >= 3:
+            xs.append(r["theta_blocks"][keep] - r["theta_blocks"][keep].mean())
+            ys.append(r[f"jam_blocks_{wall}"][keep] - r[f"jam_blocks_{wall}"][keep].mean())
+    if not xs:
+        return math.nan, 0
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    denom = math.sqrt(float(np.sum(x * x) * np.sum(y * y)))
+    return (float(np.sum(x * y)) / denom if denom > 0 else math.nan), len(x)
+
+
+def by_label(ctx: Context) -> dict:
+    out: dict = {}
+    for r in run_points(ctx.quick):
+        loaded = load(ctx, job("reference", r["scene"], r["seed"], r["overrides"], r["label"]))
+        if loaded:
+            meta, series = loaded
+            out.setdefault(r["label"], []).append(analyse_run(series, meta["scene"]))
+    return out
+
+
+def drift_estimate(runs: list[dict], key: str) -> Estimate | None:
+    """Seed mean of the drift slopes (deg per cm of travel) in a window."""
+    return over_seeds([r[f"drift_{key}"].slope for r in runs if f"drift_{key}" in r])
+
+
+def figure(groups: dict, path) -> None:
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for colour, (label, runs) in zip(COLOURS, groups.items()):
+        for k, r in enumerate(runs):
+            axes[0].plot(r["block_centres"], r["theta_blocks"], "-", color=colour, lw=1,
+                         alpha=0.8, label=label if k == 0 else None)
+            if label == next(iter(groups)):
+                axes[1].plot(r["block_centres"], r["jam_blocks_left"], "-", color=COLOURS[k % len(COLOURS)], lw=1,
+                             label=f"left (down) wall, seed {k + 1}")
+    axes[0].set_ylabel("θ, 1-cm block means (deg)")
+    axes[0].legend(fontsize=7)
+    axes[1].set_ylabel("jam fraction, left column")
+    axes[1].set_xlabel("sidewall travel (cm)")
+    axes[1].legend(fontsize=7)
+    for ax in axes:
+        ax.axvspan(*LATE_CM, color="0.92", zorder=0)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def figure_episodes(runs: list[dict], path) -> None:
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    bins = np.logspace(-3, 1.5, 28)
+    for colour, (which, name) in zip(COLOURS, ((0, "jammed"), (1, "moving"))):
+        lengths = np.concatenate([r["episodes_left"][which] for r in runs]) if runs else np.zeros(0)
+        if len(lengths):
+            ax.hist(lengths, bins=bins, histtype="step", color=colour, label=f"{name} episodes, left column")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("episode length (cm of wall travel)")
+    ax.set_ylabel("count")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def analyse(ctx: Context) -> str:
+    groups = by_label(ctx)
+    if not groups:
+        return "No run of the drift study is complete."
+    rows = []
+    for label, runs in groups.items():
+        r_left, n_left = correlation(runs, "left")
+        r_right, _ = correlation(runs, "right")
+        jam_left = over_seeds([r["jam_left"] for r in runs])
+        jam_right = over_seeds([r["jam_right"] for r in runs])
+        rows.append([label, str(len(runs)), f"{min(r['end_cm'] for r in runs):.0f}",
+                     fmt(over_seeds([r.get("early") for r in runs if "early" in r]), unit="°"),
+                     fmt(drift_estimate(runs, "early"), 2), fmt(over_seeds([r["late"] for r in runs if "late" in r]), unit="°"),
+                     fmt(drift_estimate(runs, "late"), 2), fmt(jam_left, 2), fmt(jam_right, 2),
+                     f"{r_left:+.2f} / {r_right:+.2f} ({n_left} blocks)"])
+    path, path_ep = ctx.figure("shear_drift.png"), ctx.figure("shear_drift_episodes.png")
+    figure(groups, path)
+    base = next(iter(groups.values()))
+    figure_episodes(base, path_ep)
+    ep = [np.concatenate([r["episodes_left"][k] for r in base]) for k in (0, 1)]
+    ep_text = ", ".join(f"{name}: {len(e)} episodes, median {np.median(e):.3f} cm, longest {e.max():.2f} cm"
+                        for name, e in zip(("jammed", "moving"), ep) if len(e))
+    late = drift_estimate(base, "late")
+    stationary = late is not None and math.isfinite(late.se) and abs(late.mean) < 2 * late.se
+    return "\n\n".join([
+        f"Windows: *early* {EARLY_CM[0]:g}–{EARLY_CM[1]:g} cm of travel, *late* {LATE_CM[0]:g}–{LATE_CM[1]:g} cm "
+        "(at v_s = 0.2 and dt = 5e-5: 100 000 steps and 5 s per cm; the sphere-mass runs at dt = 2e-5: 250 000 "
+        "steps per cm). Drift: slope of θ against travel (deg/cm, 8 block means per run, mean ± se over seeds). "
+        "Jam fraction: share of the 500-step intervals in which the discs touching a wall move less than 10 % of "
+        f"it, after 3 cm. Correlation: Pearson r of {BLOCK_CM:g}-cm block means of θ and of the left / right "
+        "jam fraction (each run centred on its own means, pooled over seeds).",
+        table(["options", "seeds", "travel (cm)", "⟨θ⟩ early", "drift early (°/cm)", "⟨θ⟩ late",
+               "drift late (°/cm)", "jam fraction, left (down)", "jam fraction, right (up)",
+               "r(θ, jam) left / right"], rows),
+        f"![theta and jamming over 40 cm]({ctx.link(path)})",
+        f"Episodes of the left (downward) wall column, default options, after 3 cm: {ep_text}.",
+        f"![episode lengths]({ctx.link(path_ep)})",
+        "**Stationary state**: " + (
+            f"with the default options the late window shows no significant drift ({fmt(late, 2)} °/cm); "
+            "the long-time ⟨θ⟩ is the late-window mean above." if stationary else
+            f"the late window still drifts ({fmt(late, 2)} °/cm) or cannot tell; no stationary value is claimed."),
+    ])

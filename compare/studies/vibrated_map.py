@@ -1,0 +1,153 @@
+"""A heaping map of the vibrated box over the dimensionless acceleration Γ = A(2πf)²/g and the frequency f:
+the stroboscopic heap, the convection velocity at the sidewalls and the net wall shear per cycle.
+
+Runs (``heaping-map-vibrated-bottom``: fixed sidewalls, the Fig. 2 configuration; reference Eq. (1) + Gear):
+Γ = 1 … 5 × f = 10, 15, 20, 30, 40 Hz, 3 seeds, 40 cycles, averages over cycles 10–40.
+"""
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from compare.observables import flow, summary  # noqa: E402
+from reference.outputs import read_meta, RunIncomplete  # noqa: E402
+from reference.scenes import load_sweep  # noqa: E402
+
+from .common import Context, fmt, job, load, over_seeds, table  # noqa: E402
+from .sweeps import points  # noqa: E402
+
+TITLE = "Heaping map of the vibrated bottom over Γ and f"
+SWEEP = "heaping-map-vibrated-bottom"
+QUICK_LABELS = ("Gamma=3,f=20",)
+QUICK = {"run.cycles": 4, "observables.transient_cycles": 1}
+CONVECTION_CYCLES = 15   # displacements over the last 15 cycles (as Fig. 2)
+PAPER = (20.0, 0.190 * (2 * math.pi * 20.0) ** 2 / 980.0)  # (f, Γ) of Fig. 2: A = 0.19 cm at 20 Hz, Γ = 3.06
+
+
+def run_points(quick: bool) -> list[dict]:
+    runs = points(SWEEP, "reference", False, ())
+    if quick:
+        runs = [dict(r, overrides={**r["overrides"], **QUICK}) for r in runs
+                if r["label"] in QUICK_LABELS and r["seed"] == 1]
+    return runs
+
+
+def jobs(quick: bool) -> list:
+    return [job("reference", r["scene"], r["seed"], r["overrides"], r["label"]) for r in run_points(quick)]
+
+
+def convection(series: dict, scene: dict) -> flow.BandFlow:
+    """Band velocities over the last :data:`CONVECTION_CYCLES` whole cycles (a whole number of steps at every f
+    of the map: 15 cycles are 30 000, 20 000, 15 000, 10 000 and 7 500 steps)."""
+    f, dt = scene["walls"]["bottom"]["frequency"], scene["run"]["dt"]
+    apart = int(round(CONVECTION_CYCLES / (f * dt)))
+    i, j = flow.snapshot_pair(series["snap_step"], apart)
+    wall = series["wall_pos"][0]
+    return flow.band_flow(series["snap_pos"][i], series["snap_pos"][j], apart * dt, wall[0, 0], wall[1, 0],
+                          4.0 * float(np.mean(series["radius"])))
+
+
+def weight(series: dict, scene: dict) -> float:
+    """Σ m g of the discs (dyn): the scale of the wall forces."""
+    from reference.particles import disc_masses
+    return float(np.sum(disc_masses(series["radius"], scene["particles"]["density"], scene["options"]["mass"]))
+                 * scene["gravity"])
+
+
+def analyse_run(series: dict, scene: dict) -> dict:
+    flows = convection(series, scene)
+    cycle = summary.vibration_cycle_summary(series, scene)
+    return {"theta": summary.heap_estimate(series, scene).mean,
+            "v_wall": 0.5 * (flows.v_left + flows.v_right), "v_centre": flows.v_centre,
+            "fs_net_w": cycle["fs_net"]["mean"] / weight(series, scene)}
+
+
+def parse(label: str) -> tuple[float, float]:
+    fields = dict(item.split("=") for item in label.split(","))
+    return float(fields["Gamma"]), float(fields["f"])
+
+
+def collect(ctx: Context) -> dict:
+    """{(Γ, f): {"runs": [per-run dict], "failed": [reason], "amplitude": A (cm)}}."""
+    out: dict = {}
+    for r in run_points(ctx.quick):
+        j = job("reference", r["scene"], r["seed"], r["overrides"], r["label"])
+        entry = out.setdefault(parse(r["label"]), {"runs": [], "failed": [],
+                                                   "amplitude": r["overrides"]["walls.bottom.amplitude"][1]})
+        try:
+            meta = read_meta(j.run_dir(ctx.root))
+        except RunIncomplete:
+            meta = {}
+        if meta.get("status") == "failed":
+            entry["failed"].append(meta.get("error", "failed"))
+            continue
+        loaded = load(ctx, j)
+        if loaded:
+            entry["runs"].append(analyse_run(loaded[1], loaded[0]["scene"]))
+    return out
+
+
+def figure(grid: dict, path) -> None:
+    gammas = sorted({g for g, _ in grid})
+    freqs = sorted({f for _, f in grid})
+    theta = np.full((len(gammas), len(freqs)), np.nan)
+    for (g, f), e in grid.items():
+        est = over_seeds([r["theta"] for r in e["runs"]])
+        if est is not None:
+            theta[gammas.index(g), freqs.index(f)] = est.mean
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    mesh = ax.pcolormesh(np.arange(len(freqs) + 1) - 0.5, np.arange(len(gammas) + 1) - 0.5, theta, cmap="viridis",
+                         shading="flat")
+    fig.colorbar(mesh, ax=ax, label="stroboscopic ⟨θ⟩ (deg)")
+    for (g, f), e in grid.items():
+        x, y = freqs.index(f), gammas.index(g)
+        est = over_seeds([r["theta"] for r in e["runs"]])
+        text = "" if est is None else f"{est.mean:.0f}"
+        if e["failed"]:
+            text += f"\n{len(e['failed'])}×"
+        ax.text(x, y, text, ha="center", va="center", fontsize=7, color="w")
+    fx = np.interp(PAPER[0], freqs, np.arange(len(freqs)))
+    gy = np.interp(PAPER[1], gammas, np.arange(len(gammas)))
+    ax.plot(fx, gy, "r*", ms=14, label=f"paper (A = 0.19 cm, 20 Hz: Γ = {PAPER[1]:.2f})")
+    ax.set_xticks(range(len(freqs)), [f"{f:g}" for f in freqs])
+    ax.set_yticks(range(len(gammas)), [f"{g:g}" for g in gammas])
+    ax.set_xlabel("f (Hz)")
+    ax.set_ylabel("Γ = A (2πf)² / g")
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def analyse(ctx: Context) -> str:
+    grid = collect(ctx)
+    rows = []
+    for (g, f), e in sorted(grid.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        runs = e["runs"]
+        rows.append([f"{g:g}", f"{f:g}", f"{e['amplitude']:.3f}", f"{len(runs)} / {len(runs) + len(e['failed'])}",
+                     fmt(over_seeds([r["theta"] for r in runs]), unit="°"),
+                     fmt(over_seeds([r["v_wall"] for r in runs]), 2), fmt(over_seeds([r["v_centre"] for r in runs]), 2),
+                     fmt(over_seeds([r["fs_net_w"] for r in runs]), 3)])
+    path = ctx.figure("vibrated_map.png")
+    figure(grid, path)
+    failures = sorted({reason.split(";")[0] for e in grid.values() for reason in e["failed"]})
+    sweep = load_sweep(SWEEP)
+    return "\n\n".join([
+        f"{sweep['description']}. Every run: 40 cycles of the plate (80 000 steps at 10 Hz … 20 000 at 40 Hz), "
+        "averages over cycles 10–40; the stroboscopic heap is the material surface at plate phase 0, one "
+        "snapshot per cycle, averaged over the cycles; the convection velocities are the mean vertical "
+        f"displacement rates over the last {CONVECTION_CYCLES} cycles of the discs within two diameters of a "
+        "sidewall (mean of both walls) and of the centre band (negative at the walls: down along the sidewalls, "
+        "as in Fig. 2); f_s net: the cycle mean of the right wall's vertical force on the particles, in units of "
+        "the weight of the discs (negative: net downward). Mean ± se over seeds.",
+        table(["Γ", "f (Hz)", "A (cm)", "seeds done / run", "stroboscopic ⟨θ⟩", "v_y at walls (cm/s)",
+               "v_y centre (cm/s)", "f_s net / W"], rows),
+        f"![heaping map]({ctx.link(path)})",
+        "Failed runs (the plate starts at its peak velocity Γg/(2πf), which at low f and high Γ drives the settled "
+        "bed into overlaps beyond the bound): " + ("; ".join(failures) if failures else "none") + ".",
+    ])
