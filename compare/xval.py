@@ -27,6 +27,7 @@ Quick settings (:data:`QUICK`), chosen to finish in a few minutes on 2 cores and
 """
 from __future__ import annotations
 
+import resource
 import sys
 import time
 from pathlib import Path
@@ -179,7 +180,7 @@ def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int 
 # -- tier 2 on every preset ------------------------------------------------------------------------------------
 SHEAR_FAST = {"walls.left.velocity": [0.0, -10.0], "walls.right.velocity": [0.0, 10.0]}
 SYM_FAST = {"walls.left.velocity": [0.0, -10.0], "walls.right.velocity": [0.0, -10.0]}
-LONG_VIBRATED = {"box.width": 4.0, "box.n": 240, "run.cycles": 50, "observables.transient_cycles": 10}
+LONG_VIBRATED = {"box.width": 4.0, "box.n": 240, "run.cycles": 30, "observables.transient_cycles": 10}
 BOTH_LAWS = ("lee1993", "hertz-mindlin")
 NATIVE = ("hertz-mindlin",)
 HOOK_SPEED = 1.05e5  # particle-steps/s of YADE's per-step Eq. (1) hook here (3000 steps x 150 discs in 4.3 s)
@@ -194,45 +195,57 @@ def hook_cut(seeds: int, steps: int, n: int) -> str:
             "asym-shear at v_s = 10 decides its tier-2 rows")
 
 
-# (label, preset, overrides, seeds, YADE laws, engine table, what was cut and why). Windows from the scenes' own
-# transients (3 cm of travel, 10 cycles); the lengths are chosen from the seed spreads of 3 cm windows with 3-4
-# seeds (XVAL.md before): the spread of ⟨θ⟩ over seeds was ~2.3° per seed at v_s = 10 and falls like
-# 1/sqrt(window) once the heap stands, so 21 cm and 10 seeds give detectable ≈ (k_ν + t_0.8) · 0.9°·sqrt(2/10)
-# ≈ 1.8° <= the 2° floor. Budget: ~45 CPU-minutes (measured speeds: reference batches 0.6-1e6, YADE native
-# ~1.4e6 particle-steps/s).
+# (label, preset, overrides, {YADE law: seeds}, engine table, what was cut and why). Windows are the scenes' own
+# (3 cm of travel after a 3 cm transient; cycles 10-30 of the vibrated runs), and power comes from seeds: the seed
+# spread of every time mean is a property of the packing, not noise of the window. Measured at asym-shear, v_s = 10
+# (YADE hertz-mindlin against reference Eq. (1)): over a 21 cm window with 10 seeds se_c(⟨θ⟩) = 1.02°, over 3 cm
+# with 4 seeds 1.57°, i.e. 2.3° per seed either way (F_left_y: 546 and 537 dyn per seed); a 7x longer window
+# bought nothing. Deciding ⟨θ⟩ at its 2° floor needs detectable = (k_ν + t_0.8) · 2.3°·sqrt(2/K) <= 2°: K ≈ 48.
+# The reference side is batched and YADE native runs ~1.4e6 particle-steps/s, so 48 seeds of 12 000 steps cost
+# ~8 CPU-min; the hook (~1e5 particle-steps/s) runs 12 of them. Budget: ~40 CPU-minutes in all.
 ALL_PRESETS = (
-    ("asym-shear, v_s = 10", "asym-shear", {**SHEAR_FAST, "run.travel": 24.0}, 10, BOTH_LAWS, True,
-     "v_s = 10 cm/s, 24 cm of travel (48 000 steps), window the last 21 cm"),
-    ("asym-shear, v_s = 0.2", "asym-shear", {}, 6, NATIVE, False,
+    ("asym-shear, v_s = 10", "asym-shear", SHEAR_FAST, {"hertz-mindlin": 48}, True,
+     "v_s = 10 cm/s: the scene's 6 cm of travel in 12 000 steps, window the last 3 cm"),
+    ("asym-shear, v_s = 0.2", "asym-shear", {}, {"hertz-mindlin": 4}, False,
      "the scene's own 6 cm of travel (600 000 steps), window the last 3 cm; no engine table (the reference "
-     "hertz-mindlin+leapfrog set is the costliest, ~16 CPU-min, and tier 1 and the v_s = 10 engine table show "
-     "the engines equal); " + hook_cut(6, 600000, 150)),
-    ("mono-shear, v_s = 10", "mono-shear", {**SHEAR_FAST, "run.travel": 20.0}, 8, NATIVE, True,
-     "v_s = 10 cm/s, 20 cm of travel (40 000 steps), window the last 17 cm; " + hook_cut(8, 40000, 150)),
-    ("sym-shear, v_s = 10", "sym-shear", {**SYM_FAST, "run.travel": 20.0}, 8, NATIVE, True,
-     "both walls down at 10 cm/s, 20 cm of travel (40 000 steps), window the last 17 cm; "
-     + hook_cut(8, 40000, 150)),
-    ("vibrated-bottom", "vibrated-bottom", LONG_VIBRATED, 6, NATIVE, True,
-     "4 cm box of 240 discs (Fig. 2's layer depth), 50 cycles, the first 10 excluded; " + hook_cut(6, 50000, 240)),
-    ("vibrated-box", "vibrated-box", LONG_VIBRATED, 6, NATIVE, True,
-     "4 cm box of 240 discs, 50 cycles, the first 10 excluded; " + hook_cut(6, 50000, 240)),
+     "hertz-mindlin+leapfrog set is the costliest, ~11 CPU-min, and tier 1 and the v_s = 10 engine table show "
+     "the engines equal); " + hook_cut(4, 600000, 150)),
+    ("mono-shear, v_s = 10", "mono-shear", SHEAR_FAST, {"hertz-mindlin": 20}, True,
+     "v_s = 10 cm/s: 6 cm of travel in 12 000 steps, window the last 3 cm; " + hook_cut(20, 12000, 150)),
+    ("sym-shear, v_s = 10", "sym-shear", SYM_FAST, {"hertz-mindlin": 20}, True,
+     "both walls down at 10 cm/s: 6 cm of travel in 12 000 steps, window the last 3 cm; "
+     + hook_cut(20, 12000, 150)),
+    ("vibrated-bottom", "vibrated-bottom", LONG_VIBRATED, {"hertz-mindlin": 8}, True,
+     "4 cm box of 240 discs (Fig. 2's layer depth), 30 cycles, the first 10 excluded; " + hook_cut(8, 30000, 240)),
+    ("vibrated-box", "vibrated-box", LONG_VIBRATED, {"hertz-mindlin": 8}, True,
+     "4 cm box of 240 discs, 30 cycles, the first 10 excluded; " + hook_cut(8, 30000, 240)),
+    ("asym-shear, v_s = 10", "asym-shear", SHEAR_FAST, {"lee1993": 12}, True,
+     "v_s = 10 cm/s: 6 cm of travel in 12 000 steps, window the last 3 cm; YADE lee1993 on the first 12 of the "
+     "reference's 48 seeds (its hook, ~1e5 particle-steps/s, costs ~4 CPU-min for them)"),
 )
 
 
+def cpu_seconds() -> float:
+    """CPU time (user + system, s) of this process and of every finished child process (the runs)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
 def cross_validate_all(out: Path, parallel: int = 2, only: list[str] | None = None, done=None) -> list[dict]:
-    """Tier 2 (and the engine table) of every preset in :data:`ALL_PRESETS`, both YADE laws; one run root per
+    """Tier 2 (and the engine table) of every preset in :data:`ALL_PRESETS`, each with its YADE laws; one run root per
     preset so that the reference's lee1993+gear5 runs serve both laws. ``only``: preset labels to run;
     ``done(results)`` is called after each (preset, law), so that a table of what is finished can be written."""
     results = []
-    for label, preset, over, seeds, laws, engine_table, note in ALL_PRESETS:
+    for label, preset, over, laws, engine_table, note in ALL_PRESETS:
         if only and label not in only:
             continue
         root = Path(out) / label.replace(" ", "").replace(",", "_").replace("=", "")
-        for law in laws:
-            t0 = time.perf_counter()
+        for law, seeds in laws.items():
+            t0, cpu0 = time.perf_counter(), cpu_seconds()
             r = cross_validate(preset, root / law, law, seeds, overrides=over, parallel=parallel, runs_root=root,
                                engine_table=engine_table)
-            r.update(label=label, note=note, minutes=(time.perf_counter() - t0) / 60)
+            r.update(label=label, note=note, minutes=(time.perf_counter() - t0) / 60,
+                     cpu_minutes=(cpu_seconds() - cpu0) / 60)
             results.append(r)
             if done is not None:
                 done(results)
