@@ -25,14 +25,15 @@ class NeighbourList:
         self.pos_at_build = None
         self.builds = 0
 
-    def update(self, pos: np.ndarray) -> bool:
-        """Rebuild from ``pos`` (N, 2) if any disc moved more than skin/2; return True when rebuilt."""
-        if self.pos_at_build is not None:
-            moved = pos - self.pos_at_build
-            if np.einsum("ij,ij->i", moved, moved).max() < (0.5 * self.skin) ** 2:
-                return False
-        self.build(pos)
-        return True
+    def stale(self, pos: np.ndarray, x_offset: np.ndarray | None = None) -> bool:
+        """True when the list must be (re)built for ``pos`` (N, 2): never built, or a disc moved more than
+        skin/2 since. ``x_offset`` (N,): the shift of each disc along x that the list was built with (None: 0)."""
+        if self.pos_at_build is None:
+            return True
+        at = self.pos_at_build
+        dx = (pos[:, 0] - at[:, 0]) if x_offset is None else (pos[:, 0] + x_offset) - at[:, 0]
+        dy = pos[:, 1] - at[:, 1]
+        return not (dx * dx + dy * dy).max() < (0.5 * self.skin) ** 2  # NaN: stale
 
     def build(self, pos: np.ndarray) -> None:
         pairs = cKDTree(pos).query_pairs(self.reach, output_type="ndarray")

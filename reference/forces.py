@@ -235,23 +235,26 @@ class ForceField:
         touching = overlap > 0
         fn, fs, new = self.law(np.maximum(overlap, 0.0), vn, vs, c.m_e, c.histories(pair_history, histories.wall),
                                c.params, self.dt, **self.law_options, **self.normal_arg(c.nx, c.ny))
-        weights = c.force_weights(np.where(touching, fn, 0.0), np.where(touching, fs, 0.0))
+        lit = touching.astype(float)  # 1 or 0: f * 1 is f, f * 0 is a zero, which leaves every sum as it is
+        weights = c.force_weights(np.multiply(fn, lit, out=fn), np.multiply(fs, lit, out=fs))
         # one scatter for every contact and both components: +f on i, -f on j, +f on the disc at a wall
         force = np.bincount(c.scatter, weights, 2 * self.n).reshape(self.n, 2)
-        new = np.where(touching.reshape(-1, *(1,) * len(self.history_shape)), new, 0.0)
+        np.copyto(new, 0.0, where=~touching.reshape(-1, *(1,) * len(self.history_shape)))  # +0, as a new contact
         return Evaluation(force, Histories(self.pair_keys, new[:c.m], c.wall_histories(new[c.m:])), c, overlap,
                           touching, weights)
 
     def update_neighbours(self, pos: np.ndarray) -> None:
         """Rebuild the neighbour list and the candidates when a disc has moved too far; raise :class:`BlowUp`
         on positions beyond :data:`MAX_COORDINATE` at a rebuild."""
+        if not self.neighbours.stale(pos, self.x_offset):
+            return
         search = pos if self.x_offset is None else np.column_stack((pos[:, 0] + self.x_offset, pos[:, 1]))
-        if self.neighbours.update(search):
-            wild = ~np.all(np.abs(search) < MAX_COORDINATE, axis=1)  # also catches NaN
-            if wild.any():
-                raise BlowUp(f"positions beyond {MAX_COORDINATE:g} cm (or non-finite) at a neighbour-list rebuild",
-                             np.unique(self.system[wild]))
-            self.adopt_neighbours()
+        wild = ~np.all(np.abs(search) < MAX_COORDINATE, axis=1)  # also catches NaN
+        if wild.any():
+            raise BlowUp(f"positions beyond {MAX_COORDINATE:g} cm (or non-finite) at a neighbour-list rebuild",
+                         np.unique(self.system[wild]))
+        self.neighbours.build(search)
+        self.adopt_neighbours()
 
     def adopt_neighbours(self) -> None:
         """The candidates that follow the neighbour list: pair keys, wall candidates and their constants."""

@@ -28,13 +28,20 @@ PASCAL = np.array([[math.comb(col, row) for col in range(6)] for row in range(6)
 def taylor_predict(r: np.ndarray) -> np.ndarray:
     """Pascal-triangle predictor applied in place to scaled derivatives r (6, N, 2); returns r.
 
-    Equal to ``PASCAL @ r`` (15 in-place additions, in a fixed order: the result does not depend on a BLAS
-    kernel, unlike a matrix product, whose rounding varied with memory alignment).
+    Equal to ``PASCAL @ r`` as 15 additions in a fixed order, r_j += r_(j+1) for k = 0..4 and j = 4..k (the
+    result does not depend on a BLAS kernel, unlike a matrix product, whose rounding varied with memory
+    alignment). The additions of one wavefront s = k + 4 - j read only results of wavefront s - 1, so each
+    wavefront is one slice addition (its input is read before it is written): 5 passes, the same sums.
     """
-    for k in range(5):
-        for j in range(4, k - 1, -1):
-            r[j] += r[j + 1]
+    for s in range(5):
+        r[4 - s:5] += r[5 - s:6]
     return r
+
+
+def per_component(mass: np.ndarray, gravity: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each disc's mass and gravity (0, -g) as (N, 2) arrays, one value per force component: dividing and
+    adding contiguous arrays gives the same values as broadcasting (N, 1) and (2,), several times faster."""
+    return np.repeat(mass, 2).reshape(-1, 2), np.tile([0.0, -gravity], (len(mass), 1))
 
 
 class Gear5:
@@ -46,9 +53,10 @@ class Gear5:
         """``derivatives``: optional (a, x''', x'''', x''''') arrays (N, 2) for a consistent start;
         by default a comes from ``force``, the contact forces at t = 0, and the higher derivatives are 0."""
         self.field, self.dt = field, field.dt
-        self.gravity = np.array([0.0, -gravity])
+        self.mass, self.gravity = per_component(field.mass, gravity)
         self.c = np.asarray(corrector, float)
         self.r = np.zeros((6,) + np.shape(pos))
+        self.delta, self.correction = np.empty(np.shape(pos)), np.empty(self.r.shape)  # reused by every step
         self.r[0], self.r[1] = pos, np.asarray(vel) * self.dt
         if derivatives is None:
             derivatives = (self.acceleration(force), 0.0, 0.0, 0.0)
@@ -58,8 +66,9 @@ class Gear5:
     def metadata(self) -> dict:
         return {"name": self.name, "corrector": self.c.tolist(), "values": 6}
 
-    def acceleration(self, force):
-        return force / self.field.mass[:, None] + self.gravity
+    def acceleration(self, force, out=None):
+        """force / m + g, (N, 2), cm/s², from the contact forces (N, 2), dyn; into ``out`` when given."""
+        return np.add(np.divide(force, self.mass, out=out), self.gravity, out=out)
 
     @property
     def pos(self):
@@ -75,8 +84,10 @@ class Gear5:
         t1 = t + self.dt
         ev = self.field.evaluate(predicted[0], predicted[1] / self.dt, self.field.wall_positions(t1),
                                  self.field.wall_velocities(t1), histories)
-        delta = 0.5 * self.dt ** 2 * self.acceleration(ev.force) - predicted[2]
-        predicted += self.c[:, None, None] * delta
+        delta = self.acceleration(ev.force, out=self.delta)
+        np.multiply(0.5 * self.dt ** 2, delta, out=delta)
+        np.subtract(delta, predicted[2], out=delta)
+        predicted += np.multiply(self.c[:, None, None], delta, out=self.correction)  # r_k += c_k Δ
         return ev
 
     def state(self) -> dict:
@@ -94,7 +105,7 @@ class Leapfrog:
     def __init__(self, field, pos, vel, gravity, force=None):
         """``force`` is not used: every step begins with its own evaluation at x_n."""
         self.field, self.dt = field, field.dt
-        self.gravity = np.array([0.0, -gravity])
+        self.mass, self.gravity = per_component(field.mass, gravity)
         self.pos, self.vel = np.array(pos, float), np.array(vel, float)
 
     def metadata(self) -> dict:
@@ -104,7 +115,7 @@ class Leapfrog:
         """Advance from t to t + dt; returns the evaluation at x_n."""
         ev = self.field.evaluate(self.pos, self.vel, self.field.wall_positions(t), self.field.wall_step_velocities(t),
                                  histories)
-        self.vel = self.vel + self.dt * (ev.force / self.field.mass[:, None] + self.gravity)
+        self.vel = self.vel + self.dt * (ev.force / self.mass + self.gravity)
         self.pos = self.pos + self.dt * self.vel
         return ev
 
