@@ -42,10 +42,13 @@ def jobs(quick: bool) -> list:
 
 
 def convection(series: dict, scene: dict) -> flow.BandFlow:
-    """Band velocities over the last :data:`CONVECTION_CYCLES` whole cycles (a whole number of steps at every f
-    of the map: 15 cycles are 30 000, 20 000, 15 000, 10 000 and 7 500 steps)."""
+    """Band velocities over the last :data:`CONVECTION_CYCLES` cycles of the window, or fewer in a shorter
+    window, in multiples of 3 cycles: a whole number of steps at every f of the map (3 cycles are 6000, 4000,
+    3000, 2000 and 1500 steps at 10 … 40 Hz)."""
     f, dt = scene["walls"]["bottom"]["frequency"], scene["run"]["dt"]
-    apart = int(round(CONVECTION_CYCLES / (f * dt)))
+    window_cycles = (int(series["step"][-1]) - scene["observables"]["transient_steps"]) * f * dt
+    cycles = 3 * max(int(min(CONVECTION_CYCLES, window_cycles + 1e-9) // 3), 1)
+    apart = int(round(cycles / (f * dt)))
     i, j = flow.snapshot_pair(series["snap_step"], apart)
     wall = series["wall_pos"][0]
     return flow.band_flow(series["snap_pos"][i], series["snap_pos"][j], apart * dt, wall[0, 0], wall[1, 0],
