@@ -115,20 +115,37 @@ MODEL_CAUSES = ("radius-dependent stiffness (kno ∝ sqrt(R*): ±20 % over the r
 # tier-2 difference; the engine table rules out the engines, so what remains in tier 2 beyond it is the model;
 # which mechanism dominates is not separated by these runs).
 MECHANISMS = (
-    "⟨θ⟩ and the wall shear forces: the shear spring. Eq. (1) caps k_s·|ds| on the *total* displacement since the "
-    "contact began, so a contact that has slipped stays at the cap until the motion reverses by the whole slip; the "
-    "native spring is incremental and truncated (Cundall–Strack reset), and ~5× stiffer (kso·sqrt(δ) ≈ 5e4 dyn/cm "
-    "at δ = 3e-3 cm vs k_s = 1e4): contacts reach the Coulomb cap after less slip and unload at once, so the pile "
-    "is expected to yield at a lower slope (the reproduction's plateau at v_s = 0.2 is ~16° against 20–22°).",
-    "Kinetic energy, coordination and the vibrated c(φ): the normal damping and the shear law. The δ^¼ damping "
-    "is matched to Lee's restitution at 20 cm/s only (Lee's e grows with impact speed, Mindlin's does not), F_n ≥ 0 "
-    "removes the attraction that keeps near-zero overlaps closed, and the stiffer truncated shear spring changes "
-    "how much of the drive's work is stored and dissipated at sliding contacts; which of these makes the native "
-    "layer's kinetic energy lower (measured at v_s = 10, decided) is not separated by these runs.",
-    "Wall normal forces, centre-of-mass height and the packing profile: the normal stiffness. kno ∝ sqrt(R*) is "
-    "Lee's k_n only for the mean pair; small discs are softer, large ones stiffer (±20 %): overlaps, and so the "
-    "packing fraction, are expected to shift by a few 1e-4, far below the floors.",
+    "⟨θ⟩ and the moving walls' vertical forces: the shear spring. Eq. (1) builds a contact's shear force as k_s "
+    "times the *total* tangential displacement since the contact began, capped at μ F_n; the native spring is "
+    "incremental, truncated at the cap (Cundall–Strack) and ~5× stiffer (kso·sqrt(δ) ≈ 5e4 dyn/cm at "
+    "δ = 3e-3 cm vs k_s = 1e4). A disc sliding along a moving wall therefore reaches the wall's Coulomb cap "
+    "μ_pw F_n after a fifth of the slip: the walls drag harder for the same normal force (the left wall's "
+    "F_y/F_x is the measure: with F_x alike, a larger |F_left_y| is a larger drag), and the bottom carries "
+    "what the drag pulls down (F_bottom_y + F_left_y + F_right_y = W on time average). For the heap, contacts "
+    "that reach the cap sooner and unload at once let the pile yield at a lower slope (the reproduction's "
+    "plateau at v_s = 0.2 is ~16° against 20–22°).",
+    "Kinetic energy and coordination: the normal damping and the shear law. The δ^¼ damping is matched to Lee's "
+    "restitution at 20 cm/s only (Lee's e grows with impact speed, Mindlin's does not), and the stiffer truncated "
+    "shear spring dissipates more of the drive's work at sliding contacts; a layer with less kinetic energy is "
+    "denser and holds more contacts, so the two rows move together. F_n ≥ 0 (no attraction) would act the other "
+    "way on the coordination (attraction keeps near-zero overlaps closed), so it is not what raises it; which of "
+    "damping and shear lowers the energy is not separated by these runs.",
+    "Centre-of-mass height and the packing profile: the normal stiffness. kno ∝ sqrt(R*) is Lee's k_n only for "
+    "the mean pair; small discs are softer, large ones stiffer (±20 %): overlaps, and so the packing fraction, "
+    "are expected to shift by a few 1e-4, far below the floors.",
 )
+
+
+PROTOCOL = (
+    "Protocols (compare/xval.py, ALL_PRESETS): power comes from seeds, not from longer windows. The seed spread of "
+    "a time mean is a property of the packing: at asym-shear, v_s = 10 (YADE hertz-mindlin against reference "
+    "Eq. (1)) se_c(⟨θ⟩) was 1.57° with 4 seeds over 3 cm of travel and 1.02° with 10 seeds over 21 cm, i.e. "
+    "2.3° per seed either way (F_left_y: 537 and 546 dyn per seed), so a 7× longer window bought nothing. Shear "
+    "presets therefore run at v_s = 10 cm/s (stationary, 12 000 steps for the scenes' 6 cm of travel, window the "
+    "last 3 cm) with as many seeds as the budget allows, vibrated presets 30 cycles with the first 10 (the "
+    "scene's transient) excluded. Floors (compare/tolerances.py): ⟨θ⟩ 2°, coordination 0.1, mean wall forces "
+    "0.1 W (was 0.02 W), f_s(φ) per bin 0.1 W (was 0.05 W), f_s summaries 0.05 W (was 0.02 W), kinetic energy "
+    "10 % of the mean, centre-of-mass height 0.02 cm, packing fraction per bin 0.02.")
 
 
 def xval_rows(c: Comparison) -> list[str]:
@@ -177,7 +194,7 @@ def write_xval_table(results: list[dict], report_dir: Path, command: str) -> Pat
              "B = YADE. Verdicts (compare/tolerances.py): *agree* only when the detectable difference (flagged with "
              "80 % probability) is at most the physical floor; *inconclusive* when the errors cannot decide; "
              "*disagree* when |A − B| exceeds both k_ν·se_c and the floor. Errors from the seed spread (t with "
-             "seeds − 1 dof).", ""]
+             "seeds − 1 dof).", "", PROTOCOL, ""]
     for r in results:
         cfg = r["settings"]
         lines += [f"## {r['label']} — YADE {r['law']}", "",

@@ -202,26 +202,24 @@ def hook_cut(seeds: int, steps: int, n: int) -> str:
 # with 4 seeds 1.57°, i.e. 2.3° per seed either way (F_left_y: 546 and 537 dyn per seed); a 7x longer window
 # bought nothing. Deciding ⟨θ⟩ at its 2° floor needs detectable = (k_ν + t_0.8) · 2.3°·sqrt(2/K) <= 2°: K ≈ 48.
 # The reference side is batched and YADE native runs ~1.4e6 particle-steps/s, so 48 seeds of 12 000 steps cost
-# ~8 CPU-min; the hook (~1e5 particle-steps/s) runs 12 of them. Budget: ~40 CPU-minutes in all.
+# ~8 CPU-min; the hook (~1e5 particle-steps/s) runs 8 of them. Budget: ~40 CPU-minutes in all.
 ALL_PRESETS = (
-    ("asym-shear, v_s = 10", "asym-shear", SHEAR_FAST, {"hertz-mindlin": 48}, True,
-     "v_s = 10 cm/s: the scene's 6 cm of travel in 12 000 steps, window the last 3 cm"),
     ("asym-shear, v_s = 0.2", "asym-shear", {}, {"hertz-mindlin": 4}, False,
      "the scene's own 6 cm of travel (600 000 steps), window the last 3 cm; no engine table (the reference "
      "hertz-mindlin+leapfrog set is the costliest, ~11 CPU-min, and tier 1 and the v_s = 10 engine table show "
      "the engines equal); " + hook_cut(4, 600000, 150)),
-    ("mono-shear, v_s = 10", "mono-shear", SHEAR_FAST, {"hertz-mindlin": 20}, True,
-     "v_s = 10 cm/s: 6 cm of travel in 12 000 steps, window the last 3 cm; " + hook_cut(20, 12000, 150)),
-    ("sym-shear, v_s = 10", "sym-shear", SYM_FAST, {"hertz-mindlin": 20}, True,
+    ("asym-shear, v_s = 10", "asym-shear", SHEAR_FAST, {"hertz-mindlin": 48, "lee1993": 8}, True,
+     "v_s = 10 cm/s: the scene's 6 cm of travel in 12 000 steps, window the last 3 cm; YADE lee1993 on the first "
+     "8 of the reference's 48 seeds (its hook, ~1e5 particle-steps/s, costs ~2.5 CPU-min for them)"),
+    ("mono-shear, v_s = 10", "mono-shear", SHEAR_FAST, {"hertz-mindlin": 12}, True,
+     "v_s = 10 cm/s: 6 cm of travel in 12 000 steps, window the last 3 cm; " + hook_cut(12, 12000, 150)),
+    ("sym-shear, v_s = 10", "sym-shear", SYM_FAST, {"hertz-mindlin": 12}, True,
      "both walls down at 10 cm/s: 6 cm of travel in 12 000 steps, window the last 3 cm; "
-     + hook_cut(20, 12000, 150)),
-    ("vibrated-bottom", "vibrated-bottom", LONG_VIBRATED, {"hertz-mindlin": 8}, True,
-     "4 cm box of 240 discs (Fig. 2's layer depth), 30 cycles, the first 10 excluded; " + hook_cut(8, 30000, 240)),
-    ("vibrated-box", "vibrated-box", LONG_VIBRATED, {"hertz-mindlin": 8}, True,
-     "4 cm box of 240 discs, 30 cycles, the first 10 excluded; " + hook_cut(8, 30000, 240)),
-    ("asym-shear, v_s = 10", "asym-shear", SHEAR_FAST, {"lee1993": 12}, True,
-     "v_s = 10 cm/s: 6 cm of travel in 12 000 steps, window the last 3 cm; YADE lee1993 on the first 12 of the "
-     "reference's 48 seeds (its hook, ~1e5 particle-steps/s, costs ~4 CPU-min for them)"),
+     + hook_cut(12, 12000, 150)),
+    ("vibrated-bottom", "vibrated-bottom", LONG_VIBRATED, {"hertz-mindlin": 6}, True,
+     "4 cm box of 240 discs (Fig. 2's layer depth), 30 cycles, the first 10 excluded; " + hook_cut(6, 30000, 240)),
+    ("vibrated-box", "vibrated-box", LONG_VIBRATED, {"hertz-mindlin": 6}, True,
+     "4 cm box of 240 discs, 30 cycles, the first 10 excluded; " + hook_cut(6, 30000, 240)),
 )
 
 
