@@ -142,8 +142,8 @@ PROTOCOL = (
     "Eq. (1)) se_c(⟨θ⟩) was 1.57° with 4 seeds over 3 cm of travel and 1.02° with 10 seeds over 21 cm, i.e. "
     "2.3° per seed either way (F_left_y: 537 and 546 dyn per seed), so a 7× longer window bought nothing. Shear "
     "presets therefore run at v_s = 10 cm/s (stationary, 12 000 steps for the scenes' 6 cm of travel, window the "
-    "last 3 cm) with as many seeds as the budget allows, vibrated presets 30 cycles with the first 10 (the "
-    "scene's transient) excluded. Floors (compare/tolerances.py): ⟨θ⟩ 2°, coordination 0.1, mean wall forces "
+    "last 3 cm) with as many seeds as the budget allows; sym-shear and the vibrated presets kept their earlier "
+    "3-seed protocols (the budget went to asym-shear at v_s = 0.2 and v_s = 10). Floors (compare/tolerances.py): ⟨θ⟩ 2°, coordination 0.1, mean wall forces "
     "0.1 W (was 0.02 W), f_s(φ) per bin 0.1 W (was 0.05 W), f_s summaries 0.05 W (was 0.02 W), kinetic energy "
     "10 % of the mean, centre-of-mass height 0.02 cm, packing fraction per bin 0.02.")
 
