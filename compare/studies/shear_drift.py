@@ -1,8 +1,9 @@
 """The slow drift of the sheared heap: long runs at v_s = 0.2 (Fig. 1a's scene), θ(t) against the jamming of
 the wall columns, the jammed and moving episodes, and the shear-history and mass options.
 
-Runs (``drift-shear``, reference Eq. (1) + Gear, batched): 40 cm of travel (4 000 000 steps, 200 s), 4
-seeds, shear_history = total and truncated; mass = sphere at dt = 2e-5 over 20 cm (at dt = 5e-5 it blows up).
+Runs (reference Eq. (1) + Gear, batched): ``drift-shear``, 40 cm of travel (4 000 000 steps, 200 s), 4 seeds,
+shear_history = total and truncated; ``drift-shear-sphere``, mass = sphere at dt = 2e-5 (at dt = 5e-5 it blows
+up), 10 cm, 2 seeds.
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from .common import Context, fmt, job, load, over_seeds, table  # noqa: E402
 from .sweeps import points  # noqa: E402
 
 TITLE = "The slow drift of the sheared heap: long runs, jamming of the wall columns, options"
-SWEEP = "drift-shear"
+SWEEPS = ("drift-shear", "drift-shear-sphere")
 QUICK = {"run.travel": 0.6, "observables.transient_travel": 0.2}
 BLOCK_CM = 1.0            # θ and the jam fraction are compared over blocks of this much travel
 LATE_CM = (20.0, 40.0)    # the late window: a stationary state shows no drift here
@@ -32,7 +33,7 @@ WALLS = ("left", "right")
 
 
 def run_points(quick: bool) -> list[dict]:
-    runs = points(SWEEP, "reference", False, ())
+    runs = [r for sweep in SWEEPS for r in points(sweep, "reference", False, ())]
     if quick:
         runs = [dict(r, overrides={**r["overrides"], **QUICK}) for r in runs if r["seed"] == 1]
     return runs
@@ -190,7 +191,7 @@ def analyse(ctx: Context) -> str:
     return "\n\n".join([
         f"Windows: *early* {EARLY_CM[0]:g}–{EARLY_CM[1]:g} cm of travel, *late* {LATE_CM[0]:g}–{LATE_CM[1]:g} cm "
         "(at v_s = 0.2 and dt = 5e-5: 100 000 steps and 5 s per cm; the sphere-mass runs at dt = 2e-5: 250 000 "
-        "steps per cm). Drift: slope of θ against travel (deg/cm, 8 block means per run, mean ± se over seeds). "
+        "steps per cm, 10 cm only). Drift: slope of θ against travel (deg/cm, 8 block means per run, mean ± se over seeds). "
         "Jam fraction: share of the 500-step intervals in which the discs touching a wall move less than 10 % of "
         f"it, after 3 cm. Correlation: Pearson r of {BLOCK_CM:g}-cm block means of θ and of the left / right "
         "jam fraction (each run centred on its own means, pooled over seeds).",
