@@ -233,7 +233,9 @@ class ForceField:
             pair_history = self.neighbours.carry(histories.keys, histories.pair)
         overlap, vn, vs = c.geometry(pos, vel, wall_pos, wall_vel)
         touching = overlap > 0
-        fn, fs, new = self.law(np.maximum(overlap, 0.0), vn, vs, c.m_e, c.histories(pair_history, histories.wall),
+        # |overlap|: the touching ones as they are, and for the others a value that pow computes at full speed
+        # (it is slow at 0 and below); what the law makes of it is multiplied by 0
+        fn, fs, new = self.law(np.abs(overlap), vn, vs, c.m_e, c.histories(pair_history, histories.wall),
                                c.params, self.dt, **self.law_options, **self.normal_arg(c.nx, c.ny))
         lit = touching.astype(float)  # 1 or 0: f * 1 is f, f * 0 is a zero, which leaves every sum as it is
         weights = c.force_weights(np.multiply(fn, lit, out=fn), np.multiply(fs, lit, out=fs))
