@@ -360,7 +360,7 @@ class Candidates:
 
     def take_wall_parameter(self, wall_params: dict, key: str) -> None:
         """Take parameter ``key`` of the wall candidates again from ``wall_params`` (N, 3) (a schedule)."""
-        np.take(wall_params[key].ravel(), self.wall_flat, out=self.params[key][self.m:])
+        wall_params[key].ravel().take(self.wall_flat, out=self.params[key][self.m:])
 
     def histories(self, pair: np.ndarray, wall: np.ndarray) -> np.ndarray:
         """The candidates' histories (C, *H) from those of the pairs (M, *H) and of the walls (N, 3, *H)."""
@@ -378,18 +378,18 @@ class Candidates:
         n points from j (or the wall) to i, s = (ny, -nx): v·s = vx ny - vy nx."""
         m, nx, ny, vx, vy = self.m, self.nx, self.ny, self.vx, self.vy
         overlap = np.empty(m + self.k)
-        g = np.take(pos.reshape(-1), self.pair_gather)
+        g = pos.reshape(-1).take(self.pair_gather)
         rx, ry = g[0] - g[2], g[1] - g[3]
         dist = np.sqrt(rx * rx + ry * ry)
         np.subtract(self.radius_sum, dist, out=overlap[:m])
         np.divide(rx, dist, out=nx[:m])
         np.divide(ry, dist, out=ny[:m])
-        v = np.take(vel.reshape(-1), self.pair_gather)
+        v = vel.reshape(-1).take(self.pair_gather)
         np.subtract(v[0], v[2], out=vx[:m])
         np.subtract(v[1], v[3], out=vy[:m])
-        gap = (np.take(pos.reshape(-1), self.wall_gather) - np.take(wall_pos.reshape(-1), self.wall_point)) * self.wall_sign
+        gap = (pos.reshape(-1).take(self.wall_gather) - wall_pos.reshape(-1).take(self.wall_point)) * self.wall_sign
         np.subtract(self.wall_radius, gap, out=overlap[m:])
-        v = np.take(vel.reshape(-1), self.wall_vel_gather) - np.take(wall_vel.reshape(-1), self.wall_vel_point)
+        v = vel.reshape(-1).take(self.wall_vel_gather) - wall_vel.reshape(-1).take(self.wall_vel_point)
         vx[m:], vy[m:] = v[0], v[1]
         a, b = self.scratch
         vn = np.add(np.multiply(vx, nx, out=a), vy * ny, out=a)
