@@ -91,6 +91,12 @@ class Evaluation:
                           segment_max(ratio[c.m:], c.wall_system, c.n_systems))
 
 
+def uniform_as_scalar(values: np.ndarray) -> np.ndarray | float:
+    """``values`` (C,), or their one value as a float when all are equal: the law multiplies by a scalar
+    with the same result and reads one array less."""
+    return float(values[0]) if len(values) and np.all(values == values[0]) else values
+
+
 def segment_max(values: np.ndarray, system: np.ndarray, n_systems: int) -> np.ndarray:
     """Largest of ``values`` (C,) per system (B,), 0 where a system has none (values are >= 0); ``system``
     (C,) must be non-decreasing, so that each system's values are one segment."""
@@ -347,9 +353,9 @@ class Candidates:
         self.contact_radius = np.concatenate((np.minimum(field.radius[i], field.radius[j]), self.wall_radius))
         mi, mj = field.mass[i], field.mass[j]
         self.m_e = np.concatenate((mi * mj / (mi + mj), field.mass[disc]))
-        pair_params = field.pair_parameters(i, j)
-        self.params = {k: np.concatenate((np.broadcast_to(v, (self.m,)), field.wall_params[k].ravel()[self.wall_flat]))
-                       for k, v in pair_params.items()}
+        self.params = {k: uniform_as_scalar(np.concatenate((np.broadcast_to(v, (self.m,)),
+                                                            field.wall_params[k].ravel()[self.wall_flat])))
+                       for k, v in field.pair_parameters(i, j).items()}
         c = self.m + self.k
         self.nx, self.ny = np.empty(c), np.empty(c)
         self.nx[self.m:], self.ny[self.m:] = walls.NORMALS[wall, 0], walls.NORMALS[wall, 1]
@@ -360,7 +366,9 @@ class Candidates:
 
     def take_wall_parameter(self, wall_params: dict, key: str) -> None:
         """Take parameter ``key`` of the wall candidates again from ``wall_params`` (N, 3) (a schedule)."""
-        wall_params[key].ravel().take(self.wall_flat, out=self.params[key][self.m:])
+        values = np.array(np.broadcast_to(self.params[key], (self.m + self.k,)))
+        values[self.m:] = wall_params[key].ravel()[self.wall_flat]
+        self.params[key] = values
 
     def histories(self, pair: np.ndarray, wall: np.ndarray) -> np.ndarray:
         """The candidates' histories (C, *H) from those of the pairs (M, *H) and of the walls (N, 3, *H)."""
