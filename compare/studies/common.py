@@ -62,6 +62,18 @@ def load(ctx: Context, j: Job):
         return None
 
 
+def grouped(ctx: Context, runs: list[dict], key, analyse) -> dict:
+    """{key(run): [analyse(series, scene) of each finished run]} over ``runs`` (dicts with scene, seed,
+    overrides and label, as :func:`compare.studies.sweeps.points` gives; reference engine)."""
+    out: dict = {}
+    for r in runs:
+        loaded = load(ctx, job("reference", r["scene"], r["seed"], r["overrides"], r["label"]))
+        if loaded:
+            meta, series = loaded
+            out.setdefault(key(r), []).append(analyse(series, meta["scene"]))
+    return out
+
+
 def runs_by_engine(ctx: Context, scene: str, engines, seeds, common: dict, slow: dict) -> dict:
     """{engine: [(meta, series), ...]} of a single-scene study; the slow exact-Eq. (1) YADE hook ran only the
     first seed, with the ``slow`` overrides."""

@@ -22,7 +22,7 @@ from compare.observables import diagnostics, flow, heap, stats, summary, transit
 from compare.observables.windows import analysis_window  # noqa: E402
 from reference.scenes.drive import steps_per_cm  # noqa: E402
 
-from .common import Context, fmt, job, load, over_seeds, table  # noqa: E402
+from .common import Context, fmt, grouped, job, over_seeds, table  # noqa: E402
 from .sweeps import points, sweep_jobs  # noqa: E402
 
 TITLE = "Order of the μ_pw transition: jump, bimodality, hysteresis, build-up time"
@@ -74,13 +74,8 @@ def run_observables(series: dict, scene: dict) -> dict:
 
 def per_point(ctx: Context, sweep: str, quick_labels=()) -> dict:
     """{μ_pw: [run observables per seed]} of a sweep's finished runs."""
-    out: dict = {}
-    for r in points(sweep, "reference", ctx.quick, quick_labels):
-        loaded = load(ctx, job("reference", r["scene"], r["seed"], r["overrides"], r["label"]))
-        if loaded:
-            meta, series = loaded
-            out.setdefault(r["overrides"]["contact.side.mu"], []).append(run_observables(series, meta["scene"]))
-    return dict(sorted(out.items()))
+    runs = points(sweep, "reference", ctx.quick, quick_labels)
+    return dict(sorted(grouped(ctx, runs, lambda r: r["overrides"]["contact.side.mu"], run_observables).items()))
 
 
 def loop_of(series: dict, scene: dict) -> transition.Loop:
@@ -95,13 +90,7 @@ def loop_of(series: dict, scene: dict) -> transition.Loop:
 
 def ramp_loops(ctx: Context) -> dict:
     """{ramp label: [Loop per seed]}."""
-    out: dict = {}
-    for r in ramp_points(ctx.quick):
-        loaded = load(ctx, job("reference", r["scene"], r["seed"], r["overrides"], r["label"]))
-        if loaded:
-            meta, series = loaded
-            out.setdefault(r["label"], []).append(loop_of(series, meta["scene"]))
-    return out
+    return grouped(ctx, ramp_points(ctx.quick), lambda r: r["label"], loop_of)
 
 
 def mean_of(values) -> stats.Estimate | None:

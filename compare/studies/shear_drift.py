@@ -20,15 +20,17 @@ from compare.observables import diagnostics, heap  # noqa: E402
 from compare.observables.stats import Estimate  # noqa: E402
 from reference.scenes.drive import steps_per_cm  # noqa: E402
 
-from .common import Context, fmt, job, load, over_seeds, table  # noqa: E402
+from .common import Context, fmt, grouped, job, over_seeds, table  # noqa: E402
 from .sweeps import points  # noqa: E402
 
 TITLE = "The slow drift of the sheared heap: long runs, jamming of the wall columns, options"
 SWEEPS = ("drift-shear", "drift-shear-sphere")
 QUICK = {"run.travel": 0.6, "observables.transient_travel": 0.2}
 BLOCK_CM = 1.0            # θ and the jam fraction are compared over blocks of this much travel
-LATE_CM = (20.0, 40.0)    # the late window: a stationary state shows no drift here
-EARLY_CM = (3.0, 20.0)    # after the build-up (3 cm), before the late window
+# windows in cm of travel: after the build-up (3 cm) to the end of the sphere-mass runs, then the rest of the
+# long runs, and their second half (a stationary state shows no drift there)
+WINDOWS = {"early": (3.0, 10.0), "middle": (10.0, 20.0), "late": (20.0, 40.0)}
+EARLY_CM, LATE_CM = WINDOWS["early"], WINDOWS["late"]
 WALLS = ("left", "right")
 
 
@@ -86,7 +88,7 @@ def analyse_run(series: dict, scene: dict) -> dict:
         j, m = episodes(jammed[after])
         out[f"episodes_{name}"] = (j * interval_cm, m * interval_cm)
         out[f"jam_{name}"] = float(np.mean(jammed[after])) if after.any() else math.nan
-    for key, (a, b) in (("early", EARLY_CM), ("late", LATE_CM)):
+    for key, (a, b) in WINDOWS.items():
         inside = (travel >= a) & (travel <= b)
         if inside.sum() >= 8 and travel[-1] >= b - 1e-6:
             out[key] = float(np.mean(theta[inside]))
@@ -112,13 +114,7 @@ def correlation(runs: list[dict], wall: str) -> tuple[float, int]:
 
 
 def by_label(ctx: Context) -> dict:
-    out: dict = {}
-    for r in run_points(ctx.quick):
-        loaded = load(ctx, job("reference", r["scene"], r["seed"], r["overrides"], r["label"]))
-        if loaded:
-            meta, series = loaded
-            out.setdefault(r["label"], []).append(analyse_run(series, meta["scene"]))
-    return out
+    return grouped(ctx, run_points(ctx.quick), lambda r: r["label"], analyse_run)
 
 
 def drift_estimate(runs: list[dict], key: str) -> Estimate | None:
@@ -174,11 +170,10 @@ def analyse(ctx: Context) -> str:
         r_right, _ = correlation(runs, "right")
         jam_left = over_seeds([r["jam_left"] for r in runs])
         jam_right = over_seeds([r["jam_right"] for r in runs])
-        rows.append([label, str(len(runs)), f"{min(r['end_cm'] for r in runs):.0f}",
-                     fmt(over_seeds([r.get("early") for r in runs if "early" in r]), unit="°"),
-                     fmt(drift_estimate(runs, "early"), 2), fmt(over_seeds([r["late"] for r in runs if "late" in r]), unit="°"),
-                     fmt(drift_estimate(runs, "late"), 2), fmt(jam_left, 2), fmt(jam_right, 2),
-                     f"{r_left:+.2f} / {r_right:+.2f} ({n_left} blocks)"])
+        windows = [cell for key in WINDOWS for cell in (fmt(over_seeds([r[key] for r in runs if key in r]), unit="°"),
+                                                        fmt(drift_estimate(runs, key), 2))]
+        rows.append([label, str(len(runs)), f"{min(r['end_cm'] for r in runs):.0f}", *windows, fmt(jam_left, 2),
+                     fmt(jam_right, 2), f"{r_left:+.2f} / {r_right:+.2f} ({n_left} blocks)"])
     path, path_ep = ctx.figure("shear_drift.png"), ctx.figure("shear_drift_episodes.png")
     figure(groups, path)
     base = next(iter(groups.values()))
@@ -189,15 +184,15 @@ def analyse(ctx: Context) -> str:
     late = drift_estimate(base, "late")
     stationary = late is not None and math.isfinite(late.se) and abs(late.mean) < 2 * late.se
     return "\n\n".join([
-        f"Windows: *early* {EARLY_CM[0]:g}–{EARLY_CM[1]:g} cm of travel, *late* {LATE_CM[0]:g}–{LATE_CM[1]:g} cm "
+        "Windows in cm of sidewall travel "
         "(at v_s = 0.2 and dt = 5e-5: 100 000 steps and 5 s per cm; the sphere-mass runs at dt = 2e-5: 250 000 "
         "steps per cm, 10 cm only). Drift: slope of θ against travel (deg/cm, 8 block means per run, mean ± se over seeds). "
         "Jam fraction: share of the 500-step intervals in which the discs touching a wall move less than 10 % of "
         f"it, after 3 cm. Correlation: Pearson r of {BLOCK_CM:g}-cm block means of θ and of the left / right "
         "jam fraction (each run centred on its own means, pooled over seeds).",
-        table(["options", "seeds", "travel (cm)", "⟨θ⟩ early", "drift early (°/cm)", "⟨θ⟩ late",
-               "drift late (°/cm)", "jam fraction, left (down)", "jam fraction, right (up)",
-               "r(θ, jam) left / right"], rows),
+        table(["options", "seeds", "travel (cm)",
+               *[f"{word} {a:g}–{b:g} cm" for key, (a, b) in WINDOWS.items() for word in ("⟨θ⟩", "drift (°/cm)")],
+               "jam fraction, left (down)", "jam fraction, right (up)", "r(θ, jam) left / right"], rows),
         f"![theta and jamming over 40 cm]({ctx.link(path)})",
         f"Episodes of the left (downward) wall column, default options, after 3 cm: {ep_text}.",
         f"![episode lengths]({ctx.link(path_ep)})",
