@@ -148,7 +148,7 @@ def command_xval_all(args) -> int:
     results = xval.cross_validate_all(args.out, only=args.only,
                                       done=lambda rs: report.write_xval_table(rs, args.report_dir, command))
     print(f"table: {report.write_xval_table(results, args.report_dir, command)}")
-    verdicts = {r[k].verdict for r in results for k in ("engine", "tier2")}
+    verdicts = {r[k].verdict for r in results for k in ("engine", "tier2") if r[k] is not None}
     return EXIT_OF[next((v for v in ("disagree", "inconclusive") if v in verdicts), "agree")]
 
 

@@ -132,7 +132,8 @@ MECHANISMS = (
     "damping and shear lowers the energy is not separated by these runs.",
     "Centre-of-mass height and the packing profile: the normal stiffness. kno ∝ sqrt(R*) is Lee's k_n only for "
     "the mean pair; small discs are softer, large ones stiffer (±20 %): overlaps, and so the packing fraction, "
-    "are expected to shift by a few 1e-4, far below the floors.",
+    "are expected to shift by a few 1e-4, far below the floors. A packing-profile row that disagrees (its worst "
+    "bin is named in the run's report) is the surface: a heap of another slope fills the top bins differently.",
 )
 
 

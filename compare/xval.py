@@ -201,7 +201,8 @@ def hook_cut(seeds: int, steps: int, n: int) -> str:
 # with 4 seeds 1.57°, i.e. 2.3° per seed either way (F_left_y: 546 and 537 dyn per seed); a 7x longer window
 # bought nothing. Deciding ⟨θ⟩ at its 2° floor needs detectable = (k_ν + t_0.8) · 2.3°·sqrt(2/K) <= 2°: K ≈ 48.
 # The reference side is batched and YADE native runs ~1.4e6 particle-steps/s, so 48 seeds of 12 000 steps cost
-# ~8 CPU-min, but the budget (~40 CPU-minutes in all, ~20 of them for asym-shear at v_s = 0.2) held 32;
+# ~8 CPU-min, but the budget (~40 CPU-minutes in all, ~20 of them for asym-shear at v_s = 0.2) held 32
+# (of which YADE native blew up on seed 19);
 # the hook (~1e5 particle-steps/s) runs 8 of them. sym-shear and the vibrated presets kept their earlier protocols.
 SHORT_VIBRATED = {"box.width": 4.0, "box.n": 240, "run.cycles": 16, "observables.transient_cycles": 4}
 SEED_CUT = "seeds cut to fit the budget (the v_s = 0.2 and v_s = 10 asym-shear tables took it)"
@@ -210,9 +211,10 @@ ALL_PRESETS = (
      "the scene's own 6 cm of travel (600 000 steps), window the last 3 cm; no engine table (the reference "
      "hertz-mindlin+leapfrog set is the costliest, ~11 CPU-min, and tier 1 and the v_s = 10 engine table show "
      "the engines equal); " + hook_cut(4, 600000, 150)),
-    ("asym-shear, v_s = 10", "asym-shear", SHEAR_FAST, {"hertz-mindlin": 32, "lee1993": 8}, True,
-     "v_s = 10 cm/s: the scene's 6 cm of travel in 12 000 steps, window the last 3 cm; YADE lee1993 on the first "
-     "8 of the reference's 32 seeds (its hook, ~1e5 particle-steps/s, costs ~2.5 CPU-min for them)"),
+    ("asym-shear, v_s = 10", "asym-shear", SHEAR_FAST, {"hertz-mindlin": 18, "lee1993": 8}, True,
+     "v_s = 10 cm/s: the scene's 6 cm of travel in 12 000 steps, window the last 3 cm; 18 seeds: of 32 run, YADE "
+     "hertz-mindlin seed 19 blew up (overlap 1.03 radii at step 8800, bound 0.9), so the table stops at seed 18; "
+     "YADE lee1993 on the first 8 (its hook, ~1e5 particle-steps/s, costs ~2.5 CPU-min for them)"),
     ("mono-shear, v_s = 10", "mono-shear", SHEAR_FAST, {"hertz-mindlin": 12}, True,
      "v_s = 10 cm/s: 6 cm of travel in 12 000 steps, window the last 3 cm; " + hook_cut(12, 12000, 150)),
     ("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5}, {"hertz-mindlin": 3}, True,
