@@ -204,8 +204,7 @@ def hook_cut(seeds: int, steps: int, n: int) -> str:
 # ~8 CPU-min, but the budget (~40 CPU-minutes in all, ~20 of them for asym-shear at v_s = 0.2) held 32
 # (of which YADE native blew up on seed 19);
 # the hook (~1e5 particle-steps/s) runs 8 of them. sym-shear and the vibrated presets kept their earlier protocols.
-SHORT_VIBRATED = {"box.width": 4.0, "box.n": 240, "run.cycles": 16, "observables.transient_cycles": 4}
-SEED_CUT = "seeds cut to fit the budget (the v_s = 0.2 and v_s = 10 asym-shear tables took it)"
+SMALL_VIBRATED = {"box.width": 4.0, "box.n": 240}  # Fig. 2's layer depth in a 4 cm box; the preset's 40 cycles
 ALL_PRESETS = (
     ("asym-shear, v_s = 0.2", "asym-shear", {}, {"hertz-mindlin": 4}, False,
      "the scene's own 6 cm of travel (600 000 steps), window the last 3 cm; no engine table (the reference "
@@ -217,14 +216,14 @@ ALL_PRESETS = (
      "YADE lee1993 on the first 8 (its hook, ~1e5 particle-steps/s, costs ~2.5 CPU-min for them)"),
     ("mono-shear, v_s = 10", "mono-shear", SHEAR_FAST, {"hertz-mindlin": 12}, True,
      "v_s = 10 cm/s: 6 cm of travel in 12 000 steps, window the last 3 cm; " + hook_cut(12, 12000, 150)),
-    ("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5}, {"hertz-mindlin": 3}, True,
-     "the scene's 1 cm/s, 3 cm of travel (60 000 steps), window the last 1.5 cm; " + SEED_CUT + "; "
-     + hook_cut(3, 60000, 150)),
-    ("vibrated-bottom", "vibrated-bottom", SHORT_VIBRATED, {"hertz-mindlin": 3}, True,
-     "4 cm box of 240 discs (Fig. 2's layer depth), 16 cycles, the first 4 excluded; " + SEED_CUT + "; "
-     + hook_cut(3, 16000, 240)),
-    ("vibrated-box", "vibrated-box", SHORT_VIBRATED, {"hertz-mindlin": 3}, True,
-     "4 cm box of 240 discs, 16 cycles, the first 4 excluded; " + SEED_CUT + "; " + hook_cut(3, 16000, 240)),
+    ("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5}, {"hertz-mindlin": 12},
+     True, "the scene's 1 cm/s, 3 cm of travel (60 000 steps), window the last 1.5 cm; 12 seeds; "
+     + hook_cut(12, 60000, 150)),
+    ("vibrated-bottom", "vibrated-bottom", SMALL_VIBRATED, {"hertz-mindlin": 10}, True,
+     "4 cm box of 240 discs (Fig. 2's layer depth), the preset's 40 cycles, the first 10 excluded; 10 seeds; "
+     + hook_cut(10, 40000, 240)),
+    ("vibrated-box", "vibrated-box", SMALL_VIBRATED, {"hertz-mindlin": 10}, True,
+     "4 cm box of 240 discs, the preset's 40 cycles, the first 10 excluded; 10 seeds; " + hook_cut(10, 40000, 240)),
 )
 
 
