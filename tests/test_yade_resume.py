@@ -83,8 +83,8 @@ def test_resume_comparison_sees_a_perturbed_shear_history(box, tmp_path):
     time.sleep(0.5)
     with np.load(killed / "checkpoint.npz") as data:
         state = {k: data[k] for k in data.files}
-    assert len(state["lee_entries"]) > 0
-    state["lee_entries"][:, 1] *= 1.0 + 1e-9
+    assert len(state["lee_ds"]) > 0
+    state["lee_ds"] *= 1.0 + 1e-9
     np.savez(killed / "checkpoint.npz", **state)
     assert cli("run", "--resume", killed, "--quiet").returncode == 0
     assert not same_series(full, killed)

@@ -7,17 +7,16 @@ per the scene's ``options.mass`` (:func:`reference.particles.disc_masses`).
 
 Materials: three ``FrictMat`` (particle, side wall, bottom wall) so that the friction, β_n and β_s of
 particle-particle, particle-side and particle-bottom contacts are chosen by ``MatchMaker``s keyed on material
-ids. For ``hertz-mindlin`` E and ν come from :func:`reference.mapping.mindlin_materials`; for ``lee1993`` they are
-placeholders, since the hook (:mod:`.lee_hook`) overrides every contact's parameters before the law runs.
+ids. For ``hertz-mindlin`` E and ν come from :func:`reference.mapping.mindlin_materials`; for ``lee1993`` E is a
+placeholder that makes the law's force exactly zero, since the hook (:mod:`.lee_hook`) applies every contact's force.
 
 Pipeline (one step), one literal engine list per law in :func:`build`::
 
     ForceResetter
-    [lee1993] PyRunner: LeeHook.pre()        kno, kso, betan, shearElastic of every live contact
     InsertionSortCollider(Sphere, Wall)      Verlet distance VERLET_FRACTION of the smallest radius
     InteractionLoop(Ig2 Sphere-Sphere / Wall-Sphere ScGeom, no anti-ratcheting;
                     Ip2_FrictMat_FrictMat_MindlinPhys; Law2_ScGeom_MindlinPhys_Mindlin)
-    [lee1993] PyRunner: LeeHook.fix()        exact Eq. (1) for new contacts and literal attraction
+    [lee1993] PyRunner: LeeHook.forces()     exact Eq. (1) of every contact (the law's own force is zero)
     [sine walls] HarmonicMotionEngine        vel_n = (x(t_{n+1}) - x(t_n)) / dt, exactly
     NewtonIntegrator(damping=0, gravity=(0, -g, 0))   leapfrog; moves the walls by pos += vel dt
     PyRunner: Sampler                        every sample_every steps, after the step (see sampler.py)
@@ -45,7 +44,9 @@ from .layout import FIRST_PARTICLE, WALL_AXIS, WALL_KIND, WALLS
 from .yadeimport import vector3
 
 LAWS = ("hertz-mindlin", "lee1993")
-PLACEHOLDER_YOUNG = 1e8                    # dyn/cm^2; lee1993 overrides kno/kso of every contact
+# dyn/cm^2, lee1993: the smallest positive double, so that the Ip2's kno and kso underflow to exactly 0 (E* = E²/...
+# and G = E/3 fall below half of it) and Law2_ScGeom_MindlinPhys_Mindlin adds zero forces; E = 0 would make E* 0/0
+PLACEHOLDER_YOUNG = 5e-324
 PLACEHOLDER_POISSON = 0.5
 # InsertionSortCollider's Verlet distance as a fraction of the smallest radius (YADE's negative convention).
 # Measured side by side (3 interleaved repeats, 0.02-1.0 of r_min, native law): asym-shear is flat within the
@@ -87,8 +88,8 @@ def register_callable(name: str, func) -> str:
 def materials_for(scene: dict, law: str) -> dict:
     """Young's modulus E (dyn/cm^2), ν, β_n, β_s and μ per pair kind for the YADE materials.
 
-    hertz-mindlin: :func:`reference.mapping.mindlin_materials`; lee1993: placeholder E, ν, zero β (the hook sets
-    the real values per contact) and the scene's μ.
+    hertz-mindlin: :func:`reference.mapping.mindlin_materials`; lee1993: placeholder E, ν, zero β (the law's force
+    is zero; the hook applies Eq. (1)) and the scene's μ.
     """
     if law == "hertz-mindlin":
         return mindlin_materials(scene)
@@ -236,13 +237,11 @@ def build(yade, scene: dict, packing: dict, law: str) -> BuiltScene:
         built.hook = LeeHook(yade, O, scene, radius, mass)
         O.engines = [
             w.ForceResetter(label="forceResetter"),
-            w.PyRunner(command=register_callable("lee_pre", built.hook.pre), iterPeriod=1, initRun=True,
-                       label="leePre"),
             w.InsertionSortCollider([w.Bo1_Sphere_Aabb(), w.Bo1_Wall_Aabb()], verletDist=-VERLET_FRACTION,
                                     label="collider"),
             interaction_loop(yade, ids, mat),
-            w.PyRunner(command=register_callable("lee_fix", built.hook.fix), iterPeriod=1, initRun=True,
-                       label="leeFix"),
+            w.PyRunner(command=register_callable("lee_forces", built.hook.forces), iterPeriod=1, initRun=True,
+                       label="leeForces"),
             *harmonic_engines(yade, scene),
             w.NewtonIntegrator(damping=0.0, gravity=gravity, label="newton"),
         ]
@@ -251,7 +250,7 @@ def build(yade, scene: dict, packing: dict, law: str) -> BuiltScene:
     return built
 
 
-FORCE_STAGES = ("forceResetter", "leePre", "collider", "interactionLoop", "leeFix")
+FORCE_STAGES = ("forceResetter", "collider", "interactionLoop", "leeForces")
 
 
 def initial_evaluation(built: BuiltScene) -> None:
@@ -261,7 +260,7 @@ def initial_evaluation(built: BuiltScene) -> None:
     """
     e, hook = built.engines, built.hook
     # the hook's methods are called directly: calling its PyRunners would count as their run at iteration 0
-    for stage in (e["forceResetter"], hook and hook.pre, e["collider"], e["interactionLoop"], hook and hook.fix):
+    for stage in (e["forceResetter"], e["collider"], e["interactionLoop"], hook and hook.forces):
         if stage:
             stage()
 

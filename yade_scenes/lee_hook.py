@@ -1,214 +1,185 @@
-"""Law ``lee1993`` in YADE: exact Eq. (1) through per-step overrides of the Hertz-Mindlin law's parameters.
+"""Law ``lee1993`` in YADE: exact Eq. (1), computed by :class:`LeeHook` for every contact that YADE detects.
 
-YADE's ``Law2_ScGeom_MindlinPhys_Mindlin`` computes, per contact, F_n = kno δ^{3/2} - cn (v·n) with
-cn = 2 β_n sqrt(m_e 1.5 kno sqrt δ), clipped at F_n >= 0, and an incremental shear force
-F_s = rotate(F_s) - kso sqrt(δ) Δu_s truncated at μ|F_n|. :class:`LeeHook` makes that equal to Eq. (1):
+YADE does everything it does for its native law except the force: the collider (``InsertionSortCollider``) lists
+the pairs whose bounds overlap, ``InteractionLoop``'s Ig2 functors make contacts real and
+``Law2_ScGeom_MindlinPhys_Mindlin`` ends them, ``NewtonIntegrator`` moves the discs and the walls' engines the walls.
+That law's own force is exactly zero: the lee1993 materials (:data:`yade_scenes.build.PLACEHOLDER_YOUNG`, the
+smallest positive double) make the Ip2's kno = 4/3 E* sqrt(R*) and kso = 8 G* sqrt(R*) underflow to 0
+(E* = E²/(...) and G = E/3 are below half the smallest double), with β_n = β_s = 0 (no damping, no 0/0 as E = 0
+would give), so it adds +-0 to every force.
 
-``pre()`` (before InteractionLoop, at the positions x_n that the law will use): for every live contact
-  kno = k_n, kso = k_s / sqrt(δ_n), β_n = γ_n m_e / (2 sqrt(m_e 1.5 k_n sqrt δ_n)) (so cn = γ_n m_e), β_s = 0,
-  and shearElastic such that the law's turn of it with the contact yields exactly -k_s ds s_n, with the scalar ds
-  that the hook keeps per contact (``total``: ds += Δu_s · s of the previous step, never truncated;
-  ``truncated``: ds read back from the law's truncated elastic force). The law then adds -k_s Δu_s and applies
-  the cap μ|F_n| with the total F_n. YADE's turn (``ScGeom::rotate``, x -= x × (n_{n-1} × n_n)) is first order:
-  it lengthens the vector by sqrt(1 + dθ²) ≈ 1 + dθ²/2 per step. Handing it -k_s ds s_{n-1} instead made every
-  shear force too large by dθ²/2 per step (up to ~3e-7 at the vibrated plate, where dθ ~ 1e-3), which the
-  stiff contacts at the plate and the sidewalls amplified to 0.14 cm within 1000 steps of vibrated-bottom; with
-  the inverse turn applied here the two engines agree to round-off.
-``fix()`` (right after InteractionLoop): recomputes Eq. (1) exactly for the contacts that the law computed with
-  the Ip2's values (made real in this step), for the contacts that YADE clipped although Eq. (1) is attractive
-  (``normal = literal``), and adds γ_s m_e (v·s) to every contact when γ_s > 0; each correction is added with
-  ``O.forces.addF`` to both bodies (NewtonIntegrator runs later in the step) and stored in the phys.
+:meth:`LeeHook.forces`, a PyRunner right after InteractionLoop of step n (positions x_n, velocities v_{n-1/2}, as
+the law sees them), computes Eq. (1) for all contacts at once in NumPy and adds each body's total with one
+``O.forces.addF``. Its inputs per step: the positions of all bodies (two C++ calls,
+``utils.coordsAndDisplacements``), their velocities (one ``State.vel`` each), and the collider's ``numAction``.
+The candidates (every interaction in YADE's container, real or not) are read again only when that count has
+changed, i.e. when the collider ran: between its runs the container does not change, and it holds every pair that
+can touch before the next run (that is what lets YADE evaluate only those). Per candidate, once at that read:
+the body ids, the radii, m_e, k_n, k_s, γ_n m_e, γ_s m_e and μ of its kind.
 
-Conventions: YADE's normal n points from body 1 to body 2 and the force on body 2 is normalForce + shearForce;
-so Lee's i is body 2, j body 1, v = v_2 - v_1, s = n rotated clockwise, force on i = F_n n + F_s s.
-A wall is always body 1 (ids 0, 1, 2); its m_e is the disc's mass. CGS units.
+Geometry as YADE's Ig2 functors compute it: a pair's n = (x_2 - x_1)/d, overlap a_1 + a_2 - d with
+d = sqrt(r_x² + r_y²); a wall's n = ±e_axis towards the disc (``sense = 0``), overlap a - |x_2 - x_wall| along the
+wall's axis. A candidate is a contact while its overlap is > 0; its scalar shear displacement ds
+(``options.shear_history``: ``total``, never truncated, or ``truncated`` at μ|F_n|/k_s) starts at 0 and grows by
+(v·s) dt each step, s = n rotated clockwise, v = v_2 - v_1; it is 0 again once the contact opens.
+
+Conventions: YADE's normal n points from body 1 to body 2 (id1 < id2) and the force on body 2 is
+F_n n + F_s s, body 1 gets the opposite; so Lee's i is body 2, j body 1. A wall is always body 1 (ids 0, 1, 2);
+its m_e is the disc's mass. CGS units.
 """
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
 from .layout import FIRST_PARTICLE, WALL_AXIS, WALL_KIND
-from .yadeimport import vector3
 
 KINDS = ("particle", "side", "bottom")
+PARAMS = ("kn", "ks", "gn", "gs", "mu")
 
 
 class LeeHook:
-    """Per-step parameter overrides and corrections for exact Eq. (1); see the module docstring.
+    """Exact Eq. (1) for every contact, applied after YADE's InteractionLoop; see the module docstring.
 
     radius, mass: (N,) cm and g of the discs, body ids FIRST_PARTICLE + k.
     """
 
     def __init__(self, yade, O, scene: dict, radius, mass):
-        self.O, self.Vector3 = O, vector3(yade)
+        self.O, self.coords = O, yade.utils.coordsAndDisplacements    # yade.utils: imported with YADE
         self.dt = scene["run"]["dt"]
         self.literal = scene["options"]["normal"] == "literal"
         self.total = scene["options"]["shear_history"] == "total"
         c = scene["contact"]
-        # per body id: radius, mass (walls: None)
-        self.radius = [None] * FIRST_PARTICLE + [float(a) for a in radius]
-        self.mass = [None] * FIRST_PARTICLE + [float(m) for m in mass]
-        # parameter set per wall id, and for particle pairs
-        self.wall_params = [self.params(c[WALL_KIND[k]]) for k in range(FIRST_PARTICLE)]
-        self.pair_params = self.params(c["particle"])
-        self.any_gs = any(c[k]["gs"] > 0 for k in KINDS)
-        # (id1, id2) -> [iterMadeReal, ds (cm), last step included in ds, k_s, C]; fix() stores the first three
-        self.ds: dict = {}
-        self.corrections = 0        # contact-steps corrected by fix()
+        # per body id (walls first): radius, mass (walls: 0, never used)
+        self.radius = np.concatenate((np.zeros(FIRST_PARTICLE), np.asarray(radius, float)))
+        self.mass = np.concatenate((np.zeros(FIRST_PARTICLE), np.asarray(mass, float)))
+        self.n_bodies = len(self.radius)
+        # (3, 5): k_n, k_s, γ_n, γ_s, μ of each kind in KINDS order; the kind of wall w is WALL_KIND[w]
+        self.kind_params = np.array([[float(c[k][p]) for p in PARAMS] for k in KINDS])
+        self.wall_kind = np.array([KINDS.index(WALL_KIND[w]) for w in range(FIRST_PARTICLE)])
+        self.wall_axis = np.asarray(WALL_AXIS[:FIRST_PARTICLE])
+        self.codes = np.zeros(0, np.int64)      # (C,) id1 * n_bodies + id2 of the candidates, ascending
+        self.ds = np.zeros(0)                   # (C,) cm, ds after the last step; 0 where apart
+        self.touching = np.zeros(0, bool)       # (C,) the candidates in contact at the last step
+        self.seen_action = None                 # the collider's numAction at the last read of the candidates
+        self.collider = None                    # taken at the first step (the engine list holds the hook)
 
-    @staticmethod
-    def params(p: dict) -> tuple:
-        """(k_n, k_s, γ_n, γ_s, μ) of one parameter set."""
-        return (p["kn"], p["ks"], p["gn"], p["gs"], p["mu"])
+    def take_scene(self) -> None:
+        """Take the bodies' State objects and the collider from YADE's current scene; the candidates are read
+        again in this step."""
+        self.states = [b.state for b in self.O.bodies]
+        self.collider = next(e for e in self.O.engines if e.label == "collider")
+        self.seen_action = None
 
     def state(self) -> dict:
-        """The per-contact shear history as arrays, for a checkpoint between steps (after step n-1, O.iter = n).
+        """The shear history as arrays, for a checkpoint between steps: ``lee_keys`` (K, 2) body ids and
+        ``lee_ds`` (K,) cm of the K contacts of the last step."""
+        return {"lee_keys": self.contacts(), "lee_ds": self.ds[self.touching]}
 
-        ``lee_keys`` (K, 2) body ids; ``lee_entries`` (K, 5) [iterMadeReal, ds (cm), last step in ds, k_s, C],
-        NaN where an entry has only its first three (a contact that fix() made in step n-1). The increment of
-        step n-1, which pre() of step n would read from ``geom.shearInc``, is folded into ds here, with the
-        same arithmetic: YADE does not save ``shearInc`` (it is 0 after ``O.load``).
-        """
-        n = self.O.iter
-        for I in self.O.interactions:
-            entry = self.ds.get((I.id1, I.id2))
-            if self.total and entry is not None and len(entry) == 5 and entry[0] == I.iterMadeReal \
-                    and entry[2] == n - 2:
-                nrm, inc = I.geom.normal, I.geom.shearInc
-                entry[1] += inc[0] * nrm[1] + inc[1] * -nrm[0]     # s_{n-1} = (n_y, -n_x), as in pre()
-                entry[2] = n - 1
-        keys = sorted(self.ds)
-        rows = [list(self.ds[k]) + [math.nan] * (5 - len(self.ds[k])) for k in keys]
-        return {"lee_keys": np.array(keys, np.int64).reshape(-1, 2), "lee_entries": np.array(rows, float).reshape(-1, 5),
-                "lee_corrections": np.array(self.corrections)}
+    def contacts(self) -> np.ndarray:
+        """Body ids (id1, id2) of the contacts of the last step, (K, 2)."""
+        codes = self.codes[self.touching]
+        return np.column_stack((codes // self.n_bodies, codes % self.n_bodies))
 
     def restore(self, state: dict) -> None:
-        """Continue from :meth:`state` (Python ints and floats again, as pre() and fix() left them)."""
-        self.ds = {}
-        for (id1, id2), row in zip(state["lee_keys"].tolist(), state["lee_entries"].tolist()):
-            entry = [int(row[0]), row[1], int(row[2])]
-            self.ds[(id1, id2)] = entry if math.isnan(row[3]) else entry + [row[3], row[4]]
-        self.corrections = int(state["lee_corrections"])
+        """Continue from :meth:`state` in YADE's reloaded scene."""
+        keys = state["lee_keys"].astype(np.int64)
+        self.codes = keys[:, 0] * self.n_bodies + keys[:, 1]
+        self.ds = state["lee_ds"].astype(float)
+        self.touching = np.ones(len(self.ds), bool)
+        self.collider = None        # ``O.load`` made new bodies and engines
 
-    def contact_params(self, id1: int, id2: int) -> tuple:
-        """(k_n, k_s, γ_n, γ_s, μ, m_e) of the contact between bodies id1 < id2."""
-        if id1 < FIRST_PARTICLE:
-            return self.wall_params[id1] + (self.mass[id2],)
-        m1, m2 = self.mass[id1], self.mass[id2]
-        return self.pair_params + (m1 * m2 / (m1 + m2),)
+    def read_candidates(self) -> None:
+        """Every interaction in YADE's container as a candidate, pairs first and then wall contacts, each part
+        sorted by (id1, id2) so that the force sums do not depend on the container's order; ds carried over by
+        key from the previous candidates (or a checkpoint); the per-candidate constants."""
+        ids = np.array([(i.id1, i.id2) for i in self.O.interactions.all(False)], np.int64).reshape(-1, 2)
+        codes = np.unique(ids[:, 0] * self.n_bodies + ids[:, 1])
+        wall = codes // self.n_bodies < FIRST_PARTICLE
+        codes = np.concatenate((codes[~wall], codes[wall]))
+        ds = np.zeros(len(codes))
+        if len(self.codes):
+            order = np.argsort(self.codes)
+            old = self.codes[order]
+            at = np.minimum(np.searchsorted(old, codes), len(old) - 1)
+            found = old[at] == codes
+            ds[found] = self.ds[order[at[found]]]
+        self.codes, self.ds = codes, ds
+        self.set_constants(codes // self.n_bodies, codes % self.n_bodies, int(np.count_nonzero(~wall)))
+        self.seen_action = self.collider.numAction
 
-    def pre(self) -> None:
-        """Before InteractionLoop of step n: set kno, kso, β_n, β_s and shearElastic of every live contact.
+    def set_constants(self, id1: np.ndarray, id2: np.ndarray, pairs: int) -> None:
+        """Index arrays and parameters of the candidates: ``id1, id2`` (C,) body ids, the first ``pairs`` of
+        them disc pairs, the rest (disc, wall) with the wall as id1."""
+        self.id1, self.id2, self.pairs = id1, id2, pairs
+        w1, d2 = id1[pairs:], id2[pairs:]
+        self.reach = np.concatenate((self.radius[id1[:pairs]] + self.radius[id2[:pairs]], self.radius[d2]))
+        axis = self.wall_axis[w1]
+        self.wall_coord = (axis * self.n_bodies + d2, axis * self.n_bodies + w1)   # into the (2, B) positions
+        self.wall_x = (axis == 0).astype(float)                                  # n = sign (wall_x, wall_y)
+        self.wall_y = 1.0 - self.wall_x
+        m1, m2 = self.mass[id1[:pairs]], self.mass[id2[:pairs]]
+        m_e = np.concatenate((m1 * m2 / (m1 + m2), self.mass[d2]))
+        kn, ks, gn, gs, mu = self.kind_params[np.concatenate((np.zeros(pairs, int), self.wall_kind[w1]))].T
+        self.kn, self.ks, self.mu = kn, ks, mu
+        self.gn_me, self.neg_gs_me = gn * m_e, -gs * m_e                   # as Eq. (1) multiplies: (γ m_e) v
+        self.ks_or_1 = np.where(ks > 0.0, ks, 1.0)                         # truncation divides by it
+        self.scatter = np.concatenate((id2, id1))                          # force on body 2, then on body 1
 
-        Per-contact constants (k_n, k_s and C = γ_n m_e / (2 sqrt(1.5 m_e k_n)), so that β_n = C δ^{-1/4}) are
-        kept in the contact's entry; kno and β_s persist in the phys, so they are set once per contact.
-        """
-        O, V = self.O, self.Vector3
-        n = O.iter
-        pos = [b.state.pos for b in O.bodies]
-        radius, total = self.radius, self.total
-        old, new = self.ds, {}
-        sqrt, hypot = math.sqrt, math.hypot
-        for I in O.interactions:
-            id1, id2 = I.id1, I.id2                            # YADE stores id1 < id2; walls are 0, 1, 2
-            p2 = pos[id2]
-            geom = I.geom
-            nrm = geom.normal                                  # n_{n-1}, from the previous step
-            nx, ny = nrm[0], nrm[1]
-            sx, sy = ny, -nx                                   # s_{n-1}: the previous step's shear direction
-            if id1 < FIRST_PARTICLE:
-                ax = WALL_AXIS[id1]
-                delta = radius[id2] - abs(p2[ax] - pos[id1][ax])
-                turn = 0.0                                     # a wall's normal never turns
-            else:
-                p1 = pos[id1]
-                rx, ry = p2[0] - p1[0], p2[1] - p1[1]
-                dist = hypot(rx, ry)
-                delta = radius[id1] + radius[id2] - dist
-                turn = (nx * ry - ny * rx) / dist              # (n_{n-1} x n_n)_z, as the Ig2 will compute it
-                nx, ny = rx / dist, ry / dist                  # n_n
-            if delta <= 0.0:
-                continue            # the law will end this contact
-            key, made = (id1, id2), I.iterMadeReal
-            entry = old.get(key)
-            phys = I.phys
-            if entry is None or entry[0] != made or len(entry) == 3:
-                # first time the hook sees this contact: made real by the step-0 evaluation at this very
-                # iteration (its increment is still to come), or in step n-1 (then fix() left its ds)
-                if entry is not None and entry[0] == made:
-                    ds, through = entry[1], entry[2]
-                elif made == n:
-                    ds, through = 0.0, n - 1
-                else:
-                    inc = geom.shearInc
-                    ds, through = inc[0] * sx + inc[1] * sy, n - 1
-                kn, ks, gn, gs, mu, me = self.contact_params(id1, id2)
-                entry = [made, ds, through, ks, gn * me / (2.0 * sqrt(1.5 * me * kn))]
-                phys.kno = kn
-                phys.betas = 0.0
-            ks = entry[3]
-            root = sqrt(delta)
-            phys.kso = ks / root
-            phys.betan = entry[4] / sqrt(root)
-            if not total:
-                el = phys.shearElastic
-                entry[1] = -(el[0] * sx + el[1] * sy) / ks if ks > 0 else 0.0
-                entry[2] = n - 1
-            elif entry[2] == n - 2:
-                inc = geom.shearInc
-                entry[1] += inc[0] * sx + inc[1] * sy          # increment of step n-1
-                entry[2] = n - 1
-            new[key] = entry
-            # the law first turns shearElastic with the contact, x -= x × (n_{n-1} × n_n), i.e. x -> R x with
-            # R = [[1, -turn], [turn, 1]] (first order: it lengthens x by sqrt(1 + turn²) per step); so it is given
-            # R^{-1} of -k_s ds s_n and starts from exactly that
-            c = ks * entry[1] / (1.0 + turn * turn)
-            phys.shearElastic = V(c * (turn * nx - ny), c * (nx + turn * ny), 0.0)
-        self.ds = new
+    def body_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (2, B) cm and velocities (B, 2) cm/s of all bodies, walls included, by body id."""
+        x, y = self.coords(0)[0], self.coords(1)[0]
+        flat = []
+        add = flat.extend
+        for s in self.states:        # one Vector3 per body: the fastest Python access measured
+            v = s.vel
+            add((v[0], v[1]))
+        return np.array((x, y)), np.array(flat).reshape(-1, 2)
 
-    def fix(self) -> None:
-        """After InteractionLoop of step n: exact Eq. (1) where the law could not produce it."""
-        O, V = self.O, self.Vector3
-        n, dt = O.iter, self.dt
-        forces, bodies = O.forces, O.bodies
-        for I in O.interactions:
-            made = I.iterMadeReal
-            phys = I.phys
-            fresh = made == n
-            if not fresh and not self.any_gs and not (self.literal and phys.normalForce.squaredNorm() == 0.0):
-                continue
-            id1, id2 = I.id1, I.id2
-            geom = I.geom
-            delta = geom.penetrationDepth
-            if delta <= 0.0:
-                continue
-            kn, ks, gn, gs, mu, me = self.contact_params(id1, id2)
-            nvec = geom.normal                                  # from id1 (Lee's j) to id2 (Lee's i)
-            s = V(nvec[1], -nvec[0], 0.0)
-            v = bodies[id2].state.vel - bodies[id1].state.vel
-            vn, vs = v.dot(nvec), v.dot(s)
-            fn = kn * delta ** 1.5 - gn * me * vn
-            if not self.literal and fn < 0.0:
-                fn = 0.0
-            key = (id1, id2)
-            entry = self.ds.get(key)
-            ds_old = entry[1] if (entry is not None and entry[0] == made and not fresh) else 0.0
-            ds = ds_old + vs * dt
-            cap = mu * abs(fn)
-            spring = ks * abs(ds)
-            sgn = (ds > 0.0) - (ds < 0.0)
-            fs = -gs * me * vs - sgn * min(spring, cap)
-            if not self.total and spring > cap:
-                ds = sgn * cap / ks
-            force = nvec * fn + s * fs                          # on id2 (Lee's i)
-            delta_f = force - (phys.normalForce + phys.shearForce)
-            forces.addF(id2, delta_f)
-            forces.addF(id1, -delta_f)
-            phys.normalForce = nvec * fn
-            phys.shearForce = s * fs
-            phys.shearElastic = s * (-ks * ds)
-            if fresh:
-                self.ds[key] = [made, ds, n]                   # pre() completes the entry
-            self.corrections += 1
+    def geometry(self, pos: np.ndarray, vel: np.ndarray) -> tuple:
+        """Overlap, n_x, n_y, v·n and v·s of every candidate, (C,) each (cm, 1, 1, cm/s, cm/s)."""
+        id1, id2 = self.id1[:self.pairs], self.id2[:self.pairs]
+        rx, ry = pos[0, id2] - pos[0, id1], pos[1, id2] - pos[1, id1]
+        dist = np.sqrt(rx * rx + ry * ry)
+        flat = pos.reshape(-1)
+        gap = flat[self.wall_coord[0]] - flat[self.wall_coord[1]]
+        sign = np.where(gap > 0.0, 1.0, -1.0)
+        overlap = self.reach - np.concatenate((dist, np.abs(gap)))
+        nx = np.concatenate((rx / dist, sign * self.wall_x))
+        ny = np.concatenate((ry / dist, sign * self.wall_y))
+        v = vel[self.id2] - vel[self.id1]
+        vx, vy = v[:, 0], v[:, 1]
+        return overlap, nx, ny, vx * nx + vy * ny, vx * ny - vy * nx
+
+    def law(self, overlap, vn, vs) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. (1) for every candidate: F_n, F_s (C,) dyn, and ds updated; 0 for the candidates apart."""
+        touching = overlap > 0.0
+        lit = touching.astype(float)        # 1 or 0: f * 1 is f, and a candidate apart gets exact zeros
+        fn = (self.kn * np.abs(overlap) ** 1.5 - self.gn_me * vn) * lit
+        if not self.literal:
+            fn = np.maximum(fn, 0.0)
+        ds = (self.ds + vs * self.dt) * lit
+        cap = self.mu * np.abs(fn)
+        spring = self.ks * np.abs(ds)
+        fs = (self.neg_gs_me * vs - np.sign(ds) * np.minimum(spring, cap)) * lit
+        if not self.total:
+            ds = np.where(spring > cap, np.sign(ds) * cap / self.ks_or_1, ds)
+        self.ds, self.touching = ds, touching
+        return fn, fs
+
+    def forces(self) -> None:
+        """After InteractionLoop of step n: Eq. (1) for every contact, each body's total added to O.forces."""
+        if self.collider is None:
+            self.take_scene()
+        if self.collider.numAction != self.seen_action:
+            self.read_candidates()
+        pos, vel = self.body_state()
+        overlap, nx, ny, vn, vs = self.geometry(pos, vel)
+        fn, fs = self.law(overlap, vn, vs)
+        fx, fy = fn * nx + fs * ny, fn * ny - fs * nx          # on body 2 (Lee's i)
+        b = self.n_bodies
+        tx = np.bincount(self.scatter, np.concatenate((fx, -fx)), b)
+        ty = np.bincount(self.scatter, np.concatenate((fy, -fy)), b)
+        add = self.O.forces.addF
+        on = np.flatnonzero((tx != 0.0) | (ty != 0.0))
+        for k, a, c in zip(on.tolist(), tx[on].tolist(), ty[on].tolist()):
+            add(k, (a, c, 0.0))

@@ -197,7 +197,7 @@ def literal(value) -> str:
 
 def materials_text(mat: dict, density: float, law: str) -> str:
     """One ``FrictMat`` per kind (particleMat, sideMat, bottomMat), as :func:`yade_scenes.build.add_materials`."""
-    why = {"lee1993": "# E and nu are placeholders: the hook sets kn, ks and the damping of every contact itself",
+    why = {"lee1993": "# E is a placeholder that makes the law's force zero: the hook applies Eq. (1) itself",
            "hertz-mindlin": "# E, nu (and beta_n, beta_s in the engines) mapped from Eq. (1) (reference/mapping.py)"}
     return why[law] + "\n" + "\n".join(
         f"{kind}Mat = O.materials.append(FrictMat(young={mat['young'][kind]!r}, poisson={mat['nu']!r}, "
@@ -248,7 +248,6 @@ def engines_text(scene: dict, law: str, mat: dict) -> str:
     g = (0.0, -scene["gravity"], 0.0)
     lines = ["O.engines = [",
              "    ForceResetter(label='forceResetter'),",
-             *(["    PyRunner(command='lee_pre()', iterPeriod=1, initRun=True, label='leePre'),"] if lee else []),
              "    InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], "
              f"verletDist={-VERLET_FRACTION!r}, label='collider'),",
              "    InteractionLoop(",
@@ -256,7 +255,7 @@ def engines_text(scene: dict, law: str, mat: dict) -> str:
              "Ig2_Wall_Sphere_ScGeom(noRatch=False, hertzian=True)],",
              f"        [{ip2}],",
              "        [Law2_ScGeom_MindlinPhys_Mindlin()], label='interactionLoop'),",
-             *(["    PyRunner(command='lee_fix()', iterPeriod=1, initRun=True, label='leeFix'),"] if lee else []),
+             *(["    PyRunner(command='lee_forces()', iterPeriod=1, initRun=True, label='leeForces'),"] if lee else []),
              *motion,
              f"    NewtonIntegrator(damping=0.0, gravity={g!r}, label='newton'),",
              f"    PyRunner(command='sampler()', iterPeriod={every}, firstIterRun={every - 1}, "
@@ -264,10 +263,10 @@ def engines_text(scene: dict, law: str, mat: dict) -> str:
              "]"]
     if not lee:
         return "\n".join(lines)
-    hook = ["# exact Eq. (1): the hook (LeeHook above) sets every contact's parameters before the law and corrects",
-            "# the forces after it; its PyRunners call these two names",
+    hook = ["# exact Eq. (1): the hook (LeeHook above) applies every contact's force after the law (whose own force",
+            "# is zero); its PyRunner calls this name",
             "hook = LeeHook(yade, O, SCENE, RADIUS, MASS)",
-            "lee_pre, lee_fix = hook.pre, hook.fix"]
+            "lee_forces = hook.forces"]
     return "\n".join(hook + lines)
 
 
@@ -278,7 +277,7 @@ def header(scene: dict, law: str, packing: dict, seed, out_name: str, command: s
     source = (f"file {packing['file']} (sha256 {packing['hash']})" if packing.get("file")
               else "as given by the scene" if scene["particles"]["radii"] == "explicit"
               else f"settled by the reference's packing for seed {seed}")
-    law_text = {"lee1993": "exact Eq. (1) of Lee (1993), through per-step overrides of YADE's Hertz-Mindlin law",
+    law_text = {"lee1993": "exact Eq. (1) of Lee (1993), applied by a hook after YADE's (zeroed) Hertz-Mindlin law",
                 "hertz-mindlin": "YADE's native Hertz-Mindlin law, E, nu, beta_n, beta_s mapped from Eq. (1)"}[law]
     lines = [f"{scene['name']}: {scene['description']}", "",
              f"Law:      {law} ({law_text})",

@@ -33,9 +33,9 @@ def scene_meta(scene: dict, law: str, seed, packing: dict, mapped: dict | None) 
     if mapped is not None:
         meta["materials"] = mapped
     if law == "lee1993":
-        meta["lee_hook"] = {"method": "per-step overrides of Law2_ScGeom_MindlinPhys_Mindlin (kno=kn, "
-                                      "kso=ks/sqrt(d), betan for cn=gn*m_e, shearElastic from scalar ds) and "
-                                      "post-law corrections (new contacts, literal attraction, gamma_s)"}
+        meta["lee_hook"] = {"method": "Eq. (1) of every contact in NumPy after InteractionLoop, added per body "
+                                      "with O.forces.addF; Law2_ScGeom_MindlinPhys_Mindlin's own force is zero "
+                                      "(kno = kso = 0 from the placeholder E, beta = 0)"}
     return meta
 
 
@@ -79,8 +79,6 @@ def run_simulation(yade, scene: dict, packing: dict, law: str, out_dir, seed=Non
             raise RuntimeError(f"YADE stopped at step {built.O.iter} of {total}")
         extra = {"stepping_s": stepping, "steps_per_s": total / max(stepping, 1e-12), "samples": sampler.samples,
                  "sampling_s": sampler.seconds, "max_overlap_bound": sampler.max_overlap_bound}
-        if built.hook is not None:
-            extra["lee_corrections"] = built.hook.corrections
     except BaseException as err:
         if path.exists():
             recorder.meta["checkpoint_step"] = int(checkpoint.read(path)["step"])
