@@ -4,8 +4,8 @@ under a slow ramp of μ_pw, and the build-up time near the threshold; finite siz
 Runs (reference, Eq. (1) + Gear, Fig. 1b's scene: μ_pp = 0.2, v_s = 0.2, bottom μ = 0):
 * ``sweep-mu-pw-fine``: μ_pw = 1.0 … 2.5 in steps of 0.1, 8 seeds, 6 cm of travel, window 3–6 cm;
 * ``hysteresis-mu-pw``: one run per seed holds μ_pw = 1.0 for 3 cm, ramps it to 2.5 and back (a scene
-  ``schedule``) at 0.125 and 0.25 per cm of travel, 8 seeds;
-* ``sweep-mu-pw-wide``: W = 6, n = 300 (same layer depth) at a few μ_pw, 4 seeds.
+  ``schedule``) at 0.125 and 0.25 per cm of travel, 4 seeds;
+* ``sweep-mu-pw-wide``: W = 6, n = 300 (same layer depth) at μ_pw = 1.0, 1.8, 2.5, 4 seeds.
 """
 from __future__ import annotations
 
