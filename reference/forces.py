@@ -31,6 +31,11 @@ WALL_KIND = np.array([1, 1, 2])                    # left, right -> side set; bo
 LEE_PARAMETERS = ("kn", "ks", "gn", "gs", "mu")
 MAX_COORDINATE = 1e6  # cm: a disc this far away has been shot out by a diverging integration
 SHARED_KEYS = (("run", "dt"), ("options", "normal"), ("options", "shear_history"), ("gravity",))
+# Touching share of the candidates below which the law runs on the touching ones only: compacting costs a gather
+# per constant, running on the candidates apart costs the law on them. Measured on 32 x 150 asym-shear with wider
+# skins (same contacts, more candidates apart; whole steps, interleaved): compacting is 17 % slower at 64 %
+# touching and 14 % faster at 53 %; the crossover is near 58 %.
+COMPACT_BELOW = 0.6
 
 
 class BlowUp(RuntimeError):
@@ -70,13 +75,14 @@ class Evaluation:
     """
 
     def __init__(self, force: np.ndarray, histories: Histories, candidates: Candidates, overlap: np.ndarray,
-                 touching: np.ndarray, weights: np.ndarray):
+                 touching: np.ndarray, contacts: ContactSet, weights: np.ndarray):
         self.force, self.histories = force, histories
-        self._candidates, self._overlap, self._touching, self._weights = candidates, overlap, touching, weights
+        self._candidates, self._overlap, self._touching = candidates, overlap, touching
+        self._contacts, self._weights = contacts, weights
 
     @cached_property
     def wall_force(self) -> np.ndarray:
-        return self._candidates.wall_force(self._weights)
+        return self._contacts.wall_force(self._weights, self._candidates.n_systems)
 
     @cached_property
     def n_contacts(self) -> np.ndarray:
@@ -228,28 +234,33 @@ class ForceField:
         """Contact forces for positions and velocities (N, 2); wall_pos and wall_vel (B, 3, 2); ``histories``
         those of the last accepted step (left unchanged; the new ones are in the result).
 
-        The law runs once on every candidate (pairs and walls together); a candidate that does not touch
-        gets exact zeros (force and history), so each disc's force is the sum of its contacts' forces in the
-        order of the contact list (pairs as i, pairs as j, walls), with zeros in between.
+        The law runs once on the candidates of a :class:`Selection` (pairs and walls together): on every
+        candidate, those that do not touch getting exact zeros (force and history), or on the touching ones
+        only; either way each disc's force is the sum of its contacts' forces in the order of the contact list
+        (pairs as i, pairs as j, walls), with or without zeros in between.
         """
         self.update_neighbours(pos)
         c = self.candidates
         pair_history = histories.pair
         if histories.keys is not self.pair_keys:  # made for another candidate list: map ds onto this one
             pair_history = self.neighbours.carry(histories.keys, histories.pair)
-        overlap, vn, vs = c.geometry(pos, vel, wall_pos, wall_vel)
+        overlap, rx, ry, dist = c.overlaps(pos, wall_pos)
         touching = overlap > 0
-        # |overlap|: the touching ones as they are, and for the others a value that pow computes at full speed
+        chosen = Selection(c, touching)
+        contacts = chosen.contacts
+        vn, vs = contacts.kinematics(chosen.pick_pairs(rx), chosen.pick_pairs(ry), chosen.pick_pairs(dist), vel,
+                                     wall_vel)
+        # |overlap|: the touching ones as they are, and for any others a value that pow computes at full speed
         # (it is slow at 0 and below); what the law makes of it is multiplied by 0
-        fn, fs, new = self.law(np.abs(overlap), vn, vs, c.m_e, c.histories(pair_history, histories.wall),
-                               c.params, self.dt, **self.law_options, **self.normal_arg(c.nx, c.ny))
-        lit = touching.astype(float)  # 1 or 0: f * 1 is f, f * 0 is a zero, which leaves every sum as it is
-        weights = c.force_weights(np.multiply(fn, lit, out=fn), np.multiply(fs, lit, out=fs))
+        fn, fs, new = self.law(np.abs(chosen.pick(overlap)), vn, vs, contacts.m_e,
+                               chosen.pick(c.histories(pair_history, histories.wall)), contacts.params, self.dt,
+                               **self.law_options, **self.normal_arg(contacts.nx, contacts.ny))
+        weights = contacts.force_weights(chosen.weighted(fn), chosen.weighted(fs))
         # one scatter for every contact and both components: +f on i, -f on j, +f on the disc at a wall
-        force = np.bincount(c.scatter, weights, 2 * self.n).reshape(self.n, 2)
-        np.copyto(new, 0.0, where=~touching.reshape(-1, *(1,) * len(self.history_shape)))  # +0, as a new contact
+        force = np.bincount(contacts.scatter, weights, 2 * self.n).reshape(self.n, 2)
+        new = chosen.spread(chosen.only_touching(new))  # +0 where apart, as a new contact
         return Evaluation(force, Histories(self.pair_keys, new[:c.m], c.wall_histories(new[c.m:])), c, overlap,
-                          touching, weights)
+                          touching, contacts, weights)
 
     def update_neighbours(self, pos: np.ndarray) -> None:
         """Rebuild the neighbour list and the candidates when a disc has moved too far; raise :class:`BlowUp`
@@ -321,92 +332,56 @@ class ForceField:
         return {"n": np.column_stack((nx, ny))} if self.history_shape else {}
 
 
-class Candidates:
-    """Every contact that may occur before the next neighbour-list rebuild, as one flat list of C = M + K
-    candidates: the M candidate pairs (i < j, in pair-key order) then the K (disc, wall) candidates (disc
-    by disc, walls in order), with everything that stays fixed until the rebuild, so that a step gathers,
-    computes and scatters each quantity in one pass over all of them.
-
-    Arrays indexed by candidate: ``m_e`` (C,) effective mass, g; ``params`` the law's parameters, (C,) each;
-    ``contact_radius`` (C,) the smaller radius (a pair) or the disc's (a wall), cm; ``nx, ny`` (C,) the unit
-    normals (pairs: written by :meth:`geometry`; walls: fixed). Flat indices address (N, 2) arrays as
-    2 * disc + axis and (B, 3, 2) wall arrays as 2 * (3 * system + wall) + axis.
-
-    Real arithmetic only: numpy's SIMD kernels for complex abs/division differ from its scalar ones in the
-    last bit, which would make runs depend on memory alignment. Each quantity is computed with the same
-    operations, in the same order, as for a single contact.
+class ContactSet:
+    """Contacts the law runs on, pairs then (disc, wall) contacts, with what each needs besides its overlap:
+    ``pair_gather`` (4, M) flat indices of x_i, y_i, x_j, y_j into (N, 2) arrays; ``wall_vel_gather`` (2, K)
+    those of the disc's x, y; ``wall_vel_point`` (2, K) those of the wall's x, y into (B, 3, 2) arrays;
+    ``wall_slot`` (K,) the row 3 * system + wall; ``wall_normal`` (2, K); ``m_e`` (M + K,) effective mass, g;
+    ``params`` the law's parameters, (M + K,) each or a scalar. ``nx, ny`` (M + K,) hold the unit normals (the
+    pairs': written by :meth:`kinematics`). ``scatter`` gives the (N, 2) flat index that each force component
+    of :meth:`force_weights` adds to: the order of each disc's sum (its pairs as i, as j, its walls).
     """
 
-    def __init__(self, field: ForceField, i: np.ndarray, j: np.ndarray, disc: np.ndarray, wall: np.ndarray):
-        self.n, self.n_systems, self.history_shape = field.n, field.n_systems, field.history_shape
-        self.m, self.k = len(i), len(disc)
-        axis = walls.AXIS[wall]
-        self.pair_gather = np.stack((2 * i, 2 * i + 1, 2 * j, 2 * j + 1))          # (4, M): x_i, y_i, x_j, y_j
-        self.radius_sum = field.radius[i] + field.radius[j]
-        self.pair_system, self.wall_system = field.system[i], field.system[disc]
-        self.wall_flat = disc * 3 + wall                                            # a row of (N, 3) arrays
-        self.wall_slot = self.wall_system * 3 + wall                                # a row of (B, 3) arrays
-        self.wall_gather, self.wall_point = 2 * disc + axis, 2 * self.wall_slot + axis
-        self.wall_vel_gather = np.stack((2 * disc, 2 * disc + 1))                   # (2, K)
-        self.wall_vel_point = np.stack((2 * self.wall_slot, 2 * self.wall_slot + 1))
-        self.wall_sign, self.wall_radius = walls.NORMALS[wall, axis], field.radius[disc]
-        self.contact_radius = np.concatenate((np.minimum(field.radius[i], field.radius[j]), self.wall_radius))
-        mi, mj = field.mass[i], field.mass[j]
-        self.m_e = np.concatenate((mi * mj / (mi + mj), field.mass[disc]))
-        self.params = {k: uniform_as_scalar(np.concatenate((np.broadcast_to(v, (self.m,)),
-                                                            field.wall_params[k].ravel()[self.wall_flat])))
-                       for k, v in field.pair_parameters(i, j).items()}
+    def __init__(self, pair_gather, wall_vel_gather, wall_vel_point, wall_slot, wall_normal, m_e, params):
+        self.pair_gather, self.wall_vel_gather, self.wall_vel_point = pair_gather, wall_vel_gather, wall_vel_point
+        self.wall_slot, self.wall_normal, self.m_e, self.params = wall_slot, wall_normal, m_e, params
+        self.m, self.k = pair_gather.shape[1], wall_vel_gather.shape[1]
         c = self.m + self.k
         self.nx, self.ny = np.empty(c), np.empty(c)
-        self.nx[self.m:], self.ny[self.m:] = walls.NORMALS[wall, 0], walls.NORMALS[wall, 1]
+        self.nx[self.m:], self.ny[self.m:] = wall_normal
         self.vx, self.vy = np.empty(c), np.empty(c)
         self.scratch = np.empty((2, c))
-        on = np.concatenate((i, j, disc))  # the contact order of each disc's sum
-        self.scatter = np.concatenate((2 * on, 2 * on + 1))
+        g, w = pair_gather, wall_vel_gather  # rows 0 and 2 of g are 2 i and 2 j, rows 1 and 3 those + 1
+        self.scatter = np.concatenate((g[0], g[2], w[0], g[1], g[3], w[1]))
 
-    def take_wall_parameter(self, wall_params: dict, key: str) -> None:
-        """Take parameter ``key`` of the wall candidates again from ``wall_params`` (N, 3) (a schedule)."""
-        values = np.array(np.broadcast_to(self.params[key], (self.m + self.k,)))
-        values[self.m:] = wall_params[key].ravel()[self.wall_flat]
-        self.params[key] = values
+    def subset(self, index: np.ndarray, pairs: int) -> ContactSet:
+        """The contacts ``index`` (C',) of this set, ascending, of which the first ``pairs`` are pairs."""
+        p, w = index[:pairs], index[pairs:] - self.m
+        return ContactSet(self.pair_gather.take(p, axis=1), self.wall_vel_gather.take(w, axis=1),
+                          self.wall_vel_point.take(w, axis=1), self.wall_slot.take(w),
+                          self.wall_normal.take(w, axis=1), self.m_e.take(index),
+                          {k: v if isinstance(v, float) else v.take(index) for k, v in self.params.items()})
 
-    def histories(self, pair: np.ndarray, wall: np.ndarray) -> np.ndarray:
-        """The candidates' histories (C, *H) from those of the pairs (M, *H) and of the walls (N, 3, *H)."""
-        return np.concatenate((pair, wall.reshape(3 * self.n, *self.history_shape)[self.wall_flat]))
-
-    def wall_histories(self, new: np.ndarray) -> np.ndarray:
-        """The (N, 3, *H) wall histories from the wall candidates' (K, *H); 0 at every other (disc, wall)."""
-        out = np.zeros((self.n, 3, *self.history_shape))
-        out.reshape(3 * self.n, *self.history_shape)[self.wall_flat] = new
-        return out
-
-    def geometry(self, pos: np.ndarray, vel: np.ndarray, wall_pos: np.ndarray, wall_vel: np.ndarray):
-        """Overlap, normal and tangential relative velocity of every candidate, (C,) each (cm, cm/s), from
-        positions and velocities (N, 2) and the walls' (B, 3, 2); writes the pairs' normals into ``nx, ny``.
-        n points from j (or the wall) to i, s = (ny, -nx): v·s = vx ny - vy nx."""
+    def kinematics(self, rx, ry, dist, vel: np.ndarray, wall_vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Normal and tangential relative velocity, (M + K,) each, cm/s, from the pairs' separations
+        r_i - r_j (rx, ry, dist: (M,), cm), the velocities (N, 2) and the walls' (B, 3, 2); writes the pairs'
+        normals into ``nx, ny``. n points from j (or the wall) to i, s = (ny, -nx): v·s = vx ny - vy nx."""
         m, nx, ny, vx, vy = self.m, self.nx, self.ny, self.vx, self.vy
-        overlap = np.empty(m + self.k)
-        g = pos.reshape(-1).take(self.pair_gather)
-        rx, ry = g[0] - g[2], g[1] - g[3]
-        dist = np.sqrt(rx * rx + ry * ry)
-        np.subtract(self.radius_sum, dist, out=overlap[:m])
         np.divide(rx, dist, out=nx[:m])
         np.divide(ry, dist, out=ny[:m])
         v = vel.reshape(-1).take(self.pair_gather)
         np.subtract(v[0], v[2], out=vx[:m])
         np.subtract(v[1], v[3], out=vy[:m])
-        gap = (pos.reshape(-1).take(self.wall_gather) - wall_pos.reshape(-1).take(self.wall_point)) * self.wall_sign
-        np.subtract(self.wall_radius, gap, out=overlap[m:])
         v = vel.reshape(-1).take(self.wall_vel_gather) - wall_vel.reshape(-1).take(self.wall_vel_point)
         vx[m:], vy[m:] = v[0], v[1]
         a, b = self.scratch
         vn = np.add(np.multiply(vx, nx, out=a), vy * ny, out=a)
         vs = np.subtract(np.multiply(vx, ny, out=b), vy * nx, out=b)
-        return overlap, vn, vs
+        return vn, vs
 
     def force_weights(self, fn: np.ndarray, fs: np.ndarray) -> np.ndarray:
         """The force components of every contact in the order of :attr:`scatter`: x then y, each as
-        (+f of the pairs on i, -f on j, +f of the walls), (2 (2M + K),), dyn; from fn, fs (C,) along n, s."""
+        (+f of the pairs on i, -f on j, +f of the walls), (2 (2M + K),), dyn; from fn, fs (M + K,) along n, s."""
         m, length = self.m, 2 * self.m + self.k
         out = np.empty(2 * length)
         a, b = self.scratch
@@ -418,9 +393,121 @@ class Candidates:
             sign(a[m:], b[m:], out=out[start + 2 * m:start + length])
         return out
 
-    def wall_force(self, weights: np.ndarray) -> np.ndarray:
-        """Force of each wall on the particles of each system, (B, 3, 2), dyn, from :meth:`force_weights`."""
-        length, bins = 2 * self.m + self.k, 3 * self.n_systems
+    def wall_force(self, weights: np.ndarray, n_systems: int) -> np.ndarray:
+        """Force of each wall on the particles of each of the B systems, (B, 3, 2), dyn, from
+        :meth:`force_weights`."""
+        length, bins = 2 * self.m + self.k, 3 * n_systems
         fx, fy = weights[2 * self.m:length], weights[length + 2 * self.m:]
         return np.column_stack((np.bincount(self.wall_slot, fx, bins),
-                                np.bincount(self.wall_slot, fy, bins))).reshape(self.n_systems, 3, 2)
+                                np.bincount(self.wall_slot, fy, bins))).reshape(n_systems, 3, 2)
+
+
+class Selection:
+    """The candidates that the law runs on in one step, from ``touching`` (C,): every candidate, those apart
+    weighted by 0 (``index`` None), or, when fewer than :data:`COMPACT_BELOW` of them touch, only the
+    touching ones (``index`` (C',) into the candidates, ascending: pairs, then walls). Either way each
+    touching contact's arithmetic is the same, and each disc's sum adds its contacts in the same order (the
+    zeros left out add nothing). ``contacts`` is the :class:`ContactSet` of the selected candidates.
+    """
+
+    def __init__(self, candidates: Candidates, touching: np.ndarray):
+        self.touching = touching
+        if np.count_nonzero(touching) < COMPACT_BELOW * len(touching):
+            self.index = np.flatnonzero(touching)
+            self.contacts = candidates.all.subset(self.index, int(np.searchsorted(self.index, candidates.m)))
+        else:
+            self.index, self.contacts = None, candidates.all
+            self.factor = touching.astype(float)  # 1 or 0
+
+    def pick(self, values: np.ndarray) -> np.ndarray:
+        """The selected rows of per-candidate ``values`` (C, ...)."""
+        return values if self.index is None else values.take(self.index, axis=0)
+
+    def pick_pairs(self, values: np.ndarray) -> np.ndarray:
+        """The selected rows of per-pair ``values`` (M,)."""
+        return values if self.index is None else values.take(self.index[:self.contacts.m])
+
+    def only_touching(self, values: np.ndarray) -> np.ndarray:
+        """Per-contact ``values`` (C', ...) with those of the candidates apart made +0 (in place)."""
+        if self.index is None:
+            np.copyto(values, 0.0, where=~self.touching.reshape(-1, *(1,) * (values.ndim - 1)))
+        return values
+
+    def weighted(self, values: np.ndarray) -> np.ndarray:
+        """Per-contact forces ``values`` (C',) times 1 where touching, 0 where apart (in place): f * 1 is f and
+        f * 0 a zero, which leaves every sum as it is."""
+        if self.index is None:
+            np.multiply(values, self.factor, out=values)
+        return values
+
+    def spread(self, values: np.ndarray) -> np.ndarray:
+        """Per-candidate values (C, ...) from the selected ones (C', ...), +0 for the others."""
+        if self.index is None:
+            return values
+        out = np.zeros((len(self.touching), *values.shape[1:]))
+        out[self.index] = values
+        return out
+
+
+class Candidates:
+    """Every contact that may occur before the next neighbour-list rebuild, as one flat list of C = M + K
+    candidates: the M candidate pairs (i < j, in pair-key order) then the K (disc, wall) candidates (disc
+    by disc, walls in order), with everything that stays fixed until the rebuild, so that a step gathers,
+    computes and scatters each quantity in one pass over all of them.
+
+    ``all`` is the :class:`ContactSet` of every candidate; ``contact_radius`` (C,) the smaller radius (a pair)
+    or the disc's (a wall), cm. Flat indices address (N, 2) arrays as 2 * disc + axis and (B, 3, 2) wall
+    arrays as 2 * (3 * system + wall) + axis.
+
+    Real arithmetic only: numpy's SIMD kernels for complex abs/division differ from its scalar ones in the
+    last bit, which would make runs depend on memory alignment. Each quantity is computed with the same
+    operations, in the same order, as for a single contact.
+    """
+
+    def __init__(self, field: ForceField, i: np.ndarray, j: np.ndarray, disc: np.ndarray, wall: np.ndarray):
+        self.n, self.n_systems, self.history_shape = field.n, field.n_systems, field.history_shape
+        self.m, self.k = len(i), len(disc)
+        axis = walls.AXIS[wall]
+        self.radius_sum = field.radius[i] + field.radius[j]
+        self.pair_system, self.wall_system = field.system[i], field.system[disc]
+        self.wall_flat = disc * 3 + wall                                            # a row of (N, 3) arrays
+        wall_slot = self.wall_system * 3 + wall                                     # a row of (B, 3) arrays
+        self.wall_gather, self.wall_point = 2 * disc + axis, 2 * wall_slot + axis
+        self.wall_sign, self.wall_radius = walls.NORMALS[wall, axis], field.radius[disc]
+        self.contact_radius = np.concatenate((np.minimum(field.radius[i], field.radius[j]), self.wall_radius))
+        mi, mj = field.mass[i], field.mass[j]
+        params = {k: uniform_as_scalar(np.concatenate((np.broadcast_to(v, (self.m,)),
+                                                       field.wall_params[k].ravel()[self.wall_flat])))
+                  for k, v in field.pair_parameters(i, j).items()}
+        self.all = ContactSet(np.stack((2 * i, 2 * i + 1, 2 * j, 2 * j + 1)), np.stack((2 * disc, 2 * disc + 1)),
+                              np.stack((2 * wall_slot, 2 * wall_slot + 1)), wall_slot, walls.NORMALS[wall].T,
+                              np.concatenate((mi * mj / (mi + mj), field.mass[disc])), params)
+
+    def take_wall_parameter(self, wall_params: dict, key: str) -> None:
+        """Take parameter ``key`` of the wall candidates again from ``wall_params`` (N, 3) (a schedule)."""
+        params = self.all.params
+        values = np.array(np.broadcast_to(params[key], (self.m + self.k,)))
+        values[self.m:] = wall_params[key].ravel()[self.wall_flat]
+        params[key] = values
+
+    def histories(self, pair: np.ndarray, wall: np.ndarray) -> np.ndarray:
+        """The candidates' histories (C, *H) from those of the pairs (M, *H) and of the walls (N, 3, *H)."""
+        return np.concatenate((pair, wall.reshape(3 * self.n, *self.history_shape)[self.wall_flat]))
+
+    def wall_histories(self, new: np.ndarray) -> np.ndarray:
+        """The (N, 3, *H) wall histories from the wall candidates' (K, *H); 0 at every other (disc, wall)."""
+        out = np.zeros((self.n, 3, *self.history_shape))
+        out.reshape(3 * self.n, *self.history_shape)[self.wall_flat] = new
+        return out
+
+    def overlaps(self, pos: np.ndarray, wall_pos: np.ndarray):
+        """Overlap of every candidate, (C,), cm, from positions (N, 2) and the walls' (B, 3, 2), and the pairs'
+        separations r_i - r_j: rx, ry, |r|, (M,) each, cm."""
+        m, overlap = self.m, np.empty(self.m + self.k)
+        g = pos.reshape(-1).take(self.all.pair_gather)
+        rx, ry = g[0] - g[2], g[1] - g[3]
+        dist = np.sqrt(rx * rx + ry * ry)
+        np.subtract(self.radius_sum, dist, out=overlap[:m])
+        gap = (pos.reshape(-1).take(self.wall_gather) - wall_pos.reshape(-1).take(self.wall_point)) * self.wall_sign
+        np.subtract(self.wall_radius, gap, out=overlap[m:])
+        return overlap, rx, ry, dist

@@ -1,16 +1,17 @@
 """The vectorised reference step against a contact-by-contact evaluation, bit for bit.
 
-The step evaluates the law once on every candidate of a flat list (pairs, then walls), gives the candidates that
-do not touch exact zeros and scatters all forces with one ``bincount``. The oracle here takes the touching
-contacts only, calls the same law on them, and sums each disc's forces one contact at a time in the order of the
-contact list (its pairs as i, its pairs as j, its walls): the results must be equal to the last bit, because
-each contact's arithmetic is the same and adding exact zeros leaves a sum as it is. Exact equality is the
+The step evaluates the law once on the candidates of a flat list (pairs, then walls): on all of them, giving
+those that do not touch exact zeros, or, when few touch, on the touching ones only; it scatters all forces with
+one ``bincount``. Both ways are tested, the choice forced through ``forces.COMPACT_BELOW``. The oracle here takes
+the touching contacts only, calls the same law on them, and sums each disc's forces one contact at a time in the
+order of the contact list (its pairs as i, its pairs as j, its walls): the results must be equal to the last bit,
+because each contact's arithmetic is the same and adding exact zeros leaves a sum as it is. Exact equality is the
 tolerance: the series of runs must not change when the step is rewritten.
 """
 import numpy as np
 import pytest
 
-from reference import walls
+from reference import forces, walls
 from reference.engine import Simulation
 from reference.integrators import taylor_predict
 from reference.packing import rows_packing
@@ -73,9 +74,11 @@ def contact_by_contact(field, pos, vel, wall_pos, wall_vel, histories):
     return force, wall_force, np.bincount(field.system[ci], minlength=field.n_systems), pair_history, wall_history
 
 
+@pytest.mark.parametrize("compact_below", [0.0, 1.01], ids=["all-candidates", "touching-only"])
 @pytest.mark.parametrize("law", ["lee1993", "hertz-mindlin"])
-def test_the_flat_step_equals_the_contact_by_contact_sum_bit_for_bit(law):
+def test_the_flat_step_equals_the_contact_by_contact_sum_bit_for_bit(law, compact_below, monkeypatch):
     sim = sheared_batch(law)
+    monkeypatch.setattr(forces, "COMPACT_BELOW", compact_below)
     field, t = sim.field, sim.t
     pos, vel = sim.integrator.pos, sim.integrator.vel
     ev = sim.evaluate_at(pos, vel, t)
