@@ -36,11 +36,13 @@ class NeighbourList:
         return not (dx * dx + dy * dy).max() < (0.5 * self.skin) ** 2  # NaN: stale
 
     def build(self, pos: np.ndarray) -> None:
-        pairs = cKDTree(pos).query_pairs(self.reach, output_type="ndarray")
+        # an unbalanced, non-compacted tree is built in about a third of the time; the pairs within reach are the same
+        pairs = cKDTree(pos, balanced_tree=False, compact_nodes=False).query_pairs(self.reach, output_type="ndarray")
         i, j = pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
-        d = pos[i] - pos[j]
-        near = np.einsum("ij,ij->i", d, d) < (self.radius[i] + self.radius[j] + self.skin) ** 2
-        keys = np.sort(i[near] * self.n + j[near])
+        x, y = pos[:, 0].copy(), pos[:, 1].copy()  # 1-D gathers from contiguous columns: several times faster
+        dx, dy = x.take(i) - x.take(j), y.take(i) - y.take(j)
+        near = dx * dx + dy * dy < (self.radius.take(i) + self.radius.take(j) + self.skin) ** 2
+        keys = np.sort(i[near] * self.n + j[near], kind="stable")  # distinct keys: any sort gives this order
         self.i, self.j, self.keys = keys // self.n, keys % self.n, keys
         self.pos_at_build = pos.copy()
         self.builds += 1
