@@ -333,32 +333,31 @@ class ForceField:
 
 
 class ContactSet:
-    """Contacts the law runs on, pairs then (disc, wall) contacts, with what each needs besides its overlap:
-    ``pair_gather`` (4, M) flat indices of x_i, y_i, x_j, y_j into (N, 2) arrays; ``wall_vel_gather`` (2, K)
-    those of the disc's x, y; ``wall_vel_point`` (2, K) those of the wall's x, y into (B, 3, 2) arrays;
+    """Contacts the law runs on, M pairs then K (disc, wall) contacts, with what each needs besides its overlap:
+    ``gather`` (4, M + K) flat indices of the velocities of both sides, x_i, y_i, x_j, y_j, in the discs'
+    (N, 2) velocities followed by the walls' (B, 3, 2) (for a wall contact: the disc's, then the wall's);
     ``wall_slot`` (K,) the row 3 * system + wall; ``wall_normal`` (2, K); ``m_e`` (M + K,) effective mass, g;
     ``params`` the law's parameters, (M + K,) each or a scalar. ``nx, ny`` (M + K,) hold the unit normals (the
     pairs': written by :meth:`kinematics`). ``scatter`` gives the (N, 2) flat index that each force component
     of :meth:`force_weights` adds to: the order of each disc's sum (its pairs as i, as j, its walls).
     """
 
-    def __init__(self, pair_gather, wall_vel_gather, wall_vel_point, wall_slot, wall_normal, m_e, params):
-        self.pair_gather, self.wall_vel_gather, self.wall_vel_point = pair_gather, wall_vel_gather, wall_vel_point
-        self.wall_slot, self.wall_normal, self.m_e, self.params = wall_slot, wall_normal, m_e, params
-        self.m, self.k = pair_gather.shape[1], wall_vel_gather.shape[1]
+    def __init__(self, gather, pairs: int, wall_slot, wall_normal, m_e, params):
+        self.gather, self.wall_slot, self.wall_normal = gather, wall_slot, wall_normal
+        self.m_e, self.params = m_e, params
+        self.m, self.k = pairs, len(wall_slot)
         c = self.m + self.k
         self.nx, self.ny = np.empty(c), np.empty(c)
         self.nx[self.m:], self.ny[self.m:] = wall_normal
         self.vx, self.vy = np.empty(c), np.empty(c)
         self.scratch = np.empty((2, c))
-        g, w = pair_gather, wall_vel_gather  # rows 0 and 2 of g are 2 i and 2 j, rows 1 and 3 those + 1
-        self.scatter = np.concatenate((g[0], g[2], w[0], g[1], g[3], w[1]))
+        g, m = gather, self.m  # rows 0 and 2 of g are 2 i and 2 j (or 2 disc), rows 1 and 3 those + 1
+        self.scatter = np.concatenate((g[0, :m], g[2, :m], g[0, m:], g[1, :m], g[3, :m], g[1, m:]))
 
     def subset(self, index: np.ndarray, pairs: int) -> ContactSet:
         """The contacts ``index`` (C',) of this set, ascending, of which the first ``pairs`` are pairs."""
-        p, w = index[:pairs], index[pairs:] - self.m
-        return ContactSet(self.pair_gather.take(p, axis=1), self.wall_vel_gather.take(w, axis=1),
-                          self.wall_vel_point.take(w, axis=1), self.wall_slot.take(w),
+        w = index[pairs:] - self.m
+        return ContactSet(self.gather.take(index, axis=1), pairs, self.wall_slot.take(w),
                           self.wall_normal.take(w, axis=1), self.m_e.take(index),
                           {k: v if isinstance(v, float) else v.take(index) for k, v in self.params.items()})
 
@@ -369,11 +368,9 @@ class ContactSet:
         m, nx, ny, vx, vy = self.m, self.nx, self.ny, self.vx, self.vy
         np.divide(rx, dist, out=nx[:m])
         np.divide(ry, dist, out=ny[:m])
-        v = vel.reshape(-1).take(self.pair_gather)
-        np.subtract(v[0], v[2], out=vx[:m])
-        np.subtract(v[1], v[3], out=vy[:m])
-        v = vel.reshape(-1).take(self.wall_vel_gather) - wall_vel.reshape(-1).take(self.wall_vel_point)
-        vx[m:], vy[m:] = v[0], v[1]
+        v = np.concatenate((vel.reshape(-1), wall_vel.reshape(-1))).take(self.gather)
+        np.subtract(v[0], v[2], out=vx)
+        np.subtract(v[1], v[3], out=vy)
         a, b = self.scratch
         vn = np.add(np.multiply(vx, nx, out=a), vy * ny, out=a)
         vs = np.subtract(np.multiply(vx, ny, out=b), vy * nx, out=b)
@@ -479,9 +476,11 @@ class Candidates:
         params = {k: uniform_as_scalar(np.concatenate((np.broadcast_to(v, (self.m,)),
                                                        field.wall_params[k].ravel()[self.wall_flat])))
                   for k, v in field.pair_parameters(i, j).items()}
-        self.all = ContactSet(np.stack((2 * i, 2 * i + 1, 2 * j, 2 * j + 1)), np.stack((2 * disc, 2 * disc + 1)),
-                              np.stack((2 * wall_slot, 2 * wall_slot + 1)), wall_slot, walls.NORMALS[wall].T,
-                              np.concatenate((mi * mj / (mi + mj), field.mass[disc])), params)
+        self.pair_gather = np.stack((2 * i, 2 * i + 1, 2 * j, 2 * j + 1))          # (4, M): x_i, y_i, x_j, y_j
+        at_wall = np.stack((2 * disc, 2 * disc + 1, 2 * (self.n + wall_slot), 2 * (self.n + wall_slot) + 1))
+        self.all = ContactSet(np.concatenate((self.pair_gather, at_wall), axis=1), self.m, wall_slot,
+                              walls.NORMALS[wall].T, np.concatenate((mi * mj / (mi + mj), field.mass[disc])),
+                              params)
 
     def take_wall_parameter(self, wall_params: dict, key: str) -> None:
         """Take parameter ``key`` of the wall candidates again from ``wall_params`` (N, 3) (a schedule)."""
@@ -504,7 +503,7 @@ class Candidates:
         """Overlap of every candidate, (C,), cm, from positions (N, 2) and the walls' (B, 3, 2), and the pairs'
         separations r_i - r_j: rx, ry, |r|, (M,) each, cm."""
         m, overlap = self.m, np.empty(self.m + self.k)
-        g = pos.reshape(-1).take(self.all.pair_gather)
+        g = pos.reshape(-1).take(self.pair_gather)
         rx, ry = g[0] - g[2], g[1] - g[3]
         dist = np.sqrt(rx * rx + ry * ry)
         np.subtract(self.radius_sum, dist, out=overlap[:m])

@@ -36,6 +36,11 @@ class WallMotion:
                                    for row in tables], float)                               # (B, 3, 2)
         self.omega = 2 * math.pi * np.array([[w["frequency"] if w["motion"] == "sine" else 0.0 for w in row]
                                              for row in tables], float)[..., None]          # (B, 3, 1)
+        # Without a vibrating wall the sine terms are exact zeros: leaving them out gives the same values
+        # (x + 0 = x; no term here is -0), and the velocities are the same at every t.
+        self.vibrating = bool(np.any(self.amplitude))
+        self.steady_velocity = self.velocity + 0.0
+        self.steady_velocity.flags.writeable = False
 
     def normal_reach(self) -> np.ndarray:
         """How far each wall can come towards the box from its rest plane, (B, 3), cm (inf if unbounded)."""
@@ -46,10 +51,13 @@ class WallMotion:
 
     def positions(self, t: float) -> np.ndarray:
         """Reference point of each wall at time t, (B, 3, 2), cm."""
-        return self.rest + self.velocity * t + self.amplitude * np.sin(self.omega * t)
+        moved = self.rest + self.velocity * t
+        return moved + self.amplitude * np.sin(self.omega * t) if self.vibrating else moved
 
     def velocities(self, t: float) -> np.ndarray:
-        """Exact velocity of each wall at time t, (B, 3, 2), cm/s."""
+        """Exact velocity of each wall at time t, (B, 3, 2), cm/s (read-only without a vibrating wall)."""
+        if not self.vibrating:
+            return self.steady_velocity
         return self.velocity + self.amplitude * self.omega * np.cos(self.omega * t)
 
     def step_velocities(self, t: float, dt: float) -> np.ndarray:
