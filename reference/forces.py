@@ -244,11 +244,12 @@ class ForceField:
         pair_history = histories.pair
         if histories.keys is not self.pair_keys:  # made for another candidate list: map ds onto this one
             pair_history = self.neighbours.carry(histories.keys, histories.pair)
-        overlap, r, dist = c.overlaps(pos, wall_pos)
+        overlap, rx, ry, dist = c.overlaps(pos, wall_pos)
         touching = overlap > 0
         chosen = Selection(c, touching)
         contacts = chosen.contacts
-        vn, vs = contacts.kinematics(chosen.pick_pairs(r), chosen.pick_pairs(dist), vel, wall_vel)
+        vn, vs = contacts.kinematics(chosen.pick_pairs(rx), chosen.pick_pairs(ry), chosen.pick_pairs(dist), vel,
+                                     wall_vel)
         # |overlap|: the touching ones as they are, and for any others a value that pow computes at full speed
         # (it is slow at 0 and below); what the law makes of it is multiplied by 0
         fn, fs, new = self.law(np.abs(chosen.pick(overlap)), vn, vs, contacts.m_e,
@@ -336,9 +337,8 @@ class ContactSet:
     ``gather`` (4, M + K) flat indices of the velocities of both sides, x_i, y_i, x_j, y_j, in the discs'
     (N, 2) velocities followed by the walls' (B, 3, 2) (for a wall contact: the disc's, then the wall's);
     ``wall_slot`` (K,) the row 3 * system + wall; ``wall_normal`` (2, K); ``m_e`` (M + K,) effective mass, g;
-    ``params`` the law's parameters, (M + K,) each or a scalar. ``normal`` (2, M + K) holds the unit normals,
-    rows ``nx, ny``, and ``swapped`` the same rows as (ny, nx) (the pairs': written by :meth:`kinematics`); x and
-    y stacked so that one call does both. ``scatter`` gives the (N, 2) flat index that each force component
+    ``params`` the law's parameters, (M + K,) each or a scalar. ``nx, ny`` (M + K,) hold the unit normals (the
+    pairs': written by :meth:`kinematics`). ``scatter`` gives the (N, 2) flat index that each force component
     of :meth:`force_weights` adds to: the order of each disc's sum (its pairs as i, as j, its walls).
     """
 
@@ -347,11 +347,10 @@ class ContactSet:
         self.m_e, self.params = m_e, params
         self.m, self.k = pairs, len(wall_slot)
         c = self.m + self.k
-        self.normal, self.swapped = np.empty((2, c)), np.empty((2, c))
-        self.normal[:, self.m:], self.swapped[:, self.m:] = wall_normal, wall_normal[::-1]
-        self.nx, self.ny = self.normal
-        self.velocity, self.kinematic = np.empty((2, c)), np.empty((2, c))  # (vx, vy) and (vn, vs)
-        self.scratch = np.empty((2, 2, c))
+        self.nx, self.ny = np.empty(c), np.empty(c)
+        self.nx[self.m:], self.ny[self.m:] = wall_normal
+        self.vx, self.vy = np.empty(c), np.empty(c)
+        self.scratch = np.empty((2, c))
         g, m = gather, self.m  # rows 0 and 2 of g are 2 i and 2 j (or 2 disc), rows 1 and 3 those + 1
         self.scatter = np.concatenate((g[0, :m], g[2, :m], g[0, m:], g[1, :m], g[3, :m], g[1, m:]))
 
@@ -362,33 +361,34 @@ class ContactSet:
                           self.wall_normal.take(w, axis=1), self.m_e.take(index),
                           {k: v if isinstance(v, float) else v.take(index) for k, v in self.params.items()})
 
-    def kinematics(self, r: np.ndarray, dist: np.ndarray, vel: np.ndarray, wall_vel: np.ndarray):
+    def kinematics(self, rx, ry, dist, vel: np.ndarray, wall_vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Normal and tangential relative velocity, (M + K,) each, cm/s, from the pairs' separations
-        r_i - r_j (r: (2, M) rows x, y; dist: (M,), cm), the velocities (N, 2) and the walls' (B, 3, 2); writes
-        the pairs' normals. n points from j (or the wall) to i, s = (ny, -nx): v·s = vx ny - vy nx."""
-        m, n, swapped, products = self.m, self.normal, self.swapped, self.scratch[0]
-        np.divide(r, dist, out=n[:, :m])
-        np.copyto(swapped[:, :m], n[::-1, :m])
+        r_i - r_j (rx, ry, dist: (M,), cm), the velocities (N, 2) and the walls' (B, 3, 2); writes the pairs'
+        normals into ``nx, ny``. n points from j (or the wall) to i, s = (ny, -nx): v·s = vx ny - vy nx."""
+        m, nx, ny, vx, vy = self.m, self.nx, self.ny, self.vx, self.vy
+        np.divide(rx, dist, out=nx[:m])
+        np.divide(ry, dist, out=ny[:m])
         v = np.concatenate((vel.reshape(-1), wall_vel.reshape(-1))).take(self.gather)
-        np.subtract(v[:2], v[2:], out=self.velocity)
-        vn, vs = self.kinematic
-        np.multiply(self.velocity, n, out=products)        # vx nx, vy ny
-        np.add(products[0], products[1], out=vn)
-        np.multiply(self.velocity, swapped, out=products)  # vx ny, vy nx
-        np.subtract(products[0], products[1], out=vs)
+        np.subtract(v[0], v[2], out=vx)
+        np.subtract(v[1], v[3], out=vy)
+        a, b = self.scratch
+        vn = np.add(np.multiply(vx, nx, out=a), vy * ny, out=a)
+        vs = np.subtract(np.multiply(vx, ny, out=b), vy * nx, out=b)
         return vn, vs
 
     def force_weights(self, fn: np.ndarray, fs: np.ndarray) -> np.ndarray:
         """The force components of every contact in the order of :attr:`scatter`: x then y, each as
         (+f of the pairs on i, -f on j, +f of the walls), (2 (2M + K),), dyn; from fn, fs (M + K,) along n, s."""
-        m = self.m
-        out = np.empty((2, 2 * m + self.k))  # rows x, y
-        a, b = np.multiply(fn, self.normal, out=self.scratch[0]), np.multiply(fs, self.swapped, out=self.scratch[1])
-        for part, at in ((slice(0, m), slice(0, m)), (slice(m, None), slice(2 * m, None))):  # pairs; walls
-            np.add(a[0, part], b[0, part], out=out[0, at])       # x: fn nx + fs ny
-            np.subtract(a[1, part], b[1, part], out=out[1, at])  # y: fn ny - fs nx
-        np.negative(out[:, :m], out=out[:, m:2 * m])
-        return out.reshape(-1)
+        m, length = self.m, 2 * self.m + self.k
+        out = np.empty(2 * length)
+        a, b = self.scratch
+        for start, (p, q, sign) in zip((0, length), ((self.nx, self.ny, np.add), (self.ny, self.nx, np.subtract))):
+            np.multiply(fn, p, out=a)  # x: fn nx + fs ny; y: fn ny - fs nx
+            np.multiply(fs, q, out=b)
+            sign(a[:m], b[:m], out=out[start:start + m])
+            np.negative(out[start:start + m], out=out[start + m:start + 2 * m])
+            sign(a[m:], b[m:], out=out[start + 2 * m:start + length])
+        return out
 
     def wall_force(self, weights: np.ndarray, n_systems: int) -> np.ndarray:
         """Force of each wall on the particles of each of the B systems, (B, 3, 2), dyn, from
@@ -421,8 +421,8 @@ class Selection:
         return values if self.index is None else values.take(self.index, axis=0)
 
     def pick_pairs(self, values: np.ndarray) -> np.ndarray:
-        """The selected columns of per-pair ``values`` (..., M)."""
-        return values if self.index is None else values.take(self.index[:self.contacts.m], axis=-1)
+        """The selected rows of per-pair ``values`` (M,)."""
+        return values if self.index is None else values.take(self.index[:self.contacts.m])
 
     def only_touching(self, values: np.ndarray) -> np.ndarray:
         """Per-contact ``values`` (C', ...) with those of the candidates apart made +0 (in place)."""
@@ -501,13 +501,12 @@ class Candidates:
 
     def overlaps(self, pos: np.ndarray, wall_pos: np.ndarray):
         """Overlap of every candidate, (C,), cm, from positions (N, 2) and the walls' (B, 3, 2), and the pairs'
-        separations r_i - r_j, (2, M) rows x, y, and their lengths (M,), cm."""
+        separations r_i - r_j: rx, ry, |r|, (M,) each, cm."""
         m, overlap = self.m, np.empty(self.m + self.k)
         g = pos.reshape(-1).take(self.pair_gather)
-        r = g[:2] - g[2:]
-        squares = r * r
-        dist = np.sqrt(squares[0] + squares[1])
+        rx, ry = g[0] - g[2], g[1] - g[3]
+        dist = np.sqrt(rx * rx + ry * ry)
         np.subtract(self.radius_sum, dist, out=overlap[:m])
         gap = (pos.reshape(-1).take(self.wall_gather) - wall_pos.reshape(-1).take(self.wall_point)) * self.wall_sign
         np.subtract(self.wall_radius, gap, out=overlap[m:])
-        return overlap, r, dist
+        return overlap, rx, ry, dist
