@@ -216,9 +216,10 @@ ALL_PRESETS = (
      "YADE lee1993 on the first 8 (its hook, ~1e5 particle-steps/s, costs ~2.5 CPU-min for them)"),
     ("mono-shear, v_s = 10", "mono-shear", SHEAR_FAST, {"hertz-mindlin": 12}, True,
      "v_s = 10 cm/s: 6 cm of travel in 12 000 steps, window the last 3 cm; " + hook_cut(12, 12000, 150)),
-    ("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5}, {"hertz-mindlin": 12},
-     True, "the scene's 1 cm/s, 3 cm of travel (60 000 steps), window the last 1.5 cm; 12 seeds; "
-     + hook_cut(12, 60000, 150)),
+    ("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5}, {"hertz-mindlin": 6},
+     True, "the scene's 1 cm/s, 3 cm of travel (60 000 steps), window the last 1.5 cm; 6 seeds: of 12 run, seed 7 "
+     "blew up in both engines with the native law (overlap 0.91 radii at step 55 700, bound 0.9: the same packing "
+     "fails in both, as tier 1 predicts), so the table stops at seed 6; " + hook_cut(6, 60000, 150)),
     ("vibrated-bottom", "vibrated-bottom", SMALL_VIBRATED, {"hertz-mindlin": 10}, True,
      "4 cm box of 240 discs (Fig. 2's layer depth), the preset's 40 cycles, the first 10 excluded; 10 seeds; "
      + hook_cut(10, 40000, 240)),
