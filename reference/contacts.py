@@ -25,15 +25,15 @@ class NeighbourList:
         self.pos_at_build = None
         self.builds = 0
 
-    def stale(self, pos: np.ndarray, x_offset: np.ndarray | None = None) -> bool:
+    def stale(self, pos: np.ndarray, shift: np.ndarray | None = None) -> bool:
         """True when the list must be (re)built for ``pos`` (N, 2): never built, or a disc moved more than
-        skin/2 since. ``x_offset`` (N,): the shift of each disc along x that the list was built with (None: 0)."""
+        skin/2 since. ``shift`` (N, 2): the shift (x offset, 0) of each disc that the list was built with (None:
+        none); adding 0 to y leaves each squared displacement as it is."""
         if self.pos_at_build is None:
             return True
-        at = self.pos_at_build
-        dx = (pos[:, 0] - at[:, 0]) if x_offset is None else (pos[:, 0] + x_offset) - at[:, 0]
-        dy = pos[:, 1] - at[:, 1]
-        return not (dx * dx + dy * dy).max() < (0.5 * self.skin) ** 2  # NaN: stale
+        moved = (pos if shift is None else pos + shift) - self.pos_at_build
+        squares = moved * moved
+        return not (squares[:, 0] + squares[:, 1]).max() < (0.5 * self.skin) ** 2  # NaN: stale
 
     def build(self, pos: np.ndarray) -> None:
         # an unbalanced, non-compacted tree is built in about a third of the time; the pairs within reach are the same

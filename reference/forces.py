@@ -152,6 +152,7 @@ class ForceField:
         self.mass = self.per_system(lambda s, a: disc_masses(a, s["particles"]["density"], s["options"]["mass"]))
         self.neighbours = NeighbourList(self.radius, min(s["run"]["skin"] for s in self.scenes))
         self.x_offset = self.box_offsets()
+        self.shift = None if self.x_offset is None else np.column_stack((self.x_offset, np.zeros(self.n)))
         self.wall_motion = walls.WallMotion(self.scenes)
         self.wall_params = self.parameters_for_walls()
         self.schedules = Schedules(self.scenes, self.system)
@@ -265,7 +266,7 @@ class ForceField:
     def update_neighbours(self, pos: np.ndarray) -> None:
         """Rebuild the neighbour list and the candidates when a disc has moved too far; raise :class:`BlowUp`
         on positions beyond :data:`MAX_COORDINATE` at a rebuild."""
-        if not self.neighbours.stale(pos, self.x_offset):
+        if not self.neighbours.stale(pos, self.shift):
             return
         search = pos if self.x_offset is None else np.column_stack((pos[:, 0] + self.x_offset, pos[:, 1]))
         wild = ~np.all(np.abs(search) < MAX_COORDINATE, axis=1)  # also catches NaN
@@ -425,9 +426,9 @@ class Selection:
         return values if self.index is None else values.take(self.index[:self.contacts.m])
 
     def only_touching(self, values: np.ndarray) -> np.ndarray:
-        """Per-contact ``values`` (C', ...) with those of the candidates apart made +0 (in place)."""
+        """Per-contact ``values`` (C', ...) with those of the candidates apart made +0."""
         if self.index is None:
-            np.copyto(values, 0.0, where=~self.touching.reshape(-1, *(1,) * (values.ndim - 1)))
+            return np.where(self.touching.reshape(-1, *(1,) * (values.ndim - 1)), values, 0.0)
         return values
 
     def weighted(self, values: np.ndarray) -> np.ndarray:
