@@ -2,10 +2,10 @@
 under a slow ramp of μ_pw, and the build-up time near the threshold; finite size from a box twice as wide.
 
 Runs (reference, Eq. (1) + Gear, Fig. 1b's scene: μ_pp = 0.2, v_s = 0.2, bottom μ = 0):
-* ``sweep-mu-pw-fine``: μ_pw = 1.0 … 2.5 in steps of 0.1, 8 seeds, 6 cm of travel, window 3–6 cm;
-* ``hysteresis-mu-pw``: one run per seed holds μ_pw = 1.0 for 3 cm, ramps it to 2.5 and back (a scene
+* ``sweep-mu-pw-fine``: μ_pw = 0.5 … 2.0 in steps of 0.1, 8 seeds, 6 cm of travel, window 3–6 cm;
+* ``hysteresis-mu-pw``: one run per seed holds μ_pw = 0.5 for 3 cm, ramps it to 2.0 and back (a scene
   ``schedule``) at 0.125 and 0.25 per cm of travel, 4 seeds;
-* ``sweep-mu-pw-wide``: W = 6, n = 300 (same layer depth) at μ_pw = 1.0, 1.8, 2.5, 4 seeds.
+* ``sweep-mu-pw-wide``: W = 6, n = 300 (same layer depth) at μ_pw = 0.7, 1.0, 1.5, 4 seeds.
 """
 from __future__ import annotations
 
@@ -27,9 +27,9 @@ from .sweeps import points, sweep_jobs  # noqa: E402
 
 TITLE = "Order of the μ_pw transition: jump, bimodality, hysteresis, build-up time"
 FINE, RAMPS, WIDE = "sweep-mu-pw-fine", "hysteresis-mu-pw", "sweep-mu-pw-wide"
-QUICK_POINTS = ("mu_pw=1.0", "mu_pw=2.5")
+QUICK_POINTS = ("mu_pw=0.5", "mu_pw=2.0")
 QUICK_RAMP = {"run.travel": 0.6, "schedule.travel": [0.0, 0.1, 0.35, 0.6], "observables.transient_travel": 0.1}
-LOOP_EDGES = np.round(np.arange(1.0, 2.501, 0.1), 2)  # μ_pw bins of the hysteresis loop
+LOOP_EDGES = np.round(np.arange(0.5, 2.001, 0.1), 2)  # μ_pw bins of the hysteresis loop
 JUMP_DELTA_CHI2 = 9.0    # Δχ² of one extra parameter beyond which a jump is resolved (3 σ for χ²₁)
 BIMODAL_DRAWS = 999      # bootstrap draws of the per-point bimodality tests (p in steps of 0.001)
 SMOOTH_CM = 0.25         # θ(t) averaged over this much travel before the build-up time is read
@@ -202,7 +202,7 @@ def analyse(ctx: Context) -> str:
         figure_loops(loops, path_loops)
     scene_window = "window 3–6 cm of travel (steps 300 000–600 000, 15–30 s)" if not ctx.quick else "quick runs"
     parts = [
-        f"Fine sweep: μ_pw = 1.0 … 2.5 in steps of 0.1, {max(len(r) for r in fine.values())} seeds per point, "
+        f"Fine sweep: μ_pw = 0.5 … 2.0 in steps of 0.1, {max(len(r) for r in fine.values())} seeds per point, "
         f"6 cm of travel (600 000 steps, 30 s at v_s = 0.2), {scene_window}; ⟨θ⟩ per seed from the scene's "
         "surface estimator; the seed spread gives the errors. Order parameters besides ⟨θ⟩: the carried fraction "
         "of each moving wall's column (median vertical displacement of the touching discs over the wall's, "
@@ -230,7 +230,7 @@ def analyse(ctx: Context) -> str:
     if loops:
         rows = [[label, str(len(items)), fmt(areas[label], 2, " °")] for label, items in loops.items()]
         parts += [
-            "**Hysteresis**: μ_pw held at 1.0 for 3 cm, ramped linearly to 2.5 and back to 1.0 within one run "
+            "**Hysteresis**: μ_pw held at 0.5 for 3 cm, ramped linearly to 2.0 and back to 0.5 within one run "
             "(scene `schedule`, recorded per sample as `schedule_value`), θ binned in μ_pw (bins of 0.1) on each "
             "branch; loop area = Σ (θ_falling − θ_rising) Δμ_pw per seed (positive: the heap survives on the way "
             "down), mean ± se over seeds. A first-order transition keeps a loop as the ramp slows; a lag of a "
