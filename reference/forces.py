@@ -470,16 +470,16 @@ class Candidates:
         self.pair_system, self.wall_system = field.system[i], field.system[disc]
         self.wall_flat = disc * 3 + wall                                            # a row of (N, 3) arrays
         wall_slot = self.wall_system * 3 + wall                                     # a row of (B, 3) arrays
-        self.wall_on_x = axis == 0                                                  # the wall fixes x (else y)
+        self.wall_gather, self.wall_point = 2 * disc + axis, 2 * wall_slot + axis
         self.wall_sign, self.wall_radius = walls.NORMALS[wall, axis], field.radius[disc]
         self.contact_radius = np.concatenate((np.minimum(field.radius[i], field.radius[j]), self.wall_radius))
         mi, mj = field.mass[i], field.mass[j]
         params = {k: uniform_as_scalar(np.concatenate((np.broadcast_to(v, (self.m,)),
                                                        field.wall_params[k].ravel()[self.wall_flat])))
                   for k, v in field.pair_parameters(i, j).items()}
-        pairs = np.stack((2 * i, 2 * i + 1, 2 * j, 2 * j + 1))                      # (4, M): x_i, y_i, x_j, y_j
+        self.pair_gather = np.stack((2 * i, 2 * i + 1, 2 * j, 2 * j + 1))          # (4, M): x_i, y_i, x_j, y_j
         at_wall = np.stack((2 * disc, 2 * disc + 1, 2 * (self.n + wall_slot), 2 * (self.n + wall_slot) + 1))
-        self.all = ContactSet(np.concatenate((pairs, at_wall), axis=1), self.m, wall_slot,
+        self.all = ContactSet(np.concatenate((self.pair_gather, at_wall), axis=1), self.m, wall_slot,
                               walls.NORMALS[wall].T, np.concatenate((mi * mj / (mi + mj), field.mass[disc])),
                               params)
 
@@ -502,14 +502,12 @@ class Candidates:
 
     def overlaps(self, pos: np.ndarray, wall_pos: np.ndarray):
         """Overlap of every candidate, (C,), cm, from positions (N, 2) and the walls' (B, 3, 2), and the pairs'
-        separations r_i - r_j: rx, ry, |r|, (M,) each, cm. One gather through :attr:`ContactSet.gather` serves
-        pairs and walls: a wall contact's (rx, ry) is disc minus wall point, of which its gap takes one axis."""
+        separations r_i - r_j: rx, ry, |r|, (M,) each, cm."""
         m, overlap = self.m, np.empty(self.m + self.k)
-        g = np.concatenate((pos.reshape(-1), wall_pos.reshape(-1))).take(self.all.gather)
+        g = pos.reshape(-1).take(self.pair_gather)
         rx, ry = g[0] - g[2], g[1] - g[3]
-        rx, ry, wall_rx, wall_ry = rx[:m], ry[:m], rx[m:], ry[m:]
         dist = np.sqrt(rx * rx + ry * ry)
         np.subtract(self.radius_sum, dist, out=overlap[:m])
-        gap = np.where(self.wall_on_x, wall_rx, wall_ry) * self.wall_sign
+        gap = (pos.reshape(-1).take(self.wall_gather) - wall_pos.reshape(-1).take(self.wall_point)) * self.wall_sign
         np.subtract(self.wall_radius, gap, out=overlap[m:])
         return overlap, rx, ry, dist
