@@ -4,9 +4,9 @@ YADE does everything it does for its native law except the force: the collider (
 the pairs whose bounds overlap, ``InteractionLoop``'s Ig2 functors make contacts real and
 ``Law2_ScGeom_MindlinPhys_Mindlin`` ends them, ``NewtonIntegrator`` moves the discs and the walls' engines the walls.
 That law's own force is exactly zero: the lee1993 materials (:data:`yade_scenes.build.PLACEHOLDER_YOUNG`, the
-smallest positive double) make the Ip2's kno = 4/3 E* sqrt(R*) and kso = 8 G* sqrt(R*) underflow to 0
-(E* = E²/(...) and G = E/3 are below half the smallest double), with β_n = β_s = 0 (no damping, no 0/0 as E = 0
-would give), so it adds +-0 to every force.
+smallest positive double) make the Ip2's kno = 4/3 E* sqrt(R*) and kso (∝ G) exactly 0, since E* = E_1 E_2/(...)
+and G = E/(2(1 + ν)) = E/3 fall below half the smallest double (E = 0 would make E* 0/0), and β_n = β_s = 0; so
+the law adds ±0 to every force (tests/test_yade_lee_hook.py).
 
 :meth:`LeeHook.forces`, a PyRunner right after InteractionLoop of step n (positions x_n, velocities v_{n-1/2}, as
 the law sees them), computes Eq. (1) for all contacts at once in NumPy and adds each body's total with one
