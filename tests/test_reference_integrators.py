@@ -124,3 +124,22 @@ def test_an_evaluation_that_is_not_a_step_leaves_the_contact_histories(make_scen
         sim.advance(200)
     assert np.array_equal(runs[0].integrator.pos, runs[1].integrator.pos)
     assert np.array_equal(runs[0].histories.wall, runs[1].histories.wall) and runs[0].histories.wall[0, 2] != 0
+
+
+@pytest.mark.parametrize("vibrating", [False, True])
+def test_wall_motion_equals_its_full_formula_bit_for_bit(make_scene, vibrating):
+    """Without a vibrating wall the sine terms are left out; the values must be those of the whole formula,
+    x_w = rest + v t + A sin(2π f t) and v_w = v + A 2π f cos(2π f t), to the last bit (a batch with one
+    vibrating box takes the whole formula for all)."""
+    still = make_scene([[5.0, 0.5]], [0.1], width=10.0, **{
+        "walls.left.motion": "velocity", "walls.left.velocity": [0.0, -0.3],
+        "walls.right.motion": "velocity", "walls.right.velocity": [0.0, 0.2]})
+    shaken = make_scene([[5.0, 0.5]], [0.1], width=8.0, **{
+        "walls.bottom.motion": "sine", "walls.bottom.amplitude": [0.0, 0.19], "walls.bottom.frequency": 20.0})
+    motion = walls.WallMotion([still, shaken] if vibrating else [still])
+    assert motion.vibrating == vibrating
+    for n in (0, 1, 250, 999, 12345):
+        t = n * still["run"]["dt"]
+        angle = motion.omega * t
+        assert np.array_equal(motion.positions(t), motion.rest + motion.velocity * t + motion.amplitude * np.sin(angle))
+        assert np.array_equal(motion.velocities(t), motion.velocity + motion.amplitude * motion.omega * np.cos(angle))
