@@ -114,11 +114,6 @@ def segment_max(values: np.ndarray, system: np.ndarray, n_systems: int) -> np.nd
     return out
 
 
-def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise dot product of (M, 2) arrays, in a fixed order of operations (einsum's is not)."""
-    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
-
-
 def shared_value(scenes: list[dict], path: tuple) -> object:
     """A value that every scene of an ensemble must share (time step, law options, gravity)."""
     values = []
@@ -451,7 +446,8 @@ class Candidates:
     """Every contact that may occur before the next neighbour-list rebuild, as one flat list of C = M + K
     candidates: the M candidate pairs (i < j, in pair-key order) then the K (disc, wall) candidates (disc
     by disc, walls in order), with everything that stays fixed until the rebuild, so that a step gathers,
-    computes and scatters each quantity in one pass over all of them.
+    computes and scatters each quantity in one pass over all of them (or over the touching ones, see
+    :class:`Selection`).
 
     ``all`` is the :class:`ContactSet` of every candidate; ``contact_radius`` (C,) the smaller radius (a pair)
     or the disc's (a wall), cm. Flat indices address (N, 2) arrays as 2 * disc + axis and (B, 3, 2) wall
