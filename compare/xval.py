@@ -62,8 +62,10 @@ def log(msg: str) -> None:
     print(f"[xval {time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
 
 
-def settings(scene_name: str, quick: bool, seeds: int | None, steps: int | None, overrides: dict) -> dict:
-    """Resolved overrides, steps, seeds and transient of a cross-validation."""
+def settings(scene_name: str, quick: bool, seeds: int | list[int] | None, steps: int | None,
+             overrides: dict) -> dict:
+    """Resolved overrides, steps, seeds and transient of a cross-validation; ``seeds``: how many (1, 2, …) or
+    which."""
     base = QUICK.get(scene_name, {"overrides": {}, "steps": 6000, "seeds": 2}) if quick else {"overrides": {}}
     over = {**base["overrides"], **overrides}
     scene = load_scene(scene_name, over)  # raises SceneError on bad input
@@ -76,7 +78,9 @@ def settings(scene_name: str, quick: bool, seeds: int | None, steps: int | None,
         transient = int(DEFAULT_TRANSIENT_FRACTION * n_steps)
         over["observables.transient_steps"] = transient
     load_scene(scene_name, {**over, "run.steps": n_steps})
-    return {"overrides": over, "steps": n_steps, "seeds": list(range(1, (seeds or base.get("seeds") or DEFAULT_SEEDS) + 1)),
+    chosen = list(seeds) if isinstance(seeds, (list, tuple)) else \
+        list(range(1, (seeds or base.get("seeds") or DEFAULT_SEEDS) + 1))
+    return {"overrides": over, "steps": n_steps, "seeds": chosen,
             "transient": transient, "n": scene["box"]["n"]}
 
 
@@ -122,7 +126,7 @@ def undecided(*tables: comparison.Comparison) -> list[str]:
     return sorted({name for c in tables if c is not None for name in c.names("inconclusive")})
 
 
-def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int | None = None,
+def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int | list[int] | None = None,
                    quick: bool = False, steps: int | None = None, overrides: dict | None = None,
                    parallel: int = 2, power: dict | None = None, runs_root: Path | None = None,
                    engine_table: bool = True) -> dict:
@@ -220,9 +224,11 @@ ALL_PRESETS = (
      True, "the scene's 1 cm/s, 3 cm of travel (60 000 steps), window the last 1.5 cm; 6 seeds: of 12 run, seed 7 "
      "blew up in both engines with the native law (overlap 0.91 radii at step 55 700, bound 0.9: the same packing "
      "fails in both, as tier 1 predicts), so the table stops at seed 6; " + hook_cut(6, 60000, 150)),
-    ("vibrated-bottom", "vibrated-bottom", SMALL_VIBRATED, {"hertz-mindlin": 10}, True,
-     "4 cm box of 240 discs (Fig. 2's layer depth), the preset's 40 cycles, the first 10 excluded; 10 seeds; "
-     + hook_cut(10, 40000, 240)),
+    ("vibrated-bottom", "vibrated-bottom", SMALL_VIBRATED, {"hertz-mindlin": [1, 2, 3, 4, 6, 7, 10]}, True,
+     "4 cm box of 240 discs (Fig. 2's layer depth), the preset's 40 cycles, the first 10 excluded; 7 seeds: of 10 "
+     "run, seeds 5, 8 and 9 blew up in the reference with Eq. (1) and Gear (overlaps of 0.97 radii and more after "
+     "39 000 steps, the corner wedge of the Fig. 2 parameters, README departures), so they are left out of both "
+     "engines (a selection: the table compares the packings that survive); " + hook_cut(7, 40000, 240)),
     ("vibrated-box", "vibrated-box", SMALL_VIBRATED, {"hertz-mindlin": 10}, True,
      "4 cm box of 240 discs, the preset's 40 cycles, the first 10 excluded; 10 seeds; " + hook_cut(10, 40000, 240)),
 )
