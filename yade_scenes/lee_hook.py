@@ -26,6 +26,11 @@ wall's axis. A candidate is a contact while its overlap is > 0; its scalar shear
 Conventions: YADE's normal n points from body 1 to body 2 (id1 < id2) and the force on body 2 is
 F_n n + F_s s, body 1 gets the opposite; so Lee's i is body 2, j body 1. A wall is always body 1 (ids 0, 1, 2);
 its m_e is the disc's mass. CGS units.
+
+Cost, measured interleaved with the earlier per-contact overrides of the law's parameters (CPU time of O.run,
+medians of 3, load 4-5): asym-shear N = 150 0.32 ms per step (was 1.57; native law 0.067), vibrated-bottom N = 800
+1.21 ms (was 3.24; native 0.20). Of the hook's time at N = 150: the velocity reads 38 %, the bincounts and the
+addF calls 30 %, geometry 23 %, Eq. (1) 9 %; the per-body Python (one State.vel, one addF) is what remains.
 """
 from __future__ import annotations
 
