@@ -29,7 +29,7 @@ its m_e is the disc's mass. CGS units.
 
 Cost, measured interleaved with the earlier per-contact overrides of the law's parameters (CPU time of O.run,
 medians of 3, load 4-5): asym-shear N = 150 0.32 ms per step (was 1.57; native law 0.067), vibrated-bottom N = 800
-1.21 ms (was 3.24; native 0.20). Of the hook's time at N = 150: the velocity reads 38 %, the bincounts and the
+1.21 ms (was 3.24; native 0.20). Of the hook's time at N = 150: positions and velocities 38 %, the bincounts and the
 addF calls 30 %, geometry 23 %, Eq. (1) 9 %; the per-body Python (one State.vel, one addF) is what remains.
 """
 from __future__ import annotations
