@@ -186,7 +186,7 @@ SHEAR_FAST = {"walls.left.velocity": [0.0, -10.0], "walls.right.velocity": [0.0,
 SYM_FAST = {"walls.left.velocity": [0.0, -10.0], "walls.right.velocity": [0.0, -10.0]}
 BOTH_LAWS = ("lee1993", "hertz-mindlin")
 NATIVE = ("hertz-mindlin",)
-HOOK_SPEED = 1.05e5  # particle-steps/s of YADE's per-step Eq. (1) hook here (3000 steps x 150 discs in 4.3 s)
+HOOK_SPEED = 3.0e5  # particle-steps/s of YADE's Eq. (1) hook here (asym-shear, 150 discs: 0.50 ms per step, loaded)
 
 
 def hook_cut(seeds: int, steps: int, n: int) -> str:
@@ -209,6 +209,7 @@ def hook_cut(seeds: int, steps: int, n: int) -> str:
 # (of which YADE native blew up on seed 19);
 # the hook (~1e5 particle-steps/s) runs 8 of them. sym-shear and the vibrated presets kept their earlier protocols.
 SMALL_VIBRATED = {"box.width": 4.0, "box.n": 240}  # Fig. 2's layer depth in a 4 cm box; the preset's 40 cycles
+SURVIVORS = [1, 2, 3, 4, 6, 7, 10]  # vibrated-bottom seeds of 1-10 whose reference Eq. (1) + Gear run does not blow up
 ALL_PRESETS = (
     ("asym-shear, v_s = 0.2", "asym-shear", {}, {"hertz-mindlin": 4}, False,
      "the scene's own 6 cm of travel (600 000 steps), window the last 3 cm; no engine table (the reference "
@@ -217,20 +218,20 @@ ALL_PRESETS = (
     ("asym-shear, v_s = 10", "asym-shear", SHEAR_FAST, {"hertz-mindlin": 18, "lee1993": 8}, True,
      "v_s = 10 cm/s: the scene's 6 cm of travel in 12 000 steps, window the last 3 cm; 18 seeds: of 32 run, YADE "
      "hertz-mindlin seed 19 blew up (overlap 1.03 radii at step 8800, bound 0.9), so the table stops at seed 18; "
-     "YADE lee1993 on the first 8 (its hook, ~1e5 particle-steps/s, costs ~2.5 CPU-min for them)"),
-    ("mono-shear, v_s = 10", "mono-shear", SHEAR_FAST, {"hertz-mindlin": 12}, True,
-     "v_s = 10 cm/s: 6 cm of travel in 12 000 steps, window the last 3 cm; " + hook_cut(12, 12000, 150)),
-    ("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5}, {"hertz-mindlin": 6},
-     True, "the scene's 1 cm/s, 3 cm of travel (60 000 steps), window the last 1.5 cm; 6 seeds: of 12 run, seed 7 "
+     "YADE lee1993 on the first 8 (run with the earlier two-pass hook, ~1e5 particle-steps/s: ~2.5 CPU-min)"),
+    ("mono-shear, v_s = 10", "mono-shear", SHEAR_FAST, {"hertz-mindlin": 12, "lee1993": 12}, True,
+     "v_s = 10 cm/s: 6 cm of travel in 12 000 steps, window the last 3 cm; 12 seeds, both YADE laws"),
+    ("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5},
+     {"hertz-mindlin": 6, "lee1993": 6}, True, "the scene's 1 cm/s, 3 cm of travel (60 000 steps), window the last 1.5 cm; 6 seeds: of 12 run, seed 7 "
      "blew up in both engines with the native law (overlap 0.91 radii at step 55 700, bound 0.9: the same packing "
-     "fails in both, as tier 1 predicts), so the table stops at seed 6; " + hook_cut(6, 60000, 150)),
-    ("vibrated-bottom", "vibrated-bottom", SMALL_VIBRATED, {"hertz-mindlin": [1, 2, 3, 4, 6, 7, 10]}, True,
+     "fails in both, as tier 1 predicts), so the table stops at seed 6; both YADE laws"),
+    ("vibrated-bottom", "vibrated-bottom", SMALL_VIBRATED, {"hertz-mindlin": SURVIVORS, "lee1993": SURVIVORS}, True,
      "4 cm box of 240 discs (Fig. 2's layer depth), the preset's 40 cycles, the first 10 excluded; 7 seeds: of 10 "
      "run, seeds 5, 8 and 9 blew up in the reference with Eq. (1) and Gear (overlaps of 0.97 radii and more after "
      "39 000 steps, the corner wedge of the Fig. 2 parameters, README departures), so they are left out of both "
-     "engines (a selection: the table compares the packings that survive); " + hook_cut(7, 40000, 240)),
-    ("vibrated-box", "vibrated-box", SMALL_VIBRATED, {"hertz-mindlin": 10}, True,
-     "4 cm box of 240 discs, the preset's 40 cycles, the first 10 excluded; 10 seeds; " + hook_cut(10, 40000, 240)),
+     "engines (a selection: the table compares the packings that survive); both YADE laws"),
+    ("vibrated-box", "vibrated-box", SMALL_VIBRATED, {"hertz-mindlin": 10, "lee1993": 10}, True,
+     "4 cm box of 240 discs, the preset's 40 cycles, the first 10 excluded; 10 seeds; both YADE laws"),
 )
 
 
