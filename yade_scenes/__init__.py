@@ -7,7 +7,7 @@ Modules, in pipeline order:
 
 * :mod:`.yadeimport` - import YADE as a plain module from ``/usr/bin/python3`` (finds the py dir, sets threads).
 * :mod:`.build` - scene + packing -> materials, walls, discs and the engine list; exact wall kinematics.
-* :mod:`.lee_hook` - law ``lee1993``: exact Eq. (1) by per-step overrides of the Hertz-Mindlin law.
+* :mod:`.lee_hook` - law ``lee1993``: exact Eq. (1) of every contact in NumPy after YADE's interaction loop.
 * :mod:`.sampler` - wall forces on the particles, contacts, kinetic energy, positions -> Recorder.
 * :mod:`.simulate` - one run in this process; :mod:`.worker` - the same in a child process;
   :mod:`.runner` / ``__main__`` - the CLI (``python3 -m yade_scenes run|script|list|batch-table|batch``).
@@ -16,7 +16,7 @@ Modules, in pipeline order:
 
 Laws: ``hertz-mindlin`` is YADE's native ``Law2_ScGeom_MindlinPhys_Mindlin`` with E, ν, β_n, β_s, μ from
 :func:`reference.mapping.mindlin_materials`; ``lee1993`` is exact Eq. (1) with the scene's ``normal`` and
-``shear_history`` options (about 30x slower: two Python loops over the contacts per step).
+``shear_history`` options (about 5x slower than native: one vectorised pass over the contacts per step).
 
 Network: the ``yade`` launcher (and so every yade-batch job) always opens a TCP Python prompt and an
 unauthenticated XMLRPC server on 0.0.0.0 (ports 9000 and 21000, or the next free ones), and yade-batch serves
