@@ -150,8 +150,9 @@ PAPER_PROTOCOL = [
         "Engines: the reference solver of Eq. (1) with the paper's Gear predictor–corrector; YADE 2023.02a with "
         "its native Hertz–Mindlin law (parameters mapped from Eq. (1), a different model: radius-dependent "
         "stiffness, δ^1/4 damping, truncated incremental shear spring, F_n ≥ 0); YADE with the exact Eq. (1) "
-        "through a per-step hook (5–30× slower than native: one seed, the paper's run lengths, single-configuration figures "
-        "only; the engines' agreement is measured in TIER1.md and XVAL.md). Options are the defaults unless a "
+        "through a per-step hook (5–30× slower than native: one seed, the paper's run lengths, "
+        "single-configuration figures only; the engines' agreement is measured in TIER1.md and XVAL.md). "
+        "Options are the defaults unless a "
         "section says otherwise: disc mass, literal F_n, total ds.",
         "",
         "Protocol: shear runs last 6 cm of sidewall travel whatever v_s, and their averages start after 3 cm (the "
