@@ -88,11 +88,14 @@ def analyse_run(series: dict, scene: dict) -> dict:
         j, m = episodes(jammed[after])
         out[f"episodes_{name}"] = (j * interval_cm, m * interval_cm)
         out[f"jam_{name}"] = float(np.mean(jammed[after])) if after.any() else math.nan
+    _, theta_material = heap.theta_series(series, scene, "material")
     for key, (a, b) in WINDOWS.items():
         inside = (travel >= a) & (travel <= b)
         if inside.sum() >= 8 and travel[-1] >= b - 1e-6:
             out[key] = float(np.mean(theta[inside]))
             out[f"drift_{key}"] = diagnostics.drift(travel[inside], theta[inside])
+            out[f"material_{key}"] = float(np.mean(theta_material[inside]))
+            out[f"material_drift_{key}"] = diagnostics.drift(travel[inside], theta_material[inside])
     return out
 
 
@@ -117,9 +120,15 @@ def by_label(ctx: Context) -> dict:
     return grouped(ctx, run_points(ctx.quick), lambda r: r["label"], analyse_run)
 
 
-def drift_estimate(runs: list[dict], key: str) -> Estimate | None:
-    """Seed mean of the drift slopes (deg per cm of travel) in a window."""
-    return over_seeds([r[f"drift_{key}"].slope for r in runs if f"drift_{key}" in r])
+def drift_estimate(runs: list[dict], key: str, prefix: str = "") -> Estimate | None:
+    """Seed mean of the drift slopes (deg per cm of travel) in a window; prefix "material_" for the material
+    surface."""
+    return over_seeds([r[f"{prefix}drift_{key}"].slope for r in runs if f"{prefix}drift_{key}" in r])
+
+
+def correlation_se(r: float, n: int) -> float:
+    """Standard error of a Pearson r from n pairs (Fisher's z, taken back to r): (1 − r²)/√(n − 3)."""
+    return (1 - r * r) / math.sqrt(n - 3) if n > 3 and math.isfinite(r) else math.nan
 
 
 def figure(groups: dict, path) -> None:
@@ -173,7 +182,8 @@ def analyse(ctx: Context) -> str:
         windows = [cell for key in WINDOWS for cell in (fmt(over_seeds([r[key] for r in runs if key in r]), unit="°"),
                                                         fmt(drift_estimate(runs, key), 2))]
         rows.append([label, str(len(runs)), f"{min(r['end_cm'] for r in runs):.0f}", *windows, fmt(jam_left, 2),
-                     fmt(jam_right, 2), f"{r_left:+.2f} / {r_right:+.2f} ({n_left} blocks)"])
+                     fmt(jam_right, 2), f"{r_left:+.2f} ± {correlation_se(r_left, n_left):.2f} / "
+                                        f"{r_right:+.2f} ± {correlation_se(r_right, n_left):.2f} ({n_left} blocks)"])
     path, path_ep = ctx.figure("shear_drift.png"), ctx.figure("shear_drift_episodes.png")
     figure(groups, path)
     base = next(iter(groups.values()))
@@ -181,8 +191,11 @@ def analyse(ctx: Context) -> str:
     ep = [np.concatenate([r["episodes_left"][k] for r in base]) for k in (0, 1)]
     ep_text = ", ".join(f"{name}: {len(e)} episodes, median {np.median(e):.3f} cm, longest {e.max():.2f} cm"
                         for name, e in zip(("jammed", "moving"), ep) if len(e))
-    late = drift_estimate(base, "late")
-    stationary = late is not None and math.isfinite(late.se) and abs(late.mean) < 2 * late.se
+    late, late_material = drift_estimate(base, "late"), drift_estimate(base, "late", "material_")
+    level = over_seeds([r["late"] for r in base if "late" in r])
+    level_material = over_seeds([r["material_late"] for r in base if "material_late" in r])
+    stationary = all(d is not None and math.isfinite(d.se) and abs(d.mean) < 2 * d.se for d in (late, late_material))
+    span = LATE_CM[1] - LATE_CM[0]
     return "\n\n".join([
         "Windows in cm of sidewall travel "
         "(at v_s = 0.2 and dt = 5e-5: 100 000 steps and 5 s per cm; the sphere-mass runs at dt = 2e-5: 250 000 "
@@ -196,8 +209,12 @@ def analyse(ctx: Context) -> str:
         f"![theta and jamming over 40 cm]({ctx.link(path)})",
         f"Episodes of the left (downward) wall column, default options, after 3 cm: {ep_text}.",
         f"![episode lengths]({ctx.link(path_ep)})",
-        "**Stationary state**: " + (
-            f"with the default options the late window shows no significant drift ({fmt(late, 2)} °/cm); "
-            "the long-time ⟨θ⟩ is the late-window mean above." if stationary else
-            f"the late window still drifts ({fmt(late, 2)} °/cm) or cannot tell; no stationary value is claimed."),
+        "**Stationary state** (default options, late window, both surface estimators): drift "
+        f"{fmt(late, 2)} °/cm (highest disc) and {fmt(late_material, 2)} °/cm (material surface); ⟨θ⟩ "
+        f"{fmt(level, unit='°')} and {fmt(level_material, unit='°')}. " + (
+            "Neither drifts at 2 se: the runs are consistent with a long-time stationary state at the ⟨θ⟩ above, "
+            f"with θ wandering in slow episodes around it; they could have detected a drift of 2 se = "
+            f"{2 * late.se:.2f} °/cm ({2 * late.se * span:.1f}° over the {span:g} cm window), so a slower relaxation "
+            "is not excluded." if stationary else
+            "A drift at 2 se remains in at least one estimator; no stationary value is claimed."),
     ])
