@@ -144,9 +144,9 @@ PROTOCOL = (
     "Eq. (1)) se_c(⟨θ⟩) was 1.57° with 4 seeds over 3 cm of travel and 1.02° with 10 seeds over 21 cm, i.e. "
     "2.3° per seed either way (F_left_y: 537 and 546 dyn per seed), so a 7× longer window bought nothing. Shear "
     "presets therefore run at v_s = 10 cm/s (stationary, 12 000 steps for the scenes' 6 cm of travel, window the "
-    "last 3 cm) with as many seeds as the budget allows; sym-shear and the vibrated presets kept their earlier "
-    "3-seed protocols (the budget went to asym-shear at v_s = 0.2 and v_s = 10). Floors (compare/tolerances.py): ⟨θ⟩ 2°, coordination 0.1, mean wall forces "
-    "0.1 W (was 0.02 W), f_s(φ) per bin 0.1 W (was 0.05 W), f_s summaries 0.05 W (was 0.02 W), kinetic energy "
+    "last 3 cm) with as many seeds as the budget allows; sym-shear runs its own 1 cm/s over 3 cm with 6 seeds and "
+    "the vibrated presets the preset's 40 cycles in a 4 cm box with 7–10 seeds, each with both YADE laws. Floors "
+    "(compare/tolerances.py): ⟨θ⟩ 2°, coordination 0.1, mean wall forces 0.1 W (was 0.02 W), f_s(φ) per bin 0.1 W (was 0.05 W), f_s summaries 0.05 W (was 0.02 W), kinetic energy "
     "10 % of the mean, centre-of-mass height 0.02 cm, packing fraction per bin 0.02.")
 
 
@@ -207,7 +207,7 @@ def write_xval_table(results: list[dict], report_dir: Path, command: str) -> Pat
              f"; {cpu:.0f} CPU-minutes in this invocation, runs and analysis; runs found complete from an earlier "
              f"invocation into the same --out are reused). The runs themselves took "
              f"{sum(by_preset.values()):.0f} core-minutes (each run's share of its batch's wall-clock, from its "
-             "meta.json: " + ", ".join(f"{label} {m:.0f}" for label, m in by_preset.items()) + "). "
+             "meta.json: " + "; ".join(f"{label}: {m:.0f}" for label, m in by_preset.items()) + "). "
              "A = reference lee1993+gear5, "
              "B = YADE. Verdicts (compare/tolerances.py): *agree* only when the detectable difference (flagged with "
              "80 % probability) is at most the physical floor; *inconclusive* when the errors cannot decide; "
