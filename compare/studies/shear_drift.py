@@ -207,6 +207,8 @@ def analyse(ctx: Context) -> str:
                *[f"{word} {a:g}–{b:g} cm" for key, (a, b) in WINDOWS.items() for word in ("⟨θ⟩", "drift (°/cm)")],
                "jam fraction, left (down)", "jam fraction, right (up)", "r(θ, jam) left / right"], rows),
         f"![theta and jamming over 40 cm]({ctx.link(path)})",
+        "Per seed, default options, ⟨θ⟩ over " + " / ".join(f"{a:g}–{b:g}" for a, b in WINDOWS.values()) + " cm: "
+        + "; ".join(" / ".join(f"{r[k]:.1f}°" if k in r else "—" for k in WINDOWS) for r in base) + ".",
         f"Episodes of the left (downward) wall column, default options, after 3 cm: {ep_text}.",
         f"![episode lengths]({ctx.link(path_ep)})",
         "**Stationary state** (default options, late window, both surface estimators): drift "
