@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from compare.observables.transition import bimodality, build_up_time, hysteresis_loop, jump_fit
+from compare.observables.transition import bimodality, build_up_time, hysteresis_loop, rise_fit
 
 DRAWS = 99  # bootstrap draws in these tests: p in steps of 0.01
 
@@ -38,23 +38,26 @@ MU = np.round(np.arange(1.0, 2.55, 0.1), 2)
 SE = np.full(len(MU), 0.7)
 
 
-def test_a_planted_jump_is_found_with_its_size():
-    rng = np.random.default_rng(7)
-    theta = np.where(MU > 1.65, 12.0 + 4.0 * (MU - 1.65), 0.3) + rng.normal(0, 0.7, len(MU))
-    fit = jump_fit(MU, theta, SE)
-    assert fit.x_c == pytest.approx(1.65)
-    assert abs(fit.jump - 12.0) < 3 * fit.jump_se
-    assert fit.delta_chi2 > 50
-    assert (fit.x_lo, fit.x_hi) == (1.6, 1.7)
+def test_a_planted_jump_is_a_rise_narrower_than_the_grid():
+    # a jump of 12 degrees between 1.6 and 1.7 on a slight slope: the best rise is narrower than the grid step,
+    # so a jump is not excluded (the width interval reaches below h)
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        theta = np.where(MU > 1.65, 12.0 + 4.0 * (MU - 1.65), 0.3) + rng.normal(0, 0.7, len(MU))
+        fit = rise_fit(MU, theta, SE)
+        assert not fit.jump_excluded and fit.width_low <= fit.spacing, seed
+        assert 1.55 <= fit.x0 <= 1.7 and abs(fit.height - 12.0) < 3.0, seed
 
 
-def test_a_continuous_rise_shows_no_jump():
-    # a linear rise from a kink at 1.33, between grid points: the step fit gains only what one extra free
-    # parameter gains on noise (about chi2 with 1 dof: < 9 at 99.7 %), on every one of 5 noise draws
+def test_a_rise_over_half_a_unit_excludes_a_jump_and_finds_its_width():
+    # a linear rise of 15 degrees from 1.2 to 1.7 (between grid points), then a plateau: every one of 5 noise
+    # draws excludes a jump at 3 sigma, and the 95 % width interval holds the planted 0.5
     for seed in range(5):
         rng = np.random.default_rng(seed)
-        theta = 15.0 * np.maximum(MU - 1.33, 0.0) + rng.normal(0, 0.7, len(MU))
-        assert jump_fit(MU, theta, SE).delta_chi2 < 9, seed
+        theta = 15.0 * np.clip((MU - 1.23) / 0.5, 0.0, 1.0) + rng.normal(0, 0.7, len(MU))
+        fit = rise_fit(MU, theta, SE)
+        assert fit.jump_excluded, seed
+        assert fit.width_low <= 0.5 <= fit.width_high, (seed, fit)
 
 
 def ramp(mu_up_at, mu_down_at, height=10.0, n=301):

@@ -1,5 +1,5 @@
-"""Tests for the order of a transition in a control parameter x (the sidewall friction μ_pw): a jump of the
-order parameter, bimodal values at one x, a hysteresis loop, and the build-up (relaxation) time.
+"""Tests for the order of a transition in a control parameter x (the sidewall friction μ_pw): the width of the
+order parameter's rise (a jump is a rise narrower than the grid), bimodal values at one x, a hysteresis loop, and the build-up (relaxation) time.
 
 Pure functions of numbers already measured (per-seed values, per-point means with errors, θ and x along one
 run). Conventions: means and errors in the order parameter's unit (degrees for ⟨θ⟩); x in its own unit
@@ -100,63 +100,66 @@ def bimodality(samples, seed: int = 0, draws: int = BOOTSTRAP_DRAWS) -> Bimodali
                       abs(m1 - m2) / sigma if sigma > 0 else math.inf, len(x))
 
 
-# -- a jump of the mean ------------------------------------------------------------------------------------
+# -- a jump of the mean: the width of the rise ---------------------------------------------------------------
 @dataclass(frozen=True)
-class Jump:
-    """The best discontinuous fit of means y(x): flat below x_c, a jump J and a linear rise s above, against
-    the best continuous one (flat, then a linear rise from a kink anywhere).
+class Rise:
+    """The best fit of means y(x) by a flat level b, a linear rise of height R over a width w starting at x₀,
+    and a linear slope s after it (a plateau when s ≈ 0): y = b + R clip((x − x₀)/w, 0, 1) + s max(x − x₀ − w, 0).
 
-    x_c: position of the jump (between two grid points); jump ± jump_se; chi2_step, chi2_kink: weighted χ² of
-    the two fits; delta_chi2 = chi2_kink − chi2_step (≥ 0; about χ²₁ when there is no jump); largest adjacent
-    step of the data (largest_step ± largest_step_se, between x_lo and x_hi).
-
-    The evidence for a jump is delta_chi2 (the step fit has one more parameter); jump_se is conditional on
-    x_c. On a grid of spacing h a continuous rise of slope S within one interval is indistinguishable from a
-    jump of S h: that is the resolution of the test.
+    On a grid of spacing h a rise narrower than h cannot be told from a jump; so the order test is the width:
+    ``jump_delta_chi2`` = min χ² over w ≤ h minus the best χ² (0 when the best fit is a jump). A jump is
+    excluded at 3σ when it exceeds 9 (w is one extra parameter); ``width_low``..``width_high``: the widths with
+    χ² within 4 of the best (95 %). x0, width, height: the best fit; chi2: its χ²; spacing: h.
     """
 
-    x_c: float
-    jump: float
-    jump_se: float
-    chi2_step: float
-    chi2_kink: float
-    delta_chi2: float
-    largest_step: float
-    largest_step_se: float
-    x_lo: float
-    x_hi: float
+    x0: float
+    width: float
+    height: float
+    chi2: float
+    width_low: float
+    width_high: float
+    jump_delta_chi2: float
+    spacing: float
+
+    @property
+    def jump_excluded(self) -> bool:
+        return self.jump_delta_chi2 > 9.0
 
 
-def weighted_fit(design: np.ndarray, y: np.ndarray, se: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """Weighted least squares y ≈ design @ p: (p, covariance of p, χ²); design (n, k), y and se (n,)."""
+def weighted_fit(design: np.ndarray, y: np.ndarray, se: np.ndarray) -> tuple[np.ndarray, float]:
+    """Weighted least squares y ≈ design @ p: (p, χ²); design (n, k), y and se (n,)."""
     w = 1.0 / se
     a, b = design * w[:, None], y * w
     p, *_ = np.linalg.lstsq(a, b, rcond=None)
-    cov = np.linalg.pinv(a.T @ a)
-    return p, cov, float(np.sum((a @ p - b) ** 2))
+    return p, float(np.sum((a @ p - b) ** 2))
 
 
-def kink_design(x: np.ndarray, x_c: float) -> np.ndarray:
-    """Columns (1, max(x − x_c, 0)): a constant, then a linear rise from x_c."""
-    return np.column_stack((np.ones_like(x), np.maximum(x - x_c, 0.0)))
+def rise_design(x: np.ndarray, x0: float, width: float) -> np.ndarray:
+    """Columns (1, clip((x − x0)/width, 0, 1), max(x − x0 − width, 0)) of the rise model, (n, 3)."""
+    return np.column_stack((np.ones_like(x), np.clip((x - x0) / width, 0.0, 1.0), np.maximum(x - x0 - width, 0.0)))
 
 
-def jump_fit(x, y, se, kink_points: int = 400) -> Jump:
-    """:class:`Jump` for means y ± se (n,) at increasing x (n,), n ≥ 4; the kink of the continuous fit is
-    scanned on ``kink_points`` points across the range, the jump at every midpoint of the grid."""
+def rise_fit(x, y, se, starts: int = 300, widths: int = 120) -> Rise:
+    """:class:`Rise` for means y ± se (n,) at increasing, evenly spaced x (n,), n ≥ 5: x₀ scanned on ``starts``
+    points across the range, the width on ``widths`` points from h/20 to the range."""
     x, y, se = (np.asarray(v, float) for v in (x, y, se))
-    best_step = None
-    for x_c in 0.5 * (x[1:] + x[:-1]):
-        design = np.column_stack((kink_design(x, x_c), (x > x_c).astype(float)))
-        p, cov, chi2 = weighted_fit(design, y, se)
-        if best_step is None or chi2 < best_step[0]:
-            best_step = (chi2, x_c, p[2], math.sqrt(max(cov[2, 2], 0.0)))
-    chi2_kink = min(weighted_fit(kink_design(x, x_c), y, se)[2] for x_c in np.linspace(x[0], x[-1], kink_points))
-    steps, steps_se = np.diff(y), np.hypot(se[1:], se[:-1])
-    k = int(np.argmax(steps))
-    chi2_step, x_c, jump, jump_se = best_step
-    return Jump(float(x_c), float(jump), jump_se, chi2_step, chi2_kink, max(chi2_kink - chi2_step, 0.0),
-                float(steps[k]), float(steps_se[k]), float(x[k]), float(x[k + 1]))
+    h = float(np.min(np.diff(x)))
+    span = float(x[-1] - x[0])
+    width_grid = np.geomspace(h / 20, span, widths)
+    start_grid = np.linspace(x[0] - h, x[-1], starts)
+    profile = np.empty(len(width_grid))
+    best = None
+    for k, w in enumerate(width_grid):
+        fits = [(weighted_fit(rise_design(x, x0, w), y, se), x0) for x0 in start_grid]
+        (p, chi2), x0 = min(fits, key=lambda f: f[0][1])
+        profile[k] = chi2
+        if best is None or chi2 < best[0]:
+            best = (chi2, x0, w, p[1])
+    chi2, x0, w, height = best
+    inside = width_grid[profile <= chi2 + 4.0]
+    jump = float(profile[width_grid <= h].min() - chi2)
+    return Rise(float(x0), float(w), float(height), float(chi2), float(inside.min()), float(inside.max()),
+                max(jump, 0.0), h)
 
 
 # -- hysteresis --------------------------------------------------------------------------------------------

@@ -1,5 +1,6 @@
-"""The order of the μ_pw transition (the paper's open question): a jump of ⟨θ⟩, bimodal seeds, hysteresis
-under a slow ramp of μ_pw, and the build-up time near the threshold; finite size from a box twice as wide.
+"""The order of the μ_pw transition (the paper's open question): the width of the rise of ⟨θ⟩, bimodal seeds,
+hysteresis under a slow ramp of μ_pw, and the build-up time near the threshold; finite size from a box twice as
+wide.
 
 Runs (reference, Eq. (1) + Gear, Fig. 1b's scene: μ_pp = 0.2, v_s = 0.2, bottom μ = 0):
 * ``sweep-mu-pw-fine``: μ_pw = 0.5 … 2.0 in steps of 0.1, 8 seeds, 6 cm of travel, window 3–6 cm;
@@ -25,12 +26,11 @@ from reference.scenes.drive import steps_per_cm  # noqa: E402
 from .common import Context, fmt, grouped, job, over_seeds, table  # noqa: E402
 from .sweeps import points, sweep_jobs  # noqa: E402
 
-TITLE = "Order of the μ_pw transition: jump, bimodality, hysteresis, build-up time"
+TITLE = "Order of the μ_pw transition: width of the rise, bimodality, hysteresis, build-up time"
 FINE, RAMPS, WIDE = "sweep-mu-pw-fine", "hysteresis-mu-pw", "sweep-mu-pw-wide"
 QUICK_POINTS = ("mu_pw=0.5", "mu_pw=2.0")
 QUICK_RAMP = {"run.travel": 0.6, "schedule.travel": [0.0, 0.1, 0.35, 0.6], "observables.transient_travel": 0.1}
 LOOP_EDGES = np.round(np.arange(0.5, 2.001, 0.1), 2)  # μ_pw bins of the hysteresis loop
-JUMP_DELTA_CHI2 = 9.0    # Δχ² of one extra parameter beyond which a jump is resolved (3 σ for χ²₁)
 BIMODAL_DRAWS = 999      # bootstrap draws of the per-point bimodality tests (p in steps of 0.001)
 SMOOTH_CM = 0.25         # θ(t) averaged over this much travel before the build-up time is read
 
@@ -167,20 +167,19 @@ def figure_loops(loops: dict, path) -> None:
     plt.close(fig)
 
 
-def answer(jump: transition.Jump | None, bimodal_points: list, areas: dict) -> str:
-    """First order, second order or undecided, from the three tests (see :func:`analyse`)."""
-    if jump is None or not areas:
+def answer(rise: transition.Rise | None, bimodal_points: list, areas: dict) -> str:
+    """First order, continuous or undecided, from the three tests (see :func:`analyse`)."""
+    if rise is None or not areas:
         return "**undecided** (runs missing)"
-    jumped = jump.delta_chi2 > JUMP_DELTA_CHI2
     slow, fast = (areas.get(k) for k in ("ramp=0.125/cm", "ramp=0.25/cm"))
-    persists = slow is not None and slow.mean - 2 * slow.se > 0 and fast is not None and \
-        abs(slow.mean - fast.mean) < 2 * math.hypot(slow.se, fast.se) and slow.mean > 0.5 * fast.mean
-    vanishes = slow is not None and abs(slow.mean) < 2 * slow.se
-    if jumped and (bimodal_points or persists):
-        return "**first order** (a resolved jump, with " + ("bimodal seeds" if bimodal_points else
-                                                           "a loop that does not shrink with the ramp rate") + ")"
-    if not jumped and not bimodal_points and (vanishes or not persists):
-        return "**continuous (second order or a smooth crossover)** at this resolution"
+    persists = slow is not None and fast is not None and slow.mean - 2 * slow.se > 0 and \
+        slow.mean > 0.5 * fast.mean  # a loop that does not halve when the ramp rate halves
+    if not rise.jump_excluded and (bimodal_points or persists):
+        return "**first order** (a rise no wider than the grid, with " + (
+            "bimodal seeds" if bimodal_points else "a loop that does not shrink with the ramp rate") + ")"
+    if rise.jump_excluded and not bimodal_points and not persists:
+        return ("**continuous** (second order or a smooth crossover): the rise has a resolved width, no point is "
+                "bimodal, and no rate-independent loop")
     return "**undecided**: the tests disagree (see above)"
 
 
@@ -192,7 +191,7 @@ def analyse(ctx: Context) -> str:
         return "No runs of the fine sweep are complete."
     text, theta = sweep_table(fine)
     mus = [mu for mu, e in theta.items() if e is not None and math.isfinite(e.se) and e.se > 0]
-    jump = transition.jump_fit(mus, [theta[m].mean for m in mus], [theta[m].se for m in mus]) if len(mus) >= 4 else None
+    rise = transition.rise_fit(mus, [theta[m].mean for m in mus], [theta[m].se for m in mus]) if len(mus) >= 5 else None
     bimodal_points = [mu for mu, runs in fine.items() if len(runs) >= 4 and
                       transition.bimodality([r["theta"].mean for r in runs], 0, BIMODAL_DRAWS).bimodal]
     areas = {label: over_seeds([lp.area for lp in items]) for label, items in loops.items()}
@@ -216,17 +215,15 @@ def analyse(ctx: Context) -> str:
         text,
         f"![order parameters against mu_pw]({ctx.link(path_sweep)})",
     ]
-    if jump is not None:
+    if rise is not None:
         parts.append(
-            f"**Jump test** (means ± se against μ_pw): the best discontinuous fit (flat, a jump, a linear rise) "
-            f"puts the jump at μ_pw = {jump.x_c:.2f} with size {jump.jump:.1f} ± {jump.jump_se:.1f}°; the best "
-            f"continuous fit (flat, then a linear rise from a kink anywhere) leaves χ² = {jump.chi2_kink:.1f} "
-            f"against {jump.chi2_step:.1f}: Δχ² = {jump.delta_chi2:.1f} "
-            f"({'a jump is resolved' if jump.delta_chi2 > JUMP_DELTA_CHI2 else 'no jump resolved'}; threshold "
-            f"{JUMP_DELTA_CHI2:g}, 3σ for one extra parameter). Largest step between neighbouring points: "
-            f"{jump.largest_step:.1f} ± {jump.largest_step_se:.1f}° between μ_pw = {jump.x_lo:.1f} and "
-            f"{jump.x_hi:.1f}. Resolution: a continuous rise confined to one interval of 0.1 is a jump for this "
-            "test.")
+            "**Width of the rise** (means ± se against μ_pw, fitted by a flat level, a linear rise of height R over "
+            "a width w from μ₀, then a linear slope; μ₀ and w scanned, the rest least squares): best rise "
+            f"{rise.height:.1f}° from μ_pw = {rise.x0:.2f} over w = {rise.width:.2f} (χ² = {rise.chi2:.1f} for "
+            f"{len(mus)} points, 5 parameters); widths within Δχ² = 4 of the best (95 %): {rise.width_low:.2f}–"
+            f"{rise.width_high:.2f}. On a grid of {rise.spacing:.1f} a jump is a rise narrower than one step: the "
+            f"best such fit is worse by Δχ² = {rise.jump_delta_chi2:.1f} "
+            f"({'a jump is excluded at 3σ' if rise.jump_excluded else 'a jump is not excluded'}).")
     if loops:
         rows = [[label, str(len(items)), fmt(areas[label], 2, " °")] for label, items in loops.items()]
         parts += [
@@ -243,6 +240,6 @@ def analyse(ctx: Context) -> str:
         parts += ["**Finite size**: the same sweep in a box twice as wide (W = 6, n = 300: the same layer depth), "
                   "6 cm of travel, window 3–6 cm.",
                   table(["μ_pw", "seeds (W = 6)", "⟨θ⟩ W = 6", "⟨θ⟩ W = 3"], rows)]
-    parts.append(f"**Answer**: {answer(jump, bimodal_points, areas)}. Bimodal points: "
+    parts.append(f"**Answer**: {answer(rise, bimodal_points, areas)}. Bimodal points: "
                  f"{', '.join(f'{m:.1f}' for m in bimodal_points) or 'none'}.")
     return "\n\n".join(parts)
