@@ -7,6 +7,7 @@ Runs (``heaping-map-vibrated-bottom``: fixed sidewalls, the Fig. 2 configuration
 from __future__ import annotations
 
 import math
+import re
 
 import matplotlib
 
@@ -127,6 +128,39 @@ def figure(grid: dict, path) -> None:
     plt.close(fig)
 
 
+HEAP_FLOOR_DEG = 2.0  # a heap counts when ⟨θ⟩ exceeds the heap-angle floor of compare/tolerances.py at 2 se
+
+
+def heap_call(est) -> str:
+    """'heap', 'no heap' (⟨θ⟩ beyond or below the floor at 2 se) or 'undecided' (one seed: its value only)."""
+    if est is None:
+        return "—"
+    if not math.isfinite(est.se):
+        return "1 seed"
+    if est.mean - 2 * est.se > HEAP_FLOOR_DEG:
+        return "heap"
+    if est.mean + 2 * est.se < HEAP_FLOOR_DEG:
+        return "no heap"
+    return "undecided"
+
+
+def failure_summary(grid: dict, first_steps: int = 300) -> str:
+    """How many runs blew up, how many of them within ``first_steps`` steps (the start at peak plate velocity),
+    and the range of their overlaps."""
+    errors = [e for entry in grid.values() for e in entry["failed"]]
+    if not errors:
+        return "none"
+    steps = [int(m.group(1)) for e in errors if (m := re.search(r"at step (\d+)", e))]
+    overlaps = [float(m.group(1)) for e in errors if (m := re.search(r"overlap of ([\d.]+) radii", e))]
+    total = sum(len(entry["failed"]) + len(entry["runs"]) for entry in grid.values())
+    early = sum(st < first_steps for st in steps)
+    span = f", overlaps {min(overlaps):.2f}–{max(overlaps):.2f} radii (bound 0.9)" if overlaps else ""
+    return (f"{len(errors)} of {total} runs blew up{span}: {early} within the first {first_steps} steps (the plate "
+            "starts at its peak velocity Γg/(2πf)), the others later, like the Fig. 2 blow-ups that were traced to a "
+            "disc wedged in a bottom corner against the stiff sidewall (k_s = 1e6 at dt = 5e-5; README, departures; "
+            "not traced run by run here)")
+
+
 def analyse(ctx: Context) -> str:
     grid = collect(ctx)
     rows = []
@@ -134,11 +168,11 @@ def analyse(ctx: Context) -> str:
         runs = e["runs"]
         rows.append([f"{g:g}", f"{f:g}", f"{e['amplitude']:.3f}", f"{len(runs)} / {len(runs) + len(e['failed'])}",
                      fmt(over_seeds([r["theta"] for r in runs]), unit="°"),
+                     heap_call(over_seeds([r["theta"] for r in runs])),
                      fmt(over_seeds([r["v_wall"] for r in runs]), 2), fmt(over_seeds([r["v_centre"] for r in runs]), 2),
                      fmt(over_seeds([r["fs_net_w"] for r in runs]), 3)])
     path = ctx.figure("vibrated_map.png")
     figure(grid, path)
-    failures = sorted({reason.split(";")[0] for e in grid.values() for reason in e["failed"]})
     sweep = load_sweep(SWEEP)
     return "\n\n".join([
         f"{sweep['description']}. Every run: 40 cycles of the plate (80 000 steps at 10 Hz … 20 000 at 40 Hz), "
@@ -148,9 +182,10 @@ def analyse(ctx: Context) -> str:
         "sidewall (mean of both walls) and of the centre band (negative at the walls: down along the sidewalls, "
         "as in Fig. 2); f_s net: the cycle mean of the right wall's vertical force on the particles, in units of "
         "the weight of the discs (negative: net downward). Mean ± se over seeds.",
-        table(["Γ", "f (Hz)", "A (cm)", "seeds done / run", "stroboscopic ⟨θ⟩", "v_y at walls (cm/s)",
+        table(["Γ", "f (Hz)", "A (cm)", "seeds done / run", "stroboscopic ⟨θ⟩", "heap (2° at 2 se)",
+               "v_y at walls (cm/s)",
                "v_y centre (cm/s)", "f_s net / W"], rows),
         f"![heaping map]({ctx.link(path)})",
-        "Failed runs (the plate starts at its peak velocity Γg/(2πf), which at low f and high Γ drives the settled "
-        "bed into overlaps beyond the bound): " + ("; ".join(failures) if failures else "none") + ".",
+        "Failed runs: " + failure_summary(grid) + ". The map therefore stops at Γ = 1 at 10 Hz and thins out at "
+        "15–20 Hz for Γ ≥ 3; a smaller time step would extend it (2.5× the cost at dt = 2e-5).",
     ])
