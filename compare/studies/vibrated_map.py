@@ -111,18 +111,19 @@ def figure(grid: dict, path) -> None:
     for (g, f), e in grid.items():
         x, y = freqs.index(f), gammas.index(g)
         est = over_seeds([r["theta"] for r in e["runs"]])
-        text = "" if est is None else f"{est.mean:.0f}"
+        text = "" if est is None else f"{est.mean:.0f}°"
         if e["failed"]:
-            text += f"\n{len(e['failed'])}×"
-        ax.text(x, y, text, ha="center", va="center", fontsize=7, color="w")
+            text += f"\n{len(e['failed'])}× blew up"
+        ax.text(x, y, text, ha="center", va="center", fontsize=7, color="k" if est is None else "w")
     fx = np.interp(PAPER[0], freqs, np.arange(len(freqs)))
     gy = np.interp(PAPER[1], gammas, np.arange(len(gammas)))
-    ax.plot(fx, gy, "r*", ms=14, label=f"paper (A = 0.19 cm, 20 Hz: Γ = {PAPER[1]:.2f})")
+    ax.plot(fx, gy, "r*", ms=14)
+    ax.set_title(f"★ the paper's Fig. 2: A = 0.19 cm at 20 Hz (Γ = {PAPER[1]:.2f}); white: every run blew up",
+                 fontsize=8)
     ax.set_xticks(range(len(freqs)), [f"{f:g}" for f in freqs])
     ax.set_yticks(range(len(gammas)), [f"{g:g}" for g in gammas])
     ax.set_xlabel("f (Hz)")
     ax.set_ylabel("Γ = A (2πf)² / g")
-    ax.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
