@@ -167,19 +167,31 @@ def figure_loops(loops: dict, path) -> None:
     plt.close(fig)
 
 
-def answer(rise: transition.Rise | None, bimodal_points: list, areas: dict) -> str:
-    """First order, continuous or undecided, from the three tests (see :func:`analyse`)."""
-    if rise is None or not areas:
-        return "**undecided** (runs missing)"
+def loop_call(areas: dict) -> str:
+    """What the two ramp rates say: 'persists' (the slow ramp's loop is above half the fast one's at 2 se: not a
+    lag proportional to the rate), 'shrinks' (below the fast one's at 2 se and positive: a lag), or 'cannot
+    tell'."""
     slow, fast = (areas.get(k) for k in ("ramp=0.125/cm", "ramp=0.25/cm"))
-    persists = slow is not None and fast is not None and slow.mean - 2 * slow.se > 0 and \
-        slow.mean > 0.5 * fast.mean  # a loop that does not halve when the ramp rate halves
-    if not rise.jump_excluded and (bimodal_points or persists):
+    if slow is None or fast is None or not (math.isfinite(slow.se) and math.isfinite(fast.se)):
+        return "cannot tell"
+    if slow.mean - 0.5 * fast.mean > 2 * math.hypot(slow.se, 0.5 * fast.se) and slow.mean - 2 * slow.se > 0:
+        return "persists"
+    if fast.mean - slow.mean > 2 * math.hypot(slow.se, fast.se):
+        return "shrinks"
+    return "cannot tell"
+
+
+def answer(rise: transition.Rise | None, bimodal_points: list, loop: str) -> str:
+    """First order, continuous or undecided, from the three tests (see :func:`analyse`)."""
+    if rise is None:
+        return "**undecided** (runs missing)"
+    if not rise.jump_excluded and (bimodal_points or loop == "persists"):
         return "**first order** (a rise no wider than the grid, with " + (
             "bimodal seeds" if bimodal_points else "a loop that does not shrink with the ramp rate") + ")"
-    if rise.jump_excluded and not bimodal_points and not persists:
-        return ("**continuous** (second order or a smooth crossover): the rise has a resolved width, no point is "
-                "bimodal, and no rate-independent loop")
+    if rise.jump_excluded and not bimodal_points and loop != "persists":
+        return ("**continuous** (second order or a smooth crossover): the rise has a resolved width and no point "
+                "is bimodal; the hysteresis loop " + {"shrinks": "shrinks with the ramp rate (a lag)",
+                                                      "cannot tell": "cannot tell a lag from a lasting loop"}[loop])
     return "**undecided**: the tests disagree (see above)"
 
 
@@ -233,6 +245,8 @@ def analyse(ctx: Context) -> str:
             "down), mean ± se over seeds. A first-order transition keeps a loop as the ramp slows; a lag of a "
             "continuous transition shrinks with the ramp rate.",
             table(["ramp (per cm of travel)", "seeds", "loop area"], rows),
+            f"Halving the ramp rate: the loop {loop_call(areas)} ('persists': the slow loop exceeds half the fast "
+            "one at 2 se; 'shrinks': it is below the fast one at 2 se).",
             f"![hysteresis loops]({ctx.link(path_loops)})"]
     if wide:
         rows = [[f"{mu:.1f}", str(len(runs)), fmt(over_seeds([r["theta"].mean for r in runs]), unit="°"),
@@ -240,6 +254,7 @@ def analyse(ctx: Context) -> str:
         parts += ["**Finite size**: the same sweep in a box twice as wide (W = 6, n = 300: the same layer depth), "
                   "6 cm of travel, window 3–6 cm.",
                   table(["μ_pw", "seeds (W = 6)", "⟨θ⟩ W = 6", "⟨θ⟩ W = 3"], rows)]
-    parts.append(f"**Answer**: {answer(rise, bimodal_points, areas)}. Bimodal points: "
+    loop = loop_call(areas)
+    parts.append(f"**Answer**: {answer(rise, bimodal_points, loop)}. Bimodal points: "
                  f"{', '.join(f'{m:.1f}' for m in bimodal_points) or 'none'}.")
     return "\n\n".join(parts)
