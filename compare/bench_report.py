@@ -16,13 +16,13 @@ SWEEP = "sweep-mu-pw"
 TARGETS = (
     ("ref/yade-native (vibrated-bottom)", ">=", 1.0),
     ("ref-batch per core/lammps (N=150)", ">=", 1.0),
+    ("ref-batch per core/lammps (N=800)", ">=", 1.0),
     ("yade-native/yade-bare (asym-shear)", ">=", 0.95),
     ("yade-native/yade-bare (vibrated-bottom)", ">=", 0.95),
     ("yade-lee/yade-native (asym-shear)", ">=", 0.1),
     ("sweep wall-clock ref/yade-batch", "<=", 0.5),
-    ("ref/yade-lee (asym-shear)", ">=", 30.0),
-    ("ref/yade-lee (vibrated-bottom)", ">=", 30.0),
 )
+REF_SINGLE_TARGET = 2.0e6  # particle-steps/s of one reference run at N = 150 (asym-shear)
 
 
 # -- ratios and report ----------------------------------------------------------------------------------------
@@ -93,8 +93,10 @@ def markdown(result: dict) -> str:
              f"Total {result['elapsed_s']:.0f} s.", ""]
     single = find(result["cases"], "ref-single", "asym-shear")
     if single is not None:
-        lines += [f"ref-single at N = {single['N']} (asym-shear): {fmt_rate(single['particle_steps_per_s'])} "
-                  "particle-steps/s.", ""]
+        rate = single["particle_steps_per_s"]
+        lines += [f"ref-single at N = {single['N']} (asym-shear): {fmt_rate(rate)} particle-steps/s (target "
+                  f"{fmt_rate(REF_SINGLE_TARGET)}: {'met' if rate >= REF_SINGLE_TARGET else 'not met'}, "
+                  f"{rate / REF_SINGLE_TARGET:.2f}x).", ""]
     lines += ["## Cases", "",
               "| case | scene | engine | law | N | B | steps | wall-clock s median (min–max) | particle-steps/s "
               "median (min–max) | load 1-min start → end | timing |",

@@ -56,7 +56,7 @@ def test_ratios_and_targets_from_cases():
     status = {t["target"]: t["met"] for t in bench_report.targets(bench_report.ratios(cases))}
     assert status["ref/yade-native (vibrated-bottom) >= 1.0"] is True
     assert status["sweep wall-clock ref/yade-batch <= 0.5"] is True
-    assert status["ref/yade-lee (asym-shear) >= 30.0"] is None
+    assert status["yade-lee/yade-native (asym-shear) >= 0.1"] is None  # no yade-lee case: not measured
 
 
 @pytest.mark.yade
