@@ -245,7 +245,7 @@ def analyse(ctx: Context) -> str:
             "down), mean ± se over seeds. A first-order transition keeps a loop as the ramp slows; a lag of a "
             "continuous transition shrinks with the ramp rate.",
             table(["ramp (per cm of travel)", "seeds", "loop area"], rows),
-            f"Halving the ramp rate: the loop {loop_call(areas)} ('persists': the slow loop exceeds half the fast "
+            f"Halving the ramp rate, the loop area: {loop_call(areas)} ('persists': the slow loop exceeds half the fast "
             "one at 2 se; 'shrinks': it is below the fast one at 2 se).",
             f"![hysteresis loops]({ctx.link(path_loops)})"]
     if wide:
