@@ -24,6 +24,7 @@ from compare.observables.windows import analysis_window  # noqa: E402
 from reference.scenes.drive import steps_per_cm  # noqa: E402
 
 from .common import Context, fmt, grouped, job, over_seeds, table  # noqa: E402
+from .plots import finish  # noqa: E402
 from .sweeps import points, sweep_jobs  # noqa: E402
 
 TITLE = "Order of the μ_pw transition: width of the rise, bimodality, hysteresis, build-up time"
@@ -145,10 +146,7 @@ def figure_sweep(ctx: Context, fine: dict, wide: dict, path) -> None:
     bx.axhline(0, color="k", lw=0.5)
     bx.set_xlabel("sidewall friction μ_pw")
     bx.set_ylabel("wall-column order parameters")
-    bx.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    finish(fig, path, (bx,))
 
 
 def figure_loops(loops: dict, path) -> None:
@@ -161,10 +159,7 @@ def figure_loops(loops: dict, path) -> None:
     ax.set_xlabel("sidewall friction μ_pw")
     ax.set_ylabel("θ (deg), mean over seeds")
     ax.axhline(0, color="k", lw=0.5)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    finish(fig, path, (ax,))
 
 
 STATIC_ONSET = 0.75  # μ_pw below which the fine sweep's runs build no heap (⟨θ⟩ within 2° of 0 up to 0.7)

@@ -12,6 +12,15 @@ from compare.figures import COLOURS, draw_configuration  # noqa: E402
 from .common import final_snapshot  # noqa: E402
 
 
+def finish(fig, path, legend_axes=()) -> None:
+    """Legends on ``legend_axes`` (small type), tight layout, save at 120 dpi and close."""
+    for ax in legend_axes:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def configurations(panels: list[tuple[str, dict, dict]], path, arrows: list | None = None) -> None:
     """Final configurations drawn to scale, one panel per (title, scene, series); optional displacement arrows
     per panel: (start (N, 2), displacement (N, 2)) or None."""

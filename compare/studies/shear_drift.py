@@ -21,6 +21,7 @@ from compare.observables.stats import Estimate  # noqa: E402
 from reference.scenes.drive import steps_per_cm  # noqa: E402
 
 from .common import Context, fmt, grouped, job, over_seeds, table  # noqa: E402
+from .plots import finish  # noqa: E402
 from .sweeps import points  # noqa: E402
 
 TITLE = "The slow drift of the sheared heap: long runs, jamming of the wall columns, options"
@@ -163,10 +164,7 @@ def figure_episodes(runs: list[dict], path) -> None:
     ax.set_yscale("log")
     ax.set_xlabel("episode length (cm of wall travel)")
     ax.set_ylabel("count")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    finish(fig, path, (ax,))
 
 
 def analyse(ctx: Context) -> str:
