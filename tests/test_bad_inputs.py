@@ -200,10 +200,11 @@ def test_pack_replaces_a_file_only_with_force(inputs, tmp_path):
 
 def interrupted_run(inputs: Path, tmp_path: Path) -> Path:
     """A run from a copy of the packing, interrupted by SIGINT after its first checkpoints; asserts the one
-    line and exit 130."""
+    line and exit 130. The run is long (100 000 steps, ~13 s here) so that it cannot end before a test process
+    starved by a loaded machine sends the signal."""
     shutil.copyfile(inputs / "p.npz", tmp_path / "p.npz")
     out = tmp_path / "r"
-    proc = subprocess.Popen([PYTHON, "-m", "reference", "run", "asym-shear", *SETS, "--steps", "20000",
+    proc = subprocess.Popen([PYTHON, "-m", "reference", "run", "asym-shear", *SETS, "--steps", "100000",
                              "--set", "run.checkpoint_every=1000", "--packing", "p.npz", "--out", "r", "--quiet"],
                             cwd=tmp_path, env=ENV, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120

@@ -108,8 +108,9 @@ def test_overlap_beyond_the_bound_fails_the_run_and_keeps_the_checkpoint(box, tm
 @needs_yade
 def test_ctrl_c_exits_130_in_one_line_and_leaves_a_resumable_run(box, tmp_path):
     out = tmp_path / "interrupted"
+    # long enough (20 000 steps) that the run cannot end before a starved test process sends the signal
     proc = subprocess.Popen([PYTHON, "-m", "yade_scenes", *map(str, start_args(box, "lee1993", out, "--steps",
-                                                                             "4000"))],
+                                                                             "20000"))],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     deadline = time.time() + 120
@@ -122,7 +123,7 @@ def test_ctrl_c_exits_130_in_one_line_and_leaves_a_resumable_run(box, tmp_path):
     assert read_meta(out)["status"] == "running"
     r = cli("run", "--resume", out, "--quiet")
     assert r.returncode == 0, r.stderr
-    assert load_run(out)[0]["steps_done"] == 4000
+    assert load_run(out)[0]["steps_done"] == 20000
 
 
 @needs_yade
