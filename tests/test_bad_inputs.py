@@ -198,6 +198,12 @@ def test_pack_replaces_a_file_only_with_force(inputs, tmp_path):
     assert packing.load_packing(target)["seed"] == 2 and tree(tmp_path) == {"p.npz"}
 
 
+def default_sigint() -> None:
+    """In the child before exec: SIGINT back to its default, so that Python turns it into KeyboardInterrupt even
+    when the tests run from a background job (which starts with SIGINT ignored, and Python keeps it so)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def interrupted_run(inputs: Path, tmp_path: Path) -> Path:
     """A run from a copy of the packing, interrupted by SIGINT after its first checkpoints; asserts the one
     line and exit 130. The run is long (100 000 steps, ~13 s here) so that it cannot end before a test process
@@ -206,7 +212,7 @@ def interrupted_run(inputs: Path, tmp_path: Path) -> Path:
     out = tmp_path / "r"
     proc = subprocess.Popen([PYTHON, "-m", "reference", "run", "asym-shear", *SETS, "--steps", "100000",
                              "--set", "run.checkpoint_every=1000", "--packing", "p.npz", "--out", "r", "--quiet"],
-                            cwd=tmp_path, env=ENV, stderr=subprocess.PIPE, text=True)
+                            cwd=tmp_path, env=ENV, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
     deadline = time.time() + 120
     while not (out / "checkpoint.npz").exists() and time.time() < deadline:
         time.sleep(0.2)

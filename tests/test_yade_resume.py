@@ -112,7 +112,8 @@ def test_ctrl_c_exits_130_in_one_line_and_leaves_a_resumable_run(box, tmp_path):
     proc = subprocess.Popen([PYTHON, "-m", "yade_scenes", *map(str, start_args(box, "lee1993", out, "--steps",
                                                                              "20000"))],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as a terminal's
     deadline = time.time() + 120
     while not (out / "checkpoint.npz").exists() and proc.poll() is None and time.time() < deadline:
         time.sleep(0.1)
