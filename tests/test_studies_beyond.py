@@ -1,7 +1,8 @@
 """Pure helpers of the studies beyond the paper: jammed/moving episodes, block means, the heaping map's labels."""
 import numpy as np
 
-from compare.studies.shear_drift import block_means, episodes
+from compare.observables.transition import binned_means
+from compare.studies.shear_drift import episodes
 from compare.studies.vibrated_map import parse
 
 
@@ -17,7 +18,7 @@ def test_episodes_are_the_run_lengths_of_each_state():
 def test_block_means_skip_empty_blocks_and_nan_values():
     x = np.array([0.1, 0.2, 0.6, 2.5, 2.6])
     v = np.array([1.0, 3.0, np.nan, 5.0, 7.0])
-    out = block_means(x, v, np.array([0.0, 1.0, 2.0, 3.0]))
+    out = binned_means(x, v, np.array([0.0, 1.0, 2.0, 3.0]))
     assert out[0] == 2.0 and np.isnan(out[1]) and out[2] == 6.0
 
 

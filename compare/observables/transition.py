@@ -178,10 +178,10 @@ class Loop:
     area: float
 
 
-def branch_means(x: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """Mean of y (n,) in each bin of x (n,) between ``edges`` (K+1,), NaN for an empty bin."""
+def binned_means(x: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Mean of the finite y (n,) in each bin of x (n,) between ``edges`` (K+1,), NaN for an empty bin."""
     k = np.digitize(x, edges) - 1
-    inside = (k >= 0) & (k < len(edges) - 1)
+    inside = (k >= 0) & (k < len(edges) - 1) & np.isfinite(y)
     total = np.bincount(k[inside], y[inside], len(edges) - 1)
     count = np.bincount(k[inside], minlength=len(edges) - 1)
     with np.errstate(invalid="ignore"):
@@ -191,7 +191,7 @@ def branch_means(x: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
 def hysteresis_loop(x, y, turn: int, edges) -> Loop:
     """:class:`Loop` of a run whose control x (n,) rises up to sample ``turn`` and falls after it; y (n,)."""
     x, y, edges = (np.asarray(v, float) for v in (x, y, edges))
-    up, down = branch_means(x[:turn + 1], y[:turn + 1], edges), branch_means(x[turn:], y[turn:], edges)
+    up, down = binned_means(x[:turn + 1], y[:turn + 1], edges), binned_means(x[turn:], y[turn:], edges)
     both = np.isfinite(up) & np.isfinite(down)
     area = float(np.sum((down - up)[both] * np.diff(edges)[both]))
     return Loop(0.5 * (edges[1:] + edges[:-1]), up, down, area)

@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from compare.figures import COLOURS  # noqa: E402
-from compare.observables import diagnostics, heap  # noqa: E402
+from compare.observables import diagnostics, heap, transition  # noqa: E402
 from compare.observables.stats import Estimate  # noqa: E402
 from reference.scenes.drive import steps_per_cm  # noqa: E402
 
@@ -58,16 +58,6 @@ def episodes(jammed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lengths[state], lengths[~state]
 
 
-def block_means(x: np.ndarray, values: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """Mean of values (n,) in each block of x between edges (K+1,); NaN for an empty block."""
-    k = np.digitize(x, edges) - 1
-    ok = (k >= 0) & (k < len(edges) - 1) & np.isfinite(values)
-    total = np.bincount(k[ok], values[ok], len(edges) - 1)
-    count = np.bincount(k[ok], minlength=len(edges) - 1)
-    with np.errstate(invalid="ignore"):
-        return np.where(count > 0, total / np.maximum(count, 1), np.nan)
-
-
 def analyse_run(series: dict, scene: dict) -> dict:
     """θ(travel), per-1-cm blocks of θ and of each wall column's jam fraction, the episodes, and the window
     means of θ (degrees; travel in cm)."""
@@ -77,14 +67,14 @@ def analyse_run(series: dict, scene: dict) -> dict:
     end = travel[-1]
     edges = np.arange(0.0, end + 1e-9, BLOCK_CM)
     out = {"travel": travel, "theta": theta, "block_centres": 0.5 * (edges[1:] + edges[:-1]),
-           "theta_blocks": block_means(travel, theta, edges), "end_cm": end}
+           "theta_blocks": transition.binned_means(travel, theta, edges), "end_cm": end}
     interval_cm = scene["run"]["snapshot_every"] / per_cm
     for index, name in enumerate(WALLS):
         ratios = diagnostics.carried_ratios(series, index)
         mid = (series["snap_step"][:-1] + series["snap_step"][1:]) / 2 / per_cm
         finite = np.isfinite(ratios)
         jammed = ratios < diagnostics.JAM_RATIO
-        out[f"jam_blocks_{name}"] = block_means(mid[finite], jammed[finite].astype(float), edges)
+        out[f"jam_blocks_{name}"] = transition.binned_means(mid[finite], jammed[finite].astype(float), edges)
         after = finite & (mid >= EARLY_CM[0])
         j, m = episodes(jammed[after])
         out[f"episodes_{name}"] = (j * interval_cm, m * interval_cm)
