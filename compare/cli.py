@@ -21,6 +21,7 @@ from pathlib import Path
 from compare import comparison
 from reference.cli import OneLineParser, guarded, writable
 from reference.outputs import RunIncomplete, set_differences
+from reference.ownership import OutputRefused
 from reference.packing import PackingError
 from reference.scenes import SceneError, parse_override
 
@@ -164,7 +165,7 @@ MODULE_COMMANDS = {
 }
 
 
-BAD_INPUT = (RunIncomplete, comparison.BadInput, SceneError, PackingError, FileExistsError)
+BAD_INPUT = (RunIncomplete, comparison.BadInput, SceneError, PackingError, FileExistsError, OutputRefused)
 
 
 def main(argv=None) -> int:

@@ -34,6 +34,7 @@ from compare.comparison import BadInput
 from compare.observables.heap import snapshot_walls
 from compare.observables.order import close_pairs, neighbour_counts
 from reference.outputs import load_run
+from reference.ownership import check_replaceable, output_argument, remove_output, write_manifest, writer_lock
 
 SERIES_INDEX = "snapshots.vtm.series"
 WALL_NAMES = ("left", "right", "bottom")
@@ -42,8 +43,10 @@ WALL_NAMES = ("left", "right", "bottom")
 def add_arguments(parser) -> None:
     """The arguments of ``python3 -m compare export`` (for :mod:`compare.cli`)."""
     parser.add_argument("run", metavar="RUN", help="a complete run directory (either engine)")
-    parser.add_argument("--out", type=Path, required=True, help="directory for the ParaView series (new or empty)")
-    parser.add_argument("--force", action="store_true", help="replace an existing non-empty --out")
+    parser.add_argument("--out", type=output_argument, required=True,
+                        help="directory for the ParaView series (new or empty)")
+    parser.add_argument("--force", action="store_true", help="replace an earlier export in --out (only a directory "
+                        "whose every entry an export wrote; anything else is refused)")
 
 
 # ------------------------------------------------------------------------------------------ snapshot data
@@ -163,14 +166,17 @@ def write_series(series: dict, out: Path) -> list[Path]:
 # ------------------------------------------------------------------------------------------- placement
 def check_out(run_dir: Path, out: Path, force: bool) -> None:
     """Refuse an --out that would hold or replace the run itself, that is not a directory, or that is a
-    non-empty directory without ``force``."""
+    non-empty directory without ``force``; with ``force``, one that holds anything an export did not write
+    (:func:`reference.ownership.check_replaceable`)."""
     run, target = run_dir.resolve(), out.resolve()
     if target == run or target in run.parents:
         raise BadInput(f"--out {out} contains the run {run_dir}; choose another directory")
     if out.exists() and not out.is_dir():
         raise BadInput(f"--out {out} exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not force:
-        raise BadInput(f"--out {out} exists and is not empty (use --force to replace it)")
+    if out.is_dir() and any(out.iterdir()):
+        if not force:
+            raise BadInput(f"--out {out} exists and is not empty (use --force to replace an earlier export)")
+        check_replaceable(out, "--out", inputs=(run_dir,))
 
 
 def export_run(run_dir, out, force: bool = False) -> list[Path]:
@@ -180,7 +186,14 @@ def export_run(run_dir, out, force: bool = False) -> list[Path]:
     """
     run_dir, out = Path(run_dir), Path(out)
     _, series = load_run(run_dir)
-    check_out(run_dir, out, force)
+    with writer_lock(out):
+        check_out(run_dir, out, force)
+        return write_export(series, out)
+
+
+def write_export(series: dict, out: Path) -> list[Path]:
+    """Write the series into a hidden staging directory beside ``out`` with its manifest, then put it in
+    place of ``out`` (an earlier export that :func:`check_out` accepted)."""
     parent = out.resolve().parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
@@ -190,8 +203,9 @@ def export_run(run_dir, out, force: bool = False) -> list[Path]:
         raise BadInput(f"cannot write --out {out}: {err.strerror or err}") from None
     try:
         write_series(series, staging)
+        write_manifest(staging, "python3 -m compare export")
         if out.exists():
-            shutil.rmtree(out)
+            remove_output(out)
         staging.rename(out)
     except OSError as err:
         raise BadInput(f"cannot write --out {out}: {err.strerror or err}") from None

@@ -18,6 +18,7 @@ from .integrators import INTEGRATORS
 from .laws import LAWS
 from .progress import Progress, settling_reporter
 from .outputs import RunIncomplete, read_meta, removed_on_error
+from .ownership import OutputRefused, check_replaceable, output_argument, writer_lock
 from .scenes import SceneError, catalogue_text, load_scene, parse_override, scene_hash
 from .scenes.schema import check_time_step, resolve
 
@@ -114,8 +115,8 @@ def build_parser() -> argparse.ArgumentParser:
     scene_arguments(run)
     run.add_argument("--law", choices=sorted(LAWS), help=f"contact law (default {DEFAULT_LAW})")
     run.add_argument("--integrator", choices=sorted(INTEGRATORS), help=f"default {DEFAULT_INTEGRATOR}")
-    run.add_argument("--out", type=Path, help="run directory to write")
-    run.add_argument("--resume", type=Path, metavar="DIR", help="continue the killed or failed run in DIR from "
+    run.add_argument("--out", type=output_argument, help="run directory to write")
+    run.add_argument("--resume", type=output_argument, metavar="DIR", help="continue the killed or failed run in DIR from "
                      "its last checkpoint (scene, law, integrator and packing are read from DIR/meta.json)")
     run.add_argument("--quiet", action="store_true", help="no progress output")
     batch = sub.add_parser("batch", help="run several systems (seeds, sweep points) together in one vectorised "
@@ -127,8 +128,9 @@ def build_parser() -> argparse.ArgumentParser:
     pack.add_argument("scene")
     pack.add_argument("--seed", type=seed_number, default=DEFAULT_SEED)
     pack.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    pack.add_argument("--out", type=Path, required=True, help="packing file to write (.npz)")
-    pack.add_argument("--force", action="store_true", help="replace an existing packing file")
+    pack.add_argument("--out", type=output_argument, required=True, help="packing file to write (.npz)")
+    pack.add_argument("--force", action="store_true", help="replace an existing packing file (only a packing "
+                      "file: anything else is refused)")
     return parser
 
 
@@ -140,26 +142,37 @@ def command_list(args) -> int:
 def command_pack(args) -> int:
     args.steps, args.packing = None, None
     scene = resolve_scene(args)
-    check_new_file(args.out, args.force)
-    with removed_on_error(args.out):  # also the directories made for it
-        writable(args.out.parent, f"--out {args.out}")
-        made = obtain_packing(scene, args)
-        digest = packing.save_packing(args.out, made)
+    with writer_lock(args.out):
+        check_new_file(args.out, args.force)
+        with removed_on_error(args.out):  # also the directories made for it
+            writable(args.out.parent, f"--out {args.out}")
+            made = obtain_packing(scene, args)
+            digest = packing.save_packing(args.out, made)
     print(f"{scene['name']}: {len(made['radius'])} discs settled in {made['settle_steps']} steps "
           f"(KE/disc {made['ke_per_particle']:.2e} erg) -> {args.out} sha256 {digest[:12]}")
     return EXIT_OK
 
 
 def check_new_file(path: Path, force: bool) -> None:
-    """Refuse, before any work, an output file that is a directory, that exists (unless ``force``), or whose
-    directory exists but is no directory."""
+    """Refuse, before any work, an output file that is a directory, that exists (unless ``force``, and then
+    only a packing file), or whose directory exists but is no directory."""
     if path.is_dir():
         raise SceneError(f"--out {path} is a directory; give a file name such as {path / 'packing.npz'}")
     if path.exists() and not force:
         raise SceneError(f"--out {path} exists; choose another name or give --force to replace it")
+    check_replaceable(path, "--out", own_file=is_packing_file)
     parent = next((p for p in path.absolute().parents if p.exists()), None)
     if parent is not None and not parent.is_dir():
         raise SceneError(f"--out {path}: {parent} is a file, not a directory")
+
+
+def is_packing_file(path: Path) -> bool:
+    """Whether ``path`` reads as a packing file (what ``pack --force`` may replace)."""
+    try:
+        packing.load_packing(path)
+    except (packing.PackingError, ValueError):
+        return False
+    return True
 
 
 def writable(directory: Path, what: str) -> None:
@@ -176,12 +189,19 @@ def writable(directory: Path, what: str) -> None:
 
 def command_run(args) -> int:
     if args.resume is not None:
-        scene, start = resume_arguments(args)
-        return drive_run(scene, start, args)
+        with writer_lock(args.resume, "--resume"):
+            scene, start = resume_arguments(args)
+            return drive_run(scene, start, args)
     if args.scene is None or args.out is None:
         raise SceneError("run needs a SCENE and --out DIR (or --resume DIR)")
     args.law, args.integrator = args.law or DEFAULT_LAW, args.integrator or DEFAULT_INTEGRATOR
     scene = resolve_scene(args)
+    with writer_lock(args.out):  # checked again under the lock: a second writer may have started meanwhile
+        return start_run(scene, args)
+
+
+def start_run(scene: dict, args) -> int:
+    """A new run of ``scene`` into ``args.out`` (whose writer lock the caller holds)."""
     if (args.out / "meta.json").exists():
         raise SceneError(f"{args.out} already holds a run; choose another --out (or --resume it)")
     if args.out.exists() and not args.out.is_dir():
@@ -314,7 +334,7 @@ COMMANDS = {"list": command_list, "run": command_run, "pack": command_pack, "bat
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return guarded(COMMANDS[args.command], args, (SceneError, packing.PackingError, FileExistsError),
+        return guarded(COMMANDS[args.command], args, (SceneError, packing.PackingError, FileExistsError, OutputRefused),
                        what_now=lambda: how_to_continue(args))
     except engine.BlowUp as err:
         print(f"run failed: {err}", file=sys.stderr)

@@ -95,15 +95,19 @@ def test_export_reads_back_as_the_snapshots(run, tmp_path):
     assert contacts_seen > 0  # a settled pile has contacts: the comparison above is not between zeros
 
 
-def test_force_replaces_an_export(run, tmp_path):
+def test_force_replaces_an_earlier_export_only(run, tmp_path):
+    """--force replaces what an export wrote; a directory holding anything else (a file of the user's, even
+    beside an earlier export) is refused with --force too, and left as it was."""
     out = tmp_path / "vtk"
-    out.mkdir()
-    (out / "old.txt").write_text("previous content")
-    assert cli("export", run, "--out", out).returncode == 2
-    assert (out / "old.txt").exists()
+    assert cli("export", run, "--out", out).returncode == 0
+    assert cli("export", run, "--out", out).returncode == 2  # not empty, no --force
     assert cli("export", run, "--out", out, "--force").returncode == 0
-    assert not (out / "old.txt").exists() and (out / export.SERIES_INDEX).exists()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["vtk"]  # no staging directory left
+    assert (out / export.SERIES_INDEX).exists()
+    (out / "notes.txt").write_text("the user's own notes")
+    result = cli("export", run, "--out", out, "--force")
+    assert result.returncode == 2 and "did not write" in result.stderr and "notes.txt" in result.stderr
+    assert (out / "notes.txt").read_text() == "the user's own notes" and (out / export.SERIES_INDEX).exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["vtk"]  # no staging directory, no lock left
 
 
 def incomplete_run(run: Path, tmp_path: Path) -> Path:
@@ -119,7 +123,7 @@ def incomplete_run(run: Path, tmp_path: Path) -> Path:
 @pytest.mark.parametrize("case, message", [
     ("missing", "no readable meta.json"),
     ("incomplete", "not complete"),
-    ("under-a-file", "cannot write --out"),
+    ("under-a-file", "cannot write"),
     ("non-empty", "not empty"),
     ("into-the-run", "contains the run"),
 ])
