@@ -167,30 +167,121 @@ class Recorder:
             write_json_atomic(self.dir / "meta.json", self.meta)
 
 
+# The fields of meta.json and their JSON types, by status: what the writer records when a run starts
+# (:class:`Recorder`'s ``meta``) and what it adds when the run completes; a run to resume (running, or failed)
+# also needs its packing. A field that is present has its type whatever the status.
+NUMBER = (int, float)
+META_AT_START = {"engine": (str,), "engine_version": (str,), "law": (str,), "options": (dict,),
+                 "integrator": (dict,), "scene": (dict,), "seed": (int, type(None)), "steps": (int,),
+                 "dt": NUMBER, "status": (str,)}
+META_OF = {"complete": {**META_AT_START, "wall_clock_s": NUMBER, "particle_steps_per_s": NUMBER, "steps_done": (int,)},
+           "running": {**META_AT_START, "packing": (dict,)},
+           "failed": {**META_AT_START, "packing": (dict,)}}
+META_TYPES = {"packing": (dict,), **META_OF["complete"]}
+
+
 def read_meta(run_dir: str | os.PathLike) -> dict:
-    path = Path(run_dir) / "meta.json"
+    """The meta.json of a run directory, checked by :func:`check_meta`; raises :class:`RunIncomplete` naming
+    the file (and the field) for a missing, unreadable or malformed one."""
+    meta = meta_object(Path(run_dir))
+    check_meta(Path(run_dir) / "meta.json", meta)
+    return meta
+
+
+def meta_object(run_dir: Path) -> dict:
+    """The JSON object of ``run_dir/meta.json`` with a ``status`` of :data:`META_OF`; raises
+    :class:`RunIncomplete` naming the file."""
+    path = run_dir / "meta.json"
     try:
-        with open(path) as fh:
-            return json.load(fh)
-    except (OSError, json.JSONDecodeError) as err:
+        with open(path, "rb") as fh:
+            meta = json.loads(fh.read().decode("utf-8"))
+    except (OSError, ValueError) as err:  # ValueError: JSON, UTF-8
         raise RunIncomplete(f"{run_dir}: no readable meta.json ({err})") from None
+    if not isinstance(meta, dict):
+        raise RunIncomplete(f"{path}: not a run's meta.json (a JSON {type(meta).__name__}, not an object); "
+                            "run it again")
+    if not isinstance(meta.get("status"), str) or meta["status"] not in META_OF:
+        raise RunIncomplete(f"{path}: field 'status' is {json.dumps(meta.get('status'))}, not one of "
+                            f"{', '.join(META_OF)}; run it again")
+    return meta
+
+
+def check_meta(path: Path, meta: dict) -> None:
+    """Raise :class:`RunIncomplete` naming ``path`` and the field unless ``meta`` holds every field that its
+    status needs (:data:`META_OF`), each field of :data:`META_TYPES` has its type, and the scene resolves to
+    itself (a resolved scene)."""
+    for key in META_OF[meta["status"]]:
+        if key not in meta:
+            raise RunIncomplete(f"{path}: a {meta['status']} run's meta.json lacks the field '{key}'; run it again")
+    for key, types in META_TYPES.items():
+        value = meta.get(key)
+        if key in meta and (not isinstance(value, types) or (isinstance(value, bool) and bool not in types)):
+            raise RunIncomplete(f"{path}: field '{key}' is {json.dumps(value)[:60]}, not of type "
+                                f"{' or '.join('null' if t is type(None) else t.__name__ for t in types)}; "
+                                "run it again")
+    from .scenes.schema import SceneError, resolve
+    try:
+        resolved = resolve(meta["scene"])
+    except SceneError as err:
+        raise RunIncomplete(f"{path}: field 'scene' is not a valid scene ({err}); run it again") from None
+    if resolved != meta["scene"]:
+        raise RunIncomplete(f"{path}: field 'scene' is not a resolved scene (at "
+                            f"{first_difference(meta['scene'], resolved)}); run it again")
 
 
 def load_run(run_dir: str | os.PathLike) -> tuple[dict, dict]:
-    """Read a complete run: returns ``(meta, series)``; raises :class:`RunIncomplete` otherwise."""
-    meta = read_meta(run_dir)
-    if meta.get("status") != "complete":
-        raise RunIncomplete(f"{run_dir}: run is not complete (status: {meta.get('status')!r})")
+    """Read a complete run: returns ``(meta, series)`` with the series checked by :func:`check_series`;
+    raises :class:`RunIncomplete` otherwise."""
+    meta = meta_object(Path(run_dir))
+    if meta["status"] != "complete":
+        raise RunIncomplete(f"{run_dir}: run is not complete (status: {meta['status']!r})")
+    check_meta(Path(run_dir) / "meta.json", meta)
+    path = Path(run_dir) / "series.npz"
     try:
-        with np.load(Path(run_dir) / "series.npz") as data:
+        with np.load(path) as data:
             series = {key: data[key] for key in data.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+    except (OSError, ValueError, EOFError, AttributeError, TypeError, zipfile.BadZipFile, zlib.error) as err:
+        # AttributeError, TypeError: a single .npy array, which is no archive
         raise RunIncomplete(f"{run_dir}: marked complete but its series.npz is unreadable ({type(err).__name__}: "
                             f"{err}); run it again") from None
+    check_series(path, series)
+    return meta, series
+
+
+# Shape of every array of series.npz in the module docstring's letters: T samples, S snapshots, N discs.
+SERIES_SHAPES = {"t": ("T",), "step": ("T",), "phase": ("T",), "wall_pos": ("T", 3, 2), "wall_force": ("T", 3, 2),
+                 "coordination": ("T",), "n_contacts": ("T",), "kinetic_energy": ("T",), "schedule_value": ("T",),
+                 "snap_step": ("S",), "snap_pos": ("S", "N", 2), "snap_vel": ("S", "N", 2), "radius": ("N",)}
+WHAT = {"T": "samples", "S": "snapshots", "N": "discs"}
+
+
+def check_series(path, series: dict) -> None:
+    """Raise :class:`RunIncomplete` naming ``path`` and the array unless ``series`` holds every array of the
+    module docstring (``schedule_value`` optional) with the shape of :data:`SERIES_SHAPES`, one T, S and N for
+    all, at least one sample, one snapshot and one disc, of real numeric dtype, with radii finite and > 0."""
     missing = [k for k in SERIES_KEYS + SNAPSHOT_KEYS + ("radius",) if k not in series]
     if missing:
-        raise RunIncomplete(f"{run_dir}: series.npz lacks {', '.join(missing)}")
-    return meta, series
+        raise RunIncomplete(f"{path.parent}: series.npz lacks {', '.join(missing)}; run it again")
+    sizes = {}
+    for key, dims in SERIES_SHAPES.items():
+        if key not in series:
+            continue
+        a = series[key]
+        if a.dtype.kind not in "iuf":
+            raise RunIncomplete(f"{path}: array '{key}' has dtype {a.dtype}, not a real number; run it again")
+        if a.ndim != len(dims) or any(size != want for size, want in zip(a.shape, dims) if isinstance(want, int)):
+            raise RunIncomplete(f"{path}: array '{key}' has shape {a.shape}, not ({', '.join(map(str, dims))}); "
+                                "run it again")
+        for size, letter in zip(a.shape, dims):
+            if isinstance(letter, str) and sizes.setdefault(letter, (size, key))[0] != size:
+                raise RunIncomplete(f"{path}: array '{key}' has {letter} = {size} but '{sizes[letter][1]}' has "
+                                    f"{letter} = {sizes[letter][0]}; run it again")
+    empty = [f"{WHAT[letter]} ('{key}')" for letter, (size, key) in sizes.items() if size == 0]
+    if empty:
+        raise RunIncomplete(f"{path}: no {empty[0]}: nothing to analyse; run it again")
+    radius = series["radius"]
+    if not np.all(np.isfinite(radius) & (radius > 0)):
+        raise RunIncomplete(f"{path}: array 'radius' holds a radius that is not finite and > 0; run it again")
 
 
 # What identifies the runs of one set (seeds of one experiment): members must agree on these.

@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .engine import Simulation
+from .engine import MAX_OVERLAP_RATIO, Simulation
 from .outputs import write_npz_atomic
 from .particles import draw_radii
 from .scenes import scene_hash
@@ -55,6 +55,11 @@ SHAPE_KEYS = ("box.width", "box.n", "particles.radii", "particles.mean", "partic
               "particles.max")
 # What np.load and the zip reader raise for a truncated or corrupted file (beyond OSError and ValueError).
 CORRUPT_FILE_ERRORS = (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile, zlib.error)
+# The arrays of a packing file and the trailing shape of each (N discs): radius (N,), pos and vel (N, 2).
+PACKING_ARRAYS = {"radius": (), "pos": (2,), "vel": (2,)}
+# Provenance fields that readers use, and their JSON types.
+INFO_TYPES = {"seed": (int, type(None)), "made_for": (dict,), "scene_hash": (str,)}
+REMAKE = "make it again with 'python3 -m reference pack'"
 
 
 def shape_of(scene: dict) -> dict:
@@ -250,11 +255,15 @@ def explicit_packing(scene: dict) -> dict:
     if not reason:
         return make_packing(scene, None)
     vel = np.asarray(p["vel"], float).reshape(n, 2) if p["vel"] else np.zeros((n, 2))
-    return {"radius": np.asarray(p["radius"], float), "pos": np.asarray(p["pos"], float).reshape(n, 2),
-            "vel": vel, "seed": None, "scene_hash": scene_hash(scene), "made_for": shape_of(scene),
-            "scene_name": scene["name"],
-            "start": "explicit", "jitter": 0.0, "as_given": reason, "settle_steps": 0,
-            "ke_per_particle": float("nan"), "ke_threshold": float("nan")}
+    given = {"radius": np.asarray(p["radius"], float), "pos": np.asarray(p["pos"], float).reshape(n, 2),
+             "vel": vel, "seed": None, "scene_hash": scene_hash(scene), "made_for": shape_of(scene),
+             "scene_name": scene["name"],
+             "start": "explicit", "jitter": 0.0, "as_given": reason, "settle_steps": 0,
+             "ke_per_particle": float("nan"), "ke_threshold": float("nan")}
+    where = f"scene '{scene['name']}' (particles.pos, particles.radius, particles.vel)"
+    check_arrays(where, given)
+    check_fits(given, scene, where)  # used as given: step 0 is this state
+    return given
 
 
 def start_of(scene: dict) -> str:
@@ -264,10 +273,12 @@ def start_of(scene: dict) -> str:
 
 def save_packing(path: str | os.PathLike, packing: dict) -> str:
     """Write a packing atomically (through a hidden temporary file, removed when the write fails); returns
-    its SHA-256. The parent directory must exist or be creatable; raises OSError when it cannot be written."""
+    its SHA-256. The parent directory must exist or be creatable; raises OSError when it cannot be written and
+    :class:`PackingError` (before writing) for arrays that :func:`check_arrays` refuses."""
     path = Path(path)
+    check_arrays(path, packing)
     path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {k: packing[k] for k in ("radius", "pos", "vel")}
+    arrays = {k: packing[k] for k in PACKING_ARRAYS}
     info = {k: v for k, v in packing.items() if k not in arrays}
     write_npz_atomic(path, {**arrays, "info": np.array(json.dumps(info))})
     return file_hash(path)
@@ -279,37 +290,87 @@ def file_hash(path) -> str:
 
 
 def load_packing(path: str | os.PathLike, scene: dict | None = None) -> dict:
-    """Read a packing file; with ``scene``, check that it fits (:func:`check_fits`). Raises
-    :class:`PackingError` for a missing, truncated or corrupted file and for one that does not fit."""
+    """Read a packing file and check its arrays and provenance (:func:`check_arrays`, :func:`check_info`);
+    with ``scene``, check that it fits (:func:`check_fits`). Raises :class:`PackingError` naming the file for
+    a missing, truncated, corrupted or malformed file and for one that does not fit."""
     try:
-        with np.load(path) as data:
-            packing = {k: data[k] for k in ("radius", "pos", "vel")}
-            packing.update(json.loads(str(data["info"])))
+        data = np.load(path)
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise PackingError(f"{path}: not a packing file: a single array, not an .npz archive; {REMAKE}")
+        with data:
+            missing = [k for k in (*PACKING_ARRAYS, "info") if k not in data.files]
+            if missing:
+                raise PackingError(f"{path}: not a packing file: it lacks the array '{missing[0]}' (it holds "
+                                   f"{', '.join(data.files) or 'none'}); {REMAKE}")
+            packing = {k: data[k] for k in PACKING_ARRAYS}
+            info = data["info"]
+        packing.update(check_info(path, info))
         packing["hash"] = file_hash(path)
     except CORRUPT_FILE_ERRORS as err:
-        raise PackingError(f"{path}: not a readable packing file ({type(err).__name__}: {err}); make it again "
-                           "with 'python3 -m reference pack'") from None
+        raise PackingError(f"{path}: not a readable packing file ({type(err).__name__}: {err}); {REMAKE}") from None
+    check_arrays(path, packing)
     packing["file"] = str(Path(path).resolve())
     if scene is not None:
         check_fits(packing, scene, path)
     return packing
 
 
+def check_arrays(path, packing: dict) -> None:
+    """Raise :class:`PackingError` naming ``path`` and the array unless ``radius`` is (N,) and ``pos`` and
+    ``vel`` are (N, 2) (N >= 1), all of real floating dtype, finite, with every radius > 0 (cm, cm/s)."""
+    n = np.shape(packing["radius"])[0] if np.ndim(packing["radius"]) == 1 else None
+    for key, shape in PACKING_ARRAYS.items():
+        a = np.asarray(packing[key])
+        want = "(N,)" if shape == () else f"(N, {shape[0]})"
+        if a.ndim != 1 + len(shape) or a.shape[1:] != shape or (n is not None and len(a) != n) or len(a) == 0:
+            raise PackingError(f"{path}: array '{key}' has shape {a.shape}, not {want} with N = "
+                               f"{n or 'len(radius) >= 1'}; {REMAKE}")
+        if a.dtype.kind != "f":
+            raise PackingError(f"{path}: array '{key}' has dtype {a.dtype}, not a real float; {REMAKE}")
+        bad = np.flatnonzero(~np.isfinite(a).reshape(len(a), -1).all(axis=1))
+        if len(bad):
+            raise PackingError(f"{path}: array '{key}' is not finite at disc {bad[0]} ({len(bad)} discs); {REMAKE}")
+    small = np.flatnonzero(packing["radius"] <= 0)
+    if len(small):
+        raise PackingError(f"{path}: array 'radius' is {packing['radius'][small[0]]:g} <= 0 at disc {small[0]}; "
+                           f"{REMAKE}")
+
+
+def check_info(path, info: np.ndarray) -> dict:
+    """The provenance of a packing file: the JSON object in its 0-d string array ``info``, whose keys must not
+    shadow the arrays and whose ``seed``, ``made_for`` and ``scene_hash`` have their types. Raises
+    :class:`PackingError` naming ``path`` and the field."""
+    try:
+        value = json.loads(str(info)) if info.ndim == 0 and info.dtype.kind == "U" else None
+    except ValueError:
+        value = None
+    if not isinstance(value, dict):
+        raise PackingError(f"{path}: array 'info' is not a JSON object in a string; {REMAKE}")
+    for key, types in INFO_TYPES.items():
+        if key in value and not (isinstance(value[key], types) and not isinstance(value[key], bool)):
+            raise PackingError(f"{path}: info field '{key}' is {value[key]!r}, not of type "
+                               f"{' or '.join(t.__name__ for t in types)}; {REMAKE}")
+    shadowing = sorted(set(value) & {*PACKING_ARRAYS, "hash", "file"})
+    if shadowing:
+        raise PackingError(f"{path}: info field '{shadowing[0]}' would replace an array or the file's identity; "
+                           f"{REMAKE}")
+    return value
+
+
 def check_fits(packing: dict, scene: dict, path) -> None:
     """Raise :class:`PackingError` naming the first way the packing does not fit ``scene``: a key of its
-    ``made_for`` that differs, then its arrays (box.n discs, every disc inside the box, radii the scene's
-    distribution can draw)."""
+    ``made_for`` that differs, then its arrays (box.n discs, every disc inside the box at rest, radii the
+    scene's distribution can draw, no overlap at step 0 beyond the blow-up bound)."""
     want = shape_of(scene)
     for key, value in packing.get("made_for", {}).items():
         if key in want and value != want[key]:
             raise PackingError(f"{path} was made for {key} = {value!r} but the scene has {key} = {want[key]!r}; "
                                "make a packing for this scene with 'python3 -m reference pack'")
-    n, width, p = scene["box"]["n"], scene["box"]["width"], scene["particles"]
-    a, x = np.asarray(packing["radius"], float), np.asarray(packing["pos"], float)[:, 0]
+    n, p = scene["box"]["n"], scene["particles"]
+    a = np.asarray(packing["radius"], float)
     if len(a) != n:
         raise PackingError(f"{path} holds {len(a)} discs but the scene has box.n = {n}")
-    if np.any(x - a < -0.5 * a) or np.any(x + a > width + 0.5 * a):
-        raise PackingError(f"{path} has discs outside the box of width {width}")
+    check_inside(packing, scene, path)
     # Radii are stored as drawn (float64, no arithmetic), so the bounds hold exactly; 1e-12 relative allows
     # for a distribution written in other decimal digits.
     if p["radii"] == "mono" and not np.allclose(a, p["mean"], rtol=1e-12, atol=0.0):
@@ -318,6 +379,42 @@ def check_fits(packing: dict, scene: dict, path) -> None:
     if p["radii"] == "gaussian" and (a.min() < p["min"] * (1 - 1e-12) or a.max() > p["max"] * (1 + 1e-12)):
         raise PackingError(f"{path} holds radii {a.min():.4g}..{a.max():.4g} cm outside the scene's "
                            f"particles.min..max = {p['min']}..{p['max']}")
+    check_overlaps(packing, path)
+
+
+# How far a disc may reach beyond a wall's rest plane (x = 0, x = W, y = 0, where every wall is at t = 0), as
+# a fraction of its radius: far deeper than any settled contact, and within the blow-up bound of the engines.
+WALL_REACH = 0.5
+
+
+def check_inside(packing: dict, scene: dict, path) -> None:
+    """Raise :class:`PackingError` for a disc that reaches more than :data:`WALL_REACH` radii beyond the
+    left wall (x = 0), the right wall (x = box.width) or the floor (y = 0)."""
+    width, a = scene["box"]["width"], np.asarray(packing["radius"], float)
+    x, y = np.asarray(packing["pos"], float).T
+    beyond = {"left wall x = 0": a - x, f"right wall x = box.width = {width}": x + a - width, "floor y = 0": a - y}
+    for wall, depth in beyond.items():
+        out = np.flatnonzero(depth > WALL_REACH * a)
+        if len(out):
+            raise PackingError(f"{path} has {len(out)} discs outside the box of width {width} (disc {out[0]} at "
+                               f"({x[out[0]]:.4g}, {y[out[0]]:.4g}) cm reaches {depth[out[0]]:.3g} cm beyond the "
+                               f"{wall}); make a packing for this scene with 'python3 -m reference pack'")
+
+
+def check_overlaps(packing: dict, path) -> None:
+    """Raise :class:`PackingError` when two discs overlap at step 0 by more than the blow-up bound
+    (:data:`reference.engine.MAX_OVERLAP_RATIO` of the smaller radius): such a run would fail at once."""
+    a, pos = np.asarray(packing["radius"], float), np.asarray(packing["pos"], float)
+    pairs = cKDTree(pos).query_pairs(2 * a.max(), output_type="ndarray")
+    if not len(pairs):
+        return
+    i, j = pairs.T
+    ratio = (a[i] + a[j] - np.hypot(*(pos[i] - pos[j]).T)) / np.minimum(a[i], a[j])
+    worst = int(np.argmax(ratio))
+    if ratio[worst] > MAX_OVERLAP_RATIO:
+        raise PackingError(f"{path}: discs {i[worst]} and {j[worst]} overlap by {ratio[worst]:.2f} of the smaller "
+                           f"radius at step 0 (blow-up bound {MAX_OVERLAP_RATIO}); make the packing again with "
+                           "'python3 -m reference pack'")
 
 
 def packing_info(packing: dict) -> dict:
