@@ -12,7 +12,7 @@ import json
 import tomllib
 from pathlib import Path
 
-from .schema import LENGTH_GROUPS, SCHEMA, Field, SceneError, resolve
+from .schema import LENGTH_GROUPS, SCHEMA, Field, SceneError, check_memory, resolve
 
 PRESETS = Path(__file__).parent / "presets"
 SWEEPS = Path(__file__).parent / "sweeps"
@@ -45,13 +45,21 @@ def catalogue_text(as_json: bool = False) -> str:
 
 
 def read_toml(path: Path) -> dict:
+    """The table of a TOML file; raises :class:`SceneError` naming the file for one that cannot be read, is
+    not UTF-8 (naming the byte offset) or is not valid TOML."""
     try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except tomllib.TOMLDecodeError as err:
-        raise SceneError(f"{path}: not valid TOML: {err}") from None
+        data = path.read_bytes()
     except OSError as err:
         raise SceneError(f"cannot read scene file {path}: {err.strerror}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise SceneError(f"{path}: not UTF-8 text: byte 0x{data[err.start]:02x} at offset {err.start} cannot be "
+                         "decoded; save the file as UTF-8") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(f"{path}: not valid TOML: {err}") from None
 
 
 def raw_scene(name_or_path: str) -> dict:
@@ -67,9 +75,15 @@ def raw_scene(name_or_path: str) -> dict:
 
 
 def load_scene(name_or_path: str, overrides: dict | None = None) -> dict:
-    """Resolve a preset or scene file, after applying ``overrides`` (dotted key -> value)."""
-    raw = apply_overrides(raw_scene(name_or_path), overrides or {})
-    return resolve(raw)
+    """Resolve a preset or scene file, after applying ``overrides`` (dotted key -> value), and check that a run
+    of it fits in memory (:func:`.schema.check_memory`). Errors name the scene."""
+    raw = raw_scene(name_or_path)
+    try:
+        scene = resolve(apply_overrides(raw, overrides or {}))
+        check_memory(scene)
+    except SceneError as err:
+        raise SceneError(f"scene {name_or_path}: {err}") from None
+    return scene
 
 
 def apply_overrides(raw: dict, overrides: dict) -> dict:
@@ -84,6 +98,9 @@ def apply_overrides(raw: dict, overrides: dict) -> dict:
             spec = spec[key]
             if depth < len(keys) - 1:
                 node = node.setdefault(key, {})
+                if not isinstance(node, dict):
+                    raise SceneError(f"'{'.'.join(keys[:depth + 1])}' must be a table ([{'.'.join(keys[:depth + 1])}] "
+                                     f"in the scene file), not {type(node).__name__} {node!r}")
         if not isinstance(spec, Field):
             raise SceneError(f"override '{dotted}' names a table; give a leaf key such as '{dotted}.{next(iter(spec))}'")
         for group in LENGTH_GROUPS:  # a length given one way replaces the same length given another way
@@ -113,23 +130,61 @@ def scene_hash(scene: dict) -> str:
 
 
 def load_sweep(name_or_path: str) -> dict:
-    """Read a sweep (preset name or ``.toml`` path) and check that every point resolves to a valid scene."""
+    """Read a sweep (preset name or ``.toml`` path), check its keys and their types (:data:`SWEEP_KEYS`,
+    :func:`check_points`) and that every point resolves to a valid scene. Errors name the sweep file."""
     path = Path(name_or_path)
     if path.suffix != ".toml":
         path = SWEEPS / f"{name_or_path}.toml"
         if not path.exists():
             raise SceneError(f"unknown sweep '{name_or_path}': give one of {', '.join(list_sweeps())} or a .toml file")
     sweep = read_toml(path)
-    allowed = {"name", "description", "base", "seeds", "set", "points"}
-    unknown = sorted(set(sweep) - allowed)
+    unknown = sorted(set(sweep) - set(SWEEP_KEYS))
     if unknown:
-        raise SceneError(f"unknown key '{unknown[0]}' in sweep {path} (allowed: {', '.join(sorted(allowed))})")
+        raise SceneError(f"unknown key '{unknown[0]}' in sweep {path} (allowed: {', '.join(sorted(SWEEP_KEYS))})")
     for key in ("base", "seeds", "points"):
         if key not in sweep:
             raise SceneError(f"sweep {path} lacks '{key}'")
+    for key, (kind, what) in SWEEP_KEYS.items():
+        if key in sweep and not isinstance(sweep[key], kind):
+            raise SceneError(f"sweep {path}: '{key}' must be {what}; got {sweep[key]!r}")
+    seeds = sweep["seeds"]
+    if not seeds or any(isinstance(k, bool) or not isinstance(k, int) or k < 0 for k in seeds):
+        raise SceneError(f"sweep {path}: 'seeds' must be a non-empty list of integers >= 0; got {seeds!r}")
+    check_points(path, sweep["points"])
     for run in sweep_runs(sweep):
-        load_scene(sweep["base"], run["overrides"])
+        try:
+            load_scene(sweep["base"], run["overrides"])
+        except SceneError as err:
+            raise SceneError(f"sweep {path}, point '{run['label']}': {err}") from None
     return sweep
+
+
+# The keys of a sweep file: their types and how to say them.
+SWEEP_KEYS = {"name": (str, "a string"), "description": (str, "a string"), "base": (str, "a preset or .toml scene"),
+              "seeds": (list, "a list of integers >= 0"), "set": (dict, "a table of dotted scene keys"),
+              "points": (list, "an array of tables ([[points]], each with a label and a set)")}
+
+
+def check_points(path: Path, points: list) -> None:
+    """Each point of a sweep is a table holding a unique string ``label`` and optionally a ``set`` table."""
+    if not points:
+        raise SceneError(f"sweep {path}: 'points' is empty; give at least one [[points]] table")
+    labels = set()
+    for k, point in enumerate(points):
+        if not isinstance(point, dict):
+            raise SceneError(f"sweep {path}: points[{k}] must be a table ([[points]]); got {point!r}")
+        unknown = sorted(set(point) - {"label", "set"})
+        if unknown:
+            raise SceneError(f"sweep {path}: unknown key '{unknown[0]}' in points[{k}] (allowed: label, set)")
+        if not isinstance(point.get("label"), str) or not point["label"]:
+            raise SceneError(f"sweep {path}: points[{k}] needs a non-empty string 'label'; got "
+                             f"{point.get('label')!r}")
+        if point["label"] in labels:
+            raise SceneError(f"sweep {path}: points[{k}] repeats the label {point['label']!r}; labels must differ")
+        labels.add(point["label"])
+        if not isinstance(point.get("set", {}), dict):
+            raise SceneError(f"sweep {path}: points[{k}].set must be a table of dotted scene keys; got "
+                             f"{point['set']!r}")
 
 
 def sweep_runs(sweep: dict) -> list[dict]:

@@ -43,8 +43,8 @@ def one_of(*choices):
 
 
 def vector2(x):
-    if len(x) != 2 or not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in x):
-        return "must be a list of two numbers [x, y]"
+    if len(x) != 2 or not all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in x):
+        return "must be a list of two finite numbers [x, y]"
     return None
 
 
@@ -182,7 +182,9 @@ def resolve(raw: dict, schema: dict = SCHEMA, prefix: str = "") -> dict:
     Raises :class:`SceneError` naming the dotted key for unknown keys, wrong types and values out of range.
     """
     if not isinstance(raw, dict):
-        raise SceneError(f"{prefix.rstrip('.') or 'scene'}: must be a table")
+        where = prefix.rstrip(".")
+        raise SceneError(f"'{where}' must be a table ([{where}] in the file), not {type(raw).__name__} {raw!r}"
+                         if where else f"a scene must be a table, not {type(raw).__name__}")
     unknown = sorted(set(raw) - set(schema))
     if unknown:
         raise SceneError(f"unknown key '{prefix}{unknown[0]}' (allowed here: {', '.join(sorted(schema))})")
@@ -372,6 +374,43 @@ def check_time_step(scene: dict) -> list[str]:
     return []
 
 
+# Memory bound. A run holds per disc its state, forces and neighbour list: a peak of about 1 KiB measured for
+# 500-2000 discs in rows, STATE_BYTES_PER_DISC allows four times that for dense piles. The recorder keeps per
+# sample ~20 numbers as Python objects (SAMPLE_BYTES) and per snapshot 4 floats of 8 bytes per disc (positions
+# and velocities), three times over while the series are written (the lists, the arrays, the compressed
+# archive). A scene that would need more than MEMORY_SHARE of the memory available (MemAvailable) is refused.
+STATE_BYTES_PER_DISC, SAMPLE_BYTES, SNAPSHOT_COPIES = 4096, 1024, 3
+MEMORY_SHARE = 0.5
+
+
+def run_bytes(scene: dict) -> int:
+    """Estimated peak memory of one run of ``scene`` (settling included), bytes (see the bound above)."""
+    run, n = scene["run"], scene["box"]["n"]
+    snapshots = run["steps"] // run["snapshot_every"] + 1
+    samples = run["steps"] // run["sample_every"] + 1
+    return n * (STATE_BYTES_PER_DISC + SNAPSHOT_COPIES * snapshots * 4 * 8) + samples * SAMPLE_BYTES
+
+
+def available_bytes() -> int | None:
+    """MemAvailable of /proc/meminfo in bytes; None where the system does not say."""
+    try:
+        with open("/proc/meminfo") as fh:
+            return next(int(line.split()[1]) * 1024 for line in fh if line.startswith("MemAvailable:"))
+    except (OSError, StopIteration, ValueError, IndexError):
+        return None
+
+
+def check_memory(scene: dict) -> None:
+    """Refuse (SceneError) a scene whose run would need more than MEMORY_SHARE of the available memory."""
+    need, free = run_bytes(scene), available_bytes()
+    if free is not None and need > MEMORY_SHARE * free:
+        run = scene["run"]
+        raise SceneError(f"'box.n' = {scene['box']['n']} discs over 'run.steps' = {run['steps']} (a snapshot every "
+                         f"{run['snapshot_every']}, a sample every {run['sample_every']}) would need about "
+                         f"{need / 2**30:.3g} GiB, more than {MEMORY_SHARE:g} of the {free / 2**30:.3g} GiB "
+                         "available; reduce box.n or run.steps, or raise run.snapshot_every")
+
+
 # Lattice jitter bound: two neighbours displaced towards each other overlap by up to 2 × jitter. Keeping that
 # within the overlap at which the time step is checked (HERTZ_REFERENCE_OVERLAP × the radius) means the first
 # settling steps are no stiffer than the step was checked for: jitter <= HERTZ_REFERENCE_OVERLAP / 2 × radius.
@@ -404,7 +443,8 @@ def check_start(scene: dict) -> None:
 
 
 def check_explicit(scene: dict) -> None:
-    """An explicit particle list: n positions, n positive radii, optional n velocities, inside the box."""
+    """An explicit particle list: n finite positions, n finite positive radii, optional n finite velocities,
+    centres inside the box (0 < x < W, y > 0)."""
     p, n, width = scene["particles"], scene["box"]["n"], scene["box"]["width"]
     if len(p["pos"]) != n or len(p["radius"]) != n:
         raise SceneError(f"'particles.pos' and 'particles.radius' must each hold box.n = {n} entries")
@@ -413,10 +453,10 @@ def check_explicit(scene: dict) -> None:
     for k, (xy, a) in enumerate(zip(p["pos"], p["radius"])):
         if vector2(xy):
             raise SceneError(f"'particles.pos[{k}]' must be [x, y]")
-        if not isinstance(a, (int, float)) or a <= 0:
-            raise SceneError(f"'particles.radius[{k}]' must be > 0; got {a!r}")
-        if not (0 < xy[0] < width):
-            raise SceneError(f"'particles.pos[{k}]' lies outside the box 0 < x < {width}")
+        if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a) or a <= 0:
+            raise SceneError(f"'particles.radius[{k}]' must be a finite number > 0; got {a!r}")
+        if not (0 < xy[0] < width and xy[1] > 0):
+            raise SceneError(f"'particles.pos[{k}]' = {xy} lies outside the box 0 < x < {width}, y > 0")
     for k, v in enumerate(p["vel"]):
         if vector2(v):
             raise SceneError(f"'particles.vel[{k}]' must be [vx, vy]")
