@@ -6,8 +6,12 @@ import os
 import sys
 from pathlib import Path
 
+from reference.arguments import integer, output_path, seed_number
+from reference.commandline import interrupt_on_sigterm
+
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
+MAX_THREADS = 1024  # far above any machine's cores: a bound against typos, not a tuning limit
 NO_INTEGRATOR = ("There is no --integrator: YADE's NewtonIntegrator is leapfrog (the reference's 'leapfrog'); "
                  "the reference's gear5 has no YADE counterpart.")
 
@@ -17,17 +21,6 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message):
         self.exit(EXIT_BAD_INPUT, f"error: {message} (see {self.prog} --help)\n")
-
-
-def seed_number(text: str) -> int:
-    """A packing seed: an integer >= 0 (numpy's generators take no negative seed)."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"--seed must be an integer >= 0, not {text!r}")
-    return value
 
 
 def scene_options(cmd: argparse.ArgumentParser) -> None:
@@ -54,11 +47,11 @@ def parser() -> argparse.ArgumentParser:
                                 "2 bad input (nothing written), 130 Ctrl-C (resumable).")
     run.add_argument("scene", nargs="?", help="preset name (see 'list') or a .toml scene file")
     scene_options(run)
-    run.add_argument("--steps", type=int, help="driven steps (default: the scene's run.steps)")
-    run.add_argument("--threads", type=int, default=1, help="OpenMP threads for YADE (default 1)")
+    run.add_argument("--steps", type=integer(1), help="driven steps (default: the scene's run.steps)")
+    run.add_argument("--threads", type=integer(1, MAX_THREADS), default=1, help="OpenMP threads for YADE (default 1)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
-    run.add_argument("--out", help="run directory to write")
-    run.add_argument("--resume", metavar="DIR", help="continue the killed or failed run in DIR from its last "
+    run.add_argument("--out", type=output_path, help="run directory to write")
+    run.add_argument("--resume", type=output_path, metavar="DIR", help="continue the killed or failed run in DIR from its last "
                      "checkpoint (run.checkpoint_every); its scene, law, seed and packing come from DIR/meta.json")
 
     script = sub.add_parser("script", help="write a scene as one plain YADE script (yade scene.py OUT)",
@@ -69,24 +62,24 @@ def parser() -> argparse.ArgumentParser:
                             epilog="Exit status: 0 written, 2 bad input (nothing written).")
     script.add_argument("scene", help="preset name (see 'list') or a .toml scene file")
     scene_options(script)
-    script.add_argument("--out", help="script file to write (.py)")
+    script.add_argument("--out", type=output_path, help="script file to write (.py)")
 
     listing = sub.add_parser("list", help="list preset scenes and sweeps, one per line: name, kind, description")
     listing.add_argument("--json", action="store_true", help="a JSON list of {name, kind, description}")
 
     table = sub.add_parser("batch-table", help="write a yade-batch table for a sweep")
     table.add_argument("sweep", help="sweep name (reference/scenes/sweeps) or .toml file")
-    table.add_argument("--out", required=True, help="table file to write")
+    table.add_argument("--out", type=output_path, required=True, help="table file to write")
     table.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="hertz-mindlin")
-    table.add_argument("--steps", type=int, default=0, help="driven steps per job (default: the sweep's)")
-    table.add_argument("--out-root", default="runs/yade", help="root of the jobs' run directories")
-    table.add_argument("--seeds", type=int, nargs="*", help="keep only these seeds")
-    table.add_argument("--points", type=int, nargs="*", help="keep only these point indices")
+    table.add_argument("--steps", type=integer(0), default=0, help="driven steps per job (default: the sweep's)")
+    table.add_argument("--out-root", type=output_path, default="runs/yade", help="root of the jobs' run directories")
+    table.add_argument("--seeds", type=seed_number, nargs="*", help="keep only these seeds")
+    table.add_argument("--points", type=integer(0), nargs="*", help="keep only these point indices")
 
     batch = sub.add_parser("batch", help="run yade-batch on a table inside a private network namespace")
     batch.add_argument("table", help="table file (see batch-table)")
-    batch.add_argument("-j", "--jobs", type=int, default=2, help="simultaneous jobs (default 2)")
-    batch.add_argument("--log-dir", help="job logs (default: runs/yade/batch-logs/<table name>)")
+    batch.add_argument("-j", "--jobs", type=integer(1, MAX_THREADS), default=2, help="simultaneous jobs (default 2)")
+    batch.add_argument("--log-dir", type=output_path, help="job logs (default: runs/yade/batch-logs/<table name>)")
     batch.add_argument("--allow-network", action="store_true",
                        help="run yade-batch even where 'unshare -rn' is refused (it then listens on 0.0.0.0)")
     return p
@@ -103,8 +96,11 @@ def table_command(args) -> int:
     from .batch.tables import write_table
     try:
         n = write_table(args.sweep, args.out, args.law, args.steps, args.out_root, args.seeds, args.points)
-    except (SceneError, ValueError, IndexError) as err:
+    except (SceneError, ValueError) as err:
         sys.stderr.write(f"error: {err}\n")
+        return EXIT_BAD_INPUT
+    except OSError as err:
+        sys.stderr.write(f"error: --out {args.out}: {err.strerror}; choose a writable place\n")
         return EXIT_BAD_INPUT
     print(f"{args.out}: {n} jobs")
     return 0
@@ -139,6 +135,7 @@ def dispatch(args) -> int:
 
 
 def main(argv=None) -> int:
+    interrupt_on_sigterm()  # SIGTERM is a Ctrl-C: the worker is stopped, the run stays resumable
     args = parser().parse_args(argv)
     try:
         status = dispatch(args)

@@ -15,7 +15,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from .tables import TableError, read_table
+from .tables import TableError, check_table, read_table
 
 SCRIPT = Path(__file__).with_name("sweep_job.py")
 REPO = Path(__file__).resolve().parents[2]
@@ -23,7 +23,8 @@ INNER = 'ip link set lo up 2>/dev/null || true; exec "$@"'
 
 
 class BatchUnavailable(RuntimeError):
-    """The batch cannot run: yade-batch or the network sandbox is missing, or the table is unreadable."""
+    """The batch cannot run: yade-batch or the network sandbox is missing, or a line of the table is no valid
+    job (:func:`.tables.check_table`)."""
 
 
 def sandbox_available() -> bool:
@@ -79,7 +80,10 @@ def run_batch(table, jobs: int = 2, log_dir=None, allow_network: bool = False, c
     """Run the batch (blocking); returns 0 when every job left a complete run directory, 1 otherwise
     (yade-batch itself exits 0 even when jobs fail). Jobs run with ``cwd`` (default: the repository root),
     against which the table's relative ``out`` paths resolve."""
-    table_out_dirs(table, cwd)  # an unreadable table is refused before anything runs
+    try:
+        check_table(table, cwd or REPO)  # every line checked as a job before anything runs
+    except TableError as err:
+        raise BatchUnavailable(str(err)) from None
     sandbox = sandbox_available()
     if not sandbox and not allow_network:
         raise BatchUnavailable("'unshare -rn' is not permitted here, so yade-batch would listen on 0.0.0.0 "

@@ -17,7 +17,7 @@ import ast
 import re
 from pathlib import Path
 
-from reference.scenes import load_scene, load_sweep, sweep_runs
+from reference.scenes import SceneError, load_scene, load_sweep, sweep_runs
 
 COLUMNS = ("description", "sweep", "point", "label", "seed", "law", "steps", "out")
 REQUIRED_COLUMNS = ("sweep", "point", "seed")  # what a hand-written table must have at least
@@ -80,12 +80,23 @@ def format_table(rows: list[dict], sweep_name: str, command: str) -> str:
 
 def write_table(sweep_name: str, out_path, law: str = "hertz-mindlin", steps: int = 0,
                 out_root: str = DEFAULT_OUT_ROOT, seeds: list[int] | None = None, points: list[int] | None = None) -> int:
-    """Write the table of a sweep to ``out_path``; ``seeds``/``points`` keep only those. Returns the row count."""
+    """Write the table of a sweep to ``out_path``; ``seeds``/``points`` keep only those (each one the sweep has,
+    else ValueError before anything is written). Returns the row count."""
+    if not natural(steps):
+        raise ValueError(f"--steps {steps}: give driven steps >= 0 (0 = the sweep's run.steps)")
     rows = table_rows(sweep_name, law, steps, out_root)
+    for option, wanted, have in (("--seeds", seeds, {r["seed"] for r in rows}),
+                                 ("--points", points, {r["point"] for r in rows})):
+        absent = sorted(set(wanted or ()) - have)
+        if absent:
+            raise ValueError(f"{option} {absent[0]}: sweep {sweep_name} has only {option[2:]} "
+                             f"{', '.join(map(str, sorted(have)))}")
     if seeds:
         rows = [r for r in rows if r["seed"] in seeds]
     if points is not None:
         rows = [r for r in rows if r["point"] in points]
+    if not rows:
+        raise ValueError(f"--points selects no point of sweep {sweep_name}: give point indices or leave it out")
     command = f"python3 -m yade_scenes batch-table {sweep_name} --law {law}" + (f" --steps {steps}" if steps else "")
     text = format_table(rows, Path(sweep_name).stem, command)
     out_path = Path(out_path)
@@ -101,16 +112,25 @@ class TableError(ValueError):
 
 
 def read_table(path) -> list[dict]:
-    """The job lines of a table as dicts (column → value), in file order.
+    """The job lines of a table as dicts (column → value), in file order (:func:`table_lines`)."""
+    return [row for _, row in table_lines(path)]
+
+
+def table_lines(path) -> list[tuple[int, dict]]:
+    """The job lines of a table as (line number, dict of column → value), in file order.
 
     ``#`` starts a comment; the first remaining line names the columns; values are Python literals (strings
-    quoted), except ``description``, which is verbatim. Raises :class:`TableError` naming file and line.
+    quoted), except ``description``, which is verbatim; each value has its column's type
+    (:data:`CELL_CHECKS`). Raises :class:`TableError` naming file, line and column.
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_bytes().decode("utf-8")
     except OSError as err:
         raise TableError(f"cannot read table {path}: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise TableError(f"table {path}: not UTF-8 text (byte offset {err.start}); write it again with "
+                         "'python3 -m yade_scenes batch-table'") from None
     lines = [(k, line.split("#", 1)[0].split()) for k, line in enumerate(text.splitlines(), 1)]
     lines = [(k, words) for k, words in lines if words]
     if not lines:
@@ -119,25 +139,87 @@ def read_table(path) -> list[dict]:
     missing = [c for c in REQUIRED_COLUMNS if c not in head]
     if missing:
         raise TableError(f"table {path} lacks column '{missing[0]}' (header: {' '.join(head)})")
+    if len(set(head)) != len(head):
+        raise TableError(f"table {path}: the header names a column twice ({' '.join(head)})")
     rows = []
     for k, values in lines[1:]:
         if len(values) != len(head):
             raise TableError(f"{path}:{k}: {len(values)} values for {len(head)} columns")
-        rows.append({column: read_value(path, k, column, text) for column, text in zip(head, values)})
+        rows.append((k, {column: read_value(path, k, column, text) for column, text in zip(head, values)}))
     if not rows:
         raise TableError(f"table {path} has no job lines")
     return rows
 
 
 def read_value(path: Path, line: int, column: str, text: str):
-    """One cell: ``description`` verbatim, any other column a Python literal."""
+    """One cell: ``description`` verbatim, any other column a Python literal, checked by :data:`CELL_CHECKS`."""
     if column == "description":
-        return text
-    try:
-        return ast.literal_eval(text)
-    except (ValueError, SyntaxError):
-        raise TableError(f"{path}:{line}: column '{column}': {text!r} is not a literal "
-                         "(strings must be quoted)") from None
+        value = text
+    else:
+        try:
+            value = ast.literal_eval(text)
+        except (ValueError, SyntaxError, MemoryError, RecursionError):
+            raise TableError(f"{path}:{line}: column '{column}': {text!r} is not a literal "
+                             "(strings must be quoted)") from None
+    check = CELL_CHECKS.get(column)
+    if check is not None and not check[0](value):
+        raise TableError(f"{path}:{line}: column '{column}' must be {check[1]}; got {text!r}")
+    return value
+
+
+LAWS = ("hertz-mindlin", "lee1993")
+
+
+def natural(x) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool) and x >= 0
+
+
+# What each known column holds (column -> (test, what to write)), as format_table writes it.
+CELL_CHECKS = {
+    "description": (lambda x: re.fullmatch(r"[A-Za-z0-9._-]+", x) is not None, "a job name of letters, digits, ._-"),
+    "sweep": (lambda x: isinstance(x, str) and x != "", "a quoted sweep name or .toml path"),
+    "point": (natural, "a point index >= 0 (0 = the sweep's first point)"),
+    "label": (lambda x: isinstance(x, str), "the point's quoted label"),
+    "seed": (natural, "a packing seed, an integer >= 0"),
+    "law": (lambda x: x in LAWS, "one of " + ", ".join(map(repr, LAWS))),
+    "steps": (natural, "driven steps, an integer >= 0 (0 = the sweep's run.steps)"),
+    "out": (lambda x: isinstance(x, str) and x != "", "a quoted run directory"),
+}
+
+
+def check_table(path, cwd=None) -> list[dict]:
+    """Every line of a table checked as a job before any runs: known columns only, the sweep readable, the
+    point one of its points with that label, the line's scene valid, no two lines with the same ``out``
+    (relative ones resolved against ``cwd``, default the current directory). Returns the rows; raises
+    :class:`TableError` naming file, line and column."""
+    path, base, seen, sweeps = Path(path), Path(cwd or "."), {}, {}
+    rows = table_lines(path)
+    unknown = sorted(set(rows[0][1]) - set(COLUMNS))
+    if unknown:
+        raise TableError(f"table {path}: unknown column '{unknown[0]}' (allowed: {', '.join(COLUMNS)})")
+    for k, row in rows:
+        try:
+            sweep = sweeps.get(row["sweep"]) or sweeps.setdefault(row["sweep"], load_sweep(row["sweep"]))
+        except SceneError as err:
+            raise TableError(f"{path}:{k}: column 'sweep': {err}") from None
+        points = sweep["points"]
+        if row["point"] >= len(points):
+            raise TableError(f"{path}:{k}: column 'point' = {row['point']}, but sweep {row['sweep']} has points "
+                             f"0..{len(points) - 1}")
+        if row.get("label", points[row["point"]]["label"]) != points[row["point"]]["label"]:
+            raise TableError(f"{path}:{k}: column 'label' {row['label']!r} is not point {row['point']}'s label "
+                             f"{points[row['point']]['label']!r}; write the table again with batch-table")
+        try:
+            load_scene(sweep["base"], point_overrides(sweep, row["point"], row.get("steps", 0)))
+        except SceneError as err:
+            raise TableError(f"{path}:{k}: {err}") from None
+        if "out" in row:
+            out = (base / row["out"]).resolve()
+            if out in seen:
+                raise TableError(f"{path}:{k}: column 'out' {row['out']!r} is also line {seen[out]}'s; give each "
+                                 "job its own run directory")
+            seen[out] = k
+    return [row for _, row in rows]
 
 
 def committed_tables() -> dict[str, Path]:
