@@ -2,68 +2,27 @@
 
 Exit status: 0 on success, 1 when a run fails (e.g. blow-up), 2 on bad input (bad arguments; a missing,
 corrupt or unfitting file; an unwritable output: one line on stderr, nothing written), 130 on Ctrl-C (one
-line; a run stays resumable with ``--resume``). The same discipline (:class:`OneLineParser`, :func:`guarded`)
-serves the comparison harness.
+line; a run stays resumable with ``--resume``); SIGTERM is a Ctrl-C. The same discipline
+(:mod:`reference.commandline`) serves the comparison harness.
 """
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
 from pathlib import Path
 
-from . import engine, packing
+from . import batch_spec, engine, packing
 from .integrators import INTEGRATORS
 from .laws import LAWS
 from .progress import Progress, settling_reporter
 from .outputs import RunIncomplete, read_meta, removed_on_error
-from .ownership import OutputRefused, check_replaceable, output_argument, writer_lock
+from .arguments import output_path, seed_number
+from .commandline import EXIT_FAILED, EXIT_OK, OneLineParser, guarded, interrupt_on_sigterm, writable
+from .ownership import OutputRefused, check_replaceable, writer_lock
 from .scenes import SceneError, catalogue_text, load_scene, parse_override, scene_hash
 from .scenes.schema import check_time_step, resolve
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 DEFAULT_SEED, DEFAULT_LAW, DEFAULT_INTEGRATOR = 1, "lee1993", "gear5"
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line on stderr (the usage is in ``--help``), exit status 2."""
-
-    def error(self, message: str):
-        self.exit(EXIT_BAD_INPUT, f"error: {self.prog}: {message} (see --help)\n")
-
-
-def guarded(command, args, bad_input: tuple, what_now=lambda: "") -> int:
-    """``command(args)`` with the one error discipline: an exception of ``bad_input`` or an OSError (an
-    unreadable input, an unwritable output, a full disk) is one line and exit 2; Ctrl-C is one line and exit
-    130; both lines end with ``what_now()`` when it says how to continue. A listing whose reader went away
-    (``| head``) ends quietly with exit 0."""
-    try:
-        return command(args)
-    except BrokenPipeError:
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to flush at exit
-        return EXIT_OK
-    except bad_input as err:
-        print(f"error: {err}", file=sys.stderr)
-    except OSError as err:
-        where = f"{err.filename}: " if err.filename else ""
-        print(f"error: {where}{err.strerror or err}; " + (what_now() or "choose a readable input and a writable "
-                                                          "output"), file=sys.stderr)
-    except KeyboardInterrupt:
-        print(f"interrupted{'; ' + what_now() if what_now() else ''}", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    return EXIT_BAD_INPUT
-
-
-def seed_number(text: str) -> int:
-    """A packing seed from the command line: an integer >= 0 (numpy's generators take no negative seed)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"seed must be an integer >= 0, not {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"seed must be an integer >= 0, not {value}")
-    return value
 
 
 def scene_arguments(parser: argparse.ArgumentParser) -> None:
@@ -115,8 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
     scene_arguments(run)
     run.add_argument("--law", choices=sorted(LAWS), help=f"contact law (default {DEFAULT_LAW})")
     run.add_argument("--integrator", choices=sorted(INTEGRATORS), help=f"default {DEFAULT_INTEGRATOR}")
-    run.add_argument("--out", type=output_argument, help="run directory to write")
-    run.add_argument("--resume", type=output_argument, metavar="DIR", help="continue the killed or failed run in DIR from "
+    run.add_argument("--out", type=output_path, help="run directory to write")
+    run.add_argument("--resume", type=output_path, metavar="DIR", help="continue the killed or failed run in DIR from "
                      "its last checkpoint (scene, law, integrator and packing are read from DIR/meta.json)")
     run.add_argument("--quiet", action="store_true", help="no progress output")
     batch = sub.add_parser("batch", help="run several systems (seeds, sweep points) together in one vectorised "
@@ -128,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     pack.add_argument("scene")
     pack.add_argument("--seed", type=seed_number, default=DEFAULT_SEED)
     pack.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    pack.add_argument("--out", type=output_argument, required=True, help="packing file to write (.npz)")
+    pack.add_argument("--out", type=output_path, required=True, help="packing file to write (.npz)")
     pack.add_argument("--force", action="store_true", help="replace an existing packing file (only a packing "
                       "file: anything else is refused)")
     return parser
@@ -173,18 +132,6 @@ def is_packing_file(path: Path) -> bool:
     except (packing.PackingError, ValueError):
         return False
     return True
-
-
-def writable(directory: Path, what: str) -> None:
-    """Create ``directory`` and write a probe file in it, before any long work; raises SceneError naming
-    ``what`` when it cannot be written (the caller removes what was created)."""
-    probe = directory / f".probe.{os.getpid()}"
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as err:
-        raise SceneError(f"{what}: cannot write in {directory} ({err.strerror}); choose a writable place") from None
 
 
 def command_run(args) -> int:
@@ -273,21 +220,13 @@ def summary_line(label: str, meta: dict, out: Path) -> str:
 
 
 def command_batch(args) -> int:
-    try:
-        spec = json.loads(args.spec.read_text())
-        law, integrator = spec.get("law", "lee1993"), spec.get("integrator", "gear5")
-        entries = list(spec["members"])
-        for index, entry in enumerate(entries):
-            missing = [key for key in ("scene", "seed", "packing", "out") if key not in entry]
-            if missing:
-                raise SceneError(f"{args.spec}: batch member {index} lacks '{missing[0]}'")
-    except (OSError, ValueError, KeyError, AttributeError, TypeError) as err:  # ValueError: JSON, UTF-8
-        raise SceneError(f"{args.spec}: not a batch spec ({type(err).__name__}: {err})") from None
-    members = [batch_member(entry, k) for k, entry in enumerate(entries) if not is_complete(Path(entry["out"]))]
+    spec = batch_spec.read_spec(args.spec)
+    entries = batch_spec.check_members(args.spec, spec)  # every member checked before any file is written
+    members = [batch_member(entry) for entry in entries if not entry.complete]
     if not members:
         print(f"{args.spec}: all {len(entries)} members already complete")
         return EXIT_OK
-    checkpoint = spec.get("checkpoint")
+    law, integrator, checkpoint = spec["law"], spec["integrator"], spec["checkpoint"]
     label = f"batch of {len(members)} reference/{law}+{integrator}"
     bar = Progress(members[0].scene["run"]["steps"], label, enabled=not args.quiet)
     try:
@@ -303,28 +242,19 @@ def command_batch(args) -> int:
     return EXIT_OK
 
 
-def is_complete(run_dir: Path) -> bool:
-    try:
-        return read_meta(run_dir).get("status") == "complete"
-    except RunIncomplete:
-        return False
-
-
-def batch_member(entry: dict, index: int) -> engine.Member:
-    """One member of a batch spec (its keys checked by :func:`command_batch`): its scene, its packing (made
-    and saved when the file is missing)."""
-    scene = load_scene(entry["scene"], entry.get("overrides", {}))
-    path = Path(entry["packing"])
-    if path.exists():
-        start = packing.load_packing(path, scene)
-        if scene["particles"]["radii"] == "explicit" and start["scene_hash"] != scene_hash(scene):
-            raise SceneError(f"batch member {index}: explicit positions, but {path} was made from another scene")
+def batch_member(entry: batch_spec.Entry) -> engine.Member:
+    """One checked member of a batch spec (:func:`reference.batch_spec.check_members`): its scene and its
+    packing, made and saved when the file is missing (or read, when a member before it made it)."""
+    if entry.start is not None:
+        start = entry.start
+    elif entry.packing.exists():
+        start = packing.load_packing(entry.packing, entry.scene)
     else:
-        start = packing.make_packing(scene, int(entry["seed"]))
-        start["hash"] = packing.save_packing(path, start)
-        start["file"] = str(path.resolve())
+        start = packing.make_packing(entry.scene, entry.seed)
+        start["hash"] = packing.save_packing(entry.packing, start)
+        start["file"] = str(entry.packing.resolve())
     # the seed recorded is the one the packing was drawn from (None for an explicit start)
-    return engine.Member(scene, start["radius"], start["pos"], start["vel"], Path(entry["out"]), start.get("seed"),
+    return engine.Member(entry.scene, start["radius"], start["pos"], start["vel"], entry.out, start.get("seed"),
                          packing.packing_info(start))
 
 
@@ -332,6 +262,7 @@ COMMANDS = {"list": command_list, "run": command_run, "pack": command_pack, "bat
 
 
 def main(argv=None) -> int:
+    interrupt_on_sigterm()
     args = build_parser().parse_args(argv)
     try:
         return guarded(COMMANDS[args.command], args, (SceneError, packing.PackingError, FileExistsError, OutputRefused),
@@ -343,7 +274,7 @@ def main(argv=None) -> int:
 
 def how_to_continue(args) -> str:
     """How to go on after this command stopped (Ctrl-C, a full disk): '' when it left nothing to continue."""
-    out = args.resume or getattr(args, "out", None)
+    out = getattr(args, "resume", None) or getattr(args, "out", None)  # pack and batch have no --resume
     if args.command == "run" and out is not None and (Path(out) / "meta.json").exists():
         return f"the run is kept; continue it with: python3 -m reference run --resume {out}"
     if args.command == "batch":
