@@ -38,17 +38,6 @@ class OutputBusy(OutputRefused):
 
 
 # -- what may be replaced ------------------------------------------------------------------------------------
-def output_argument(text: str) -> Path:
-    """An ``--out``-like path of the command line: refuses an empty or blank text (it would mean the working
-    directory). For ``argparse``'s ``type=``: raises ValueError, which argparse reports in one line."""
-    if not text.strip():
-        raise ValueError("an empty path (it would mean the working directory); name the output")
-    return Path(text)
-
-
-output_argument.__name__ = "path"  # argparse names the type in its message: "invalid path value: ''"
-
-
 def protected_reason(path: Path, inputs=()) -> str | None:
     """Why ``path`` may never be replaced (``/``, ``$HOME``, the working directory or one of its parents, an
     input or a directory holding one), or None."""
