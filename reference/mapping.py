@@ -14,7 +14,11 @@ and R* ≈ a (``hertzian=True``) at a wall. Its damping is cn = 2 β sqrt(m_e ·
   overlap of 3e-3 cm, so the native shear springs stay stiffer than Lee's. kso cannot be set per material.
 * **β** so that a head-on impact of the mean pair at ``V_REF`` has Lee's restitution (with the scene's
   ``normal`` option). Lee's e grows slowly with impact speed (ζ ∝ v0^-1/5); Mindlin's does not, so slower
-  impacts are damped more in Lee's law than in the native one.
+  impacts are damped more in Lee's law than in the native one. Two cases need no integration: γ_n = 0 (both
+  contacts conservative: e = 1, β = 0), and a ``literal`` contact damped beyond :data:`ZETA_STICK`, whose
+  overlap creeps back towards 0 without ever separating (e = 0: no β matches). A contact so damped that no β
+  in [0, ``BETA_MAX``] reaches its restitution has no mapping either; :class:`MappingError` names the
+  parameter. Each impact is bounded (:data:`reference.impact.MAX_EVALUATIONS`).
 * **β_s** so that cs = 2 β_s sqrt(m_e ks) equals γ_s m_e at the reference overlap (0 when γ_s = 0).
 * μ per pair kind is passed to YADE by a ``MatchMaker`` (tan φ = μ).
 
@@ -30,13 +34,22 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from .impact import hertz_scale, impact, lee_force, mindlin_force
+from .impact import ImpactNotEnded, hertz_scale, lee_force, mindlin_force, restitution
 from .particles import disc_masses
 
 NU = 0.5
 V_REF = 20.0          # cm/s: reference impact speed for matching restitution
 WALL_RADIUS_FACTOR = 1e8  # YADE's Ig2_Wall_Sphere_ScGeom(hertzian=True): refR1 = 1e8 * a
 PAIR_KINDS = ("particle", "side", "bottom")
+BETA_MAX = 20.0       # upper end of the β search: Mindlin's e(20) = 5.2e-4, at any k_n, m and v0
+# In units of δ_s = (m v0²/k_n)^{2/5} and t_s = δ_s/v0, Lee's impact is x'' = -x^{3/2} - ζ x', x(0) = 0,
+# x'(0) = 1, with ζ = γ_n t_s alone. With attraction (literal) it separates only for ζ < 1.12799 (bisection on
+# the separation of that equation, integrated to t = 1e6 t_s); beyond, the overlap creeps back towards 0.
+ZETA_STICK = 1.12799
+
+
+class MappingError(ValueError):
+    """No Hertz–Mindlin β reproduces the contact's restitution; the message says what to change."""
 
 
 def wall_reduced_radius(a):
@@ -87,15 +100,44 @@ def mean_pair(scene: dict, kind: str) -> tuple[float, float]:
     return (m / 2.0 if kind == "particle" else m), scene["contact"][kind]["kn"]
 
 
+def damping_number(kn: float, gn: float, m_e: float, v0: float = V_REF) -> float:
+    """ζ = γ_n t_s of Lee's impact (see :data:`ZETA_STICK`): k_n in dyn/cm^1.5, γ_n in 1/s, m_e in g, v0 in cm/s."""
+    return gn * (m_e * v0 ** 2 / kn) ** 0.4 / v0
+
+
+def lee_restitution(kn: float, gn: float, m_e: float, end: str) -> float:
+    """Lee's restitution of the pair at V_REF (k_n in dyn/cm^1.5, γ_n in 1/s, m_e in g); raises MappingError
+    for an impact that does not end, worded for the caller to name the contact set."""
+    zeta = damping_number(kn, gn, m_e)
+    if end == "overlap" and zeta >= ZETA_STICK:
+        raise MappingError(f"gn = {gn:g} 1/s damps the mean pair's impact at {V_REF:g} cm/s so much that it never "
+                           f"separates (options.normal = 'literal': the overlap creeps back towards 0); lower gn "
+                           f"below {gn * ZETA_STICK / zeta:.4g}, or set options.normal = 'clamped'")
+    try:
+        return restitution(lee_force(kn, gn, m_e), m_e, V_REF, end=end)
+    except ImpactNotEnded as err:
+        raise MappingError(f"gn = {gn:g} 1/s: the mean pair's impact at {V_REF:g} cm/s is too slow to compute "
+                           f"({err}); lower gn") from None
+
+
 @functools.lru_cache(maxsize=256)
 def matched_betan(kn: float, gn: float, m_e: float, normal: str) -> float:
-    """β for which YADE's Mindlin damping gives Lee's restitution at V_REF for this pair."""
-    end = "overlap" if normal == "literal" else "force"
-    target = impact(lee_force(kn, gn, m_e), m_e, V_REF, end=end).restitution
+    """β for which YADE's Mindlin damping gives Lee's restitution at V_REF for this pair (k_n in dyn/cm^1.5,
+    γ_n in 1/s, m_e in g); raises MappingError, worded for the caller to name the contact set."""
+    if gn == 0.0:
+        return 0.0                       # undamped: both laws conservative, e = 1
+    target = lee_restitution(kn, gn, m_e, "overlap" if normal == "literal" else "force")
     if target >= 1.0 - 1e-12:
         return 0.0
-    e_of = lambda beta: impact(mindlin_force(kn, beta, m_e), m_e, V_REF, end="force", rtol=1e-9).restitution
-    return brentq(lambda beta: e_of(beta) - target, 0.0, 20.0, xtol=1e-8)
+    e_of = functools.lru_cache(maxsize=None)(           # brentq's first two calls then cost nothing more
+        lambda beta: restitution(mindlin_force(kn, beta, m_e), m_e, V_REF, end="force", rtol=1e-9))
+    if e_of(0.0) <= target:
+        return 0.0                       # damping below the integration's resolution of e
+    if e_of(BETA_MAX) >= target:
+        raise MappingError(f"gn = {gn:g} 1/s gives the mean pair restitution {target:.3g} at {V_REF:g} cm/s, "
+                           f"below the {e_of(BETA_MAX):.3g} of the strongest Hertz-Mindlin damping searched "
+                           f"(beta = {BETA_MAX:g}): lower gn")
+    return brentq(lambda beta: e_of(beta) - target, 0.0, BETA_MAX, xtol=1e-8)
 
 
 def mindlin_materials(scene: dict) -> dict:
@@ -108,7 +150,10 @@ def mindlin_materials(scene: dict) -> dict:
     for kind in PAIR_KINDS:
         m_e, kn = mean_pair(scene, kind)
         c = scene["contact"][kind]
-        betan[kind] = matched_betan(kn, c["gn"], m_e, scene["options"]["normal"])
+        try:
+            betan[kind] = matched_betan(kn, c["gn"], m_e, scene["options"]["normal"])
+        except MappingError as err:
+            raise MappingError(f"contact.{kind}.{err}") from None
         d_ref, _ = hertz_scale(m_e, kn, V_REF)
         e_other = young["particle" if kind == "particle" else kind]
         _, g_star = effective_moduli(young["particle"], e_other)

@@ -13,6 +13,12 @@ scene, which changes the order of the force sums at round-off level; the script 
 The script runs under the ``yade`` launcher (``yade scene.py``: GUI; ``yade -n -x scene.py``) and with
 ``/usr/bin/python3 scene.py`` (YADE imported as a module, no network servers); its first argument is the run
 directory it writes. Bad input: one line, exit 2, nothing written (as ``run``).
+
+A scene is data, even one received from someone else: every value from it (and from the command line or a
+packing file) enters the script as a Python literal that evaluates back to it exactly, and its free text (name,
+description, file names, the command line) appears only inside string literals, the header docstring among
+them; never in a comment or as code. The script is compiled before it is written; a script that does not compile
+is an internal error (one line, exit 2, nothing written).
 """
 from __future__ import annotations
 
@@ -20,6 +26,7 @@ import ast
 import inspect
 import os
 import pprint
+import shlex
 import string
 import sys
 from pathlib import Path
@@ -55,6 +62,10 @@ PROJECT_CONSTANTS = {"WALLS": WALLS, "WALL_AXIS": WALL_AXIS, "WALL_KIND": WALL_K
                      "MAX_OVERLAP_RATIO": MAX_OVERLAP_RATIO}
 TEMPLATE_IMPORTS = ("import os", "import sys", "import time", "from math import atan",
                     "from types import SimpleNamespace", "import numpy as np")
+
+
+class ScriptError(RuntimeError):
+    """The generator itself failed (the carried code changed, the text does not compile): not the input's fault."""
 
 
 # -- carried code ---------------------------------------------------------------------------------------------
@@ -108,7 +119,7 @@ def module_definitions(module, names: tuple, left_out: tuple) -> list[ast.stmt]:
     found = {defined_name(node): node for node in body if defined_name(node)}
     missing = [name for name in names if name not in found]
     if missing:
-        raise RuntimeError(f"{module.__name__} no longer defines {', '.join(missing)}")
+        raise ScriptError(f"{module.__name__} no longer defines {', '.join(missing)}")
     wanted, frontier = set(), list(names)
     while frontier:
         name = frontier.pop()
@@ -122,7 +133,7 @@ def carried_code(law: str) -> str:
     """The definitions of :data:`CARRIED` that ``law`` needs (the hook only for lee1993), with what they use of
     their own module, each module's under a
     comment naming it, after the constants that those modules import from elsewhere in the project
-    (:data:`PROJECT_CONSTANTS`) as literals. Raises RuntimeError when the carried code uses a name that its
+    (:data:`PROJECT_CONSTANTS`) as literals. Raises ScriptError when the carried code uses a name that its
     module imports from the project and that neither those constants nor an earlier module give: the script
     would not run."""
     blocks = ["# layout (yade_scenes/layout.py, reference/scenes) and the blow-up bound (reference/engine.py)",
@@ -138,7 +149,7 @@ def carried_code(law: str) -> str:
                         and (node.level or node.module.split(".")[0] in PROJECT_PACKAGES) for a in node.names}
         lacking = sorted((used & from_project) - provided)
         if lacking:
-            raise RuntimeError(f"the script's code from {module.__name__} needs {', '.join(lacking)} of the project")
+            raise ScriptError(f"the script's code from {module.__name__} needs {', '.join(lacking)} of the project")
         path = Path(module.__file__).relative_to(Path(__file__).resolve().parents[1])
         blocks.append(f"# {'-' * 40} from {path.as_posix()}")
         blocks += [definition(source, node, left_out) + "\n" for node in nodes]
@@ -193,6 +204,23 @@ def literal(value) -> str:
     if not same:
         raise BadInput(f"the scene holds a value that a Python literal cannot carry: {text[:80]}")
     return text
+
+
+def escape(c: str) -> str:
+    """The escape sequence of one character, as in a Python string literal (``\\n``, ``\\x00``, ``\\u2028``)."""
+    return c.encode("unicode_escape").decode("ascii")
+
+
+def docstring(text: str) -> str:
+    """``text`` as a triple-quoted string literal that evaluates back to it exactly and keeps its line breaks
+    readable: backslashes and double quotes escaped, every other unprintable character (carriage returns, tabs,
+    NUL, U+0085, U+2028, ...) written as its escape sequence. Raises ScriptError where it would not round-trip."""
+    body = "".join("\\\\" if c == "\\" else '\\"' if c == '"' else c if c == "\n" or c.isprintable()
+                   else escape(c) for c in text)
+    out = f'"""{body}"""'
+    if ast.literal_eval(out) != text:
+        raise ScriptError("the header's text does not round-trip through its literal")
+    return out
 
 
 def materials_text(mat: dict, density: float, law: str) -> str:
@@ -258,8 +286,8 @@ def engines_text(scene: dict, law: str, mat: dict) -> str:
              *(["    PyRunner(command='lee_forces()', iterPeriod=1, initRun=True, label='leeForces'),"] if lee else []),
              *motion,
              f"    NewtonIntegrator(damping=0.0, gravity={g!r}, label='newton'),",
-             f"    PyRunner(command='sampler()', iterPeriod={every}, firstIterRun={every - 1}, "
-             f"initRun={every == 1}, label='sampler'),",
+             f"    PyRunner(command='sampler()', iterPeriod={every!r}, firstIterRun={every - 1!r}, "
+             f"initRun={every == 1!r}, label='sampler'),",
              "]"]
     if not lee:
         return "\n".join(lines)
@@ -271,9 +299,10 @@ def engines_text(scene: dict, law: str, mat: dict) -> str:
 
 
 def header(scene: dict, law: str, packing: dict, seed, out_name: str, command: str, name: str) -> str:
-    """The script's opening comment: scene, law, packing, parameters, how to run it (``name``: the script's file
-    name) and what it writes."""
+    """The script's docstring: scene, law, packing, parameters, how to run it (``name``: the script's file name)
+    and what it writes; a string literal, so that no text of the scene can end it (:func:`docstring`)."""
     c, run, w = scene["contact"], scene["run"], scene["walls"]
+    script = shlex.quote(name)
     source = (f"file {packing['file']} (sha256 {packing['hash']})" if packing.get("file")
               else "as given by the scene" if scene["particles"]["radii"] == "explicit"
               else f"settled by the reference's packing for seed {seed}")
@@ -295,28 +324,28 @@ def header(scene: dict, law: str, packing: dict, seed, out_name: str, command: s
               f"Run:      {run['steps']} steps of dt = {run['dt']} s; a sample every {run['sample_every']} steps, "
               f"a snapshot every {run['snapshot_every']}",
               "", f"Written by: {command}", "",
-              "Run it (OUT, the first argument, is the run directory it writes; default ./" + out_name + "):",
-              f"    yade {name} OUT",
+              f"Run it (OUT, the first argument, is the run directory it writes; default {shlex.quote(out_name)}):",
+              f"    yade {script} OUT",
               "        GUI: shows the discs, writes OUT after the last step",
-              f"    yade -n -x {name} OUT",
+              f"    yade -n -x {script} OUT",
               "        no GUI, exits at the end (status 1 when the run fails)",
-              f"    unshare -rn yade -n -x {name} OUT",
+              f"    unshare -rn yade -n -x {script} OUT",
               "        the same in a private network namespace: the yade launcher always opens a Python prompt",
               "        (port 9000) and an XMLRPC server (port 21000, no authentication) on 0.0.0.0",
-              f"    /usr/bin/python3 {name} OUT",
+              f"    /usr/bin/python3 {script} OUT",
               "        YADE imported as a module: no launcher, no network servers",
               "OUT holds meta.json and series.npz in the format of reference/outputs.py (written atomically; a",
               "complete OUT is never overwritten); read it with 'python3 -m compare summary OUT'.",
               "",
               "Sections: code (carried from the project), parameters, materials, bodies, engines, sampling, run "
               "and output."]
-    return "\n".join(("# " + line).rstrip() for line in lines)
+    return docstring("\n".join(lines) + "\n")
 
 
 def generate(scene: dict, law: str, packing: dict, seed, command: str, name: str = "scene.py") -> str:
     """The text of the script for ``scene`` with ``law`` from ``packing`` (arrays radius (N,), pos and vel
     (N, 2) and provenance), to be saved as ``name``; raises BadInput when a value cannot be written as a
-    literal."""
+    literal, ScriptError when the text does not compile or imports the project."""
     mat = materials_for(scene, law)
     mass = disc_masses(packing["radius"], scene["particles"]["density"], scene["options"]["mass"])
     meta = scene_meta(scene, law, seed, packing, mat if law == "hertz-mindlin" else None)
@@ -326,11 +355,16 @@ def generate(scene: dict, law: str, packing: dict, seed, command: str, name: str
     template, code = TEMPLATE.read_text(), carried_code(law)
     text = string.Template(template).substitute(
         header=header(scene, law, packing, seed, out_name, command, name), code=code, imports=imports_text(code, template),
-        law=repr(law), seed=repr(seed), steps=repr(scene["run"]["steps"]), scene=literal(scene),
+        law=literal(law), seed=literal(seed), steps=literal(scene["run"]["steps"]), scene=literal(scene),
         materials=materials_text(mat, scene["particles"]["density"], law), walls=walls_text(scene),
-        discs=discs_text(packing, mass), engines=engines_text(scene, law, mat), dt=repr(scene["run"]["dt"]),
-        default_out=repr(out_name), meta=literal(meta), hook="hook" if law == "lee1993" else "None")
-    assert not project_imports(text), "the script must import nothing of this project"
+        discs=discs_text(packing, mass), engines=engines_text(scene, law, mat), dt=literal(scene["run"]["dt"]),
+        default_out=literal(out_name), meta=literal(meta), hook="hook" if law == "lee1993" else "None")
+    try:
+        compile(text, name, "exec")
+    except (SyntaxError, ValueError) as err:          # ValueError: a NUL byte in the source
+        raise ScriptError(f"the generated script does not compile: {err}") from None
+    if project_imports(text):
+        raise ScriptError("the generated script imports the project")
     return text
 
 
@@ -350,10 +384,15 @@ def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` through a hidden temporary file beside ``path`` and a rename."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        tmp.write_text(text)
+        tmp.write_text(text, encoding="utf-8")         # what Python reads a source file as
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def one_line(text: str) -> str:
+    """``text`` with every line break and other unprintable character written as its escape sequence."""
+    return "".join(c if c.isprintable() else escape(c) for c in text)
 
 
 def script_command(args) -> int:
@@ -369,9 +408,13 @@ def script_command(args) -> int:
         packing, made = obtain_packing(scene, args.packing, seed)
         if not made or scene["particles"]["radii"] == "explicit":
             seed = packing.get("seed")
-        text = generate(scene, law, packing, seed, "python3 -m yade_scenes " + " ".join(sys.argv[1:]), out.name)
+        text = generate(scene, law, packing, seed, shlex.join(["python3", "-m", "yade_scenes", *sys.argv[1:]]),
+                        out.name)
     except BadInput as err:
-        sys.stderr.write(f"error: {err}\n")
+        sys.stderr.write(f"error: {one_line(str(err))}\n")      # the input's text may hold line breaks
+        return EXIT_BAD_INPUT
+    except ScriptError as err:
+        sys.stderr.write(f"internal error: {one_line(str(err))}\n")
         return EXIT_BAD_INPUT
     try:
         write_atomic(out, text)
