@@ -93,7 +93,8 @@ class Recorder:
     def start(self, resumed_from: int | None = None) -> None:
         """Create the directory and mark it as running (refuses to overwrite a complete run)."""
         meta_path = self.dir / "meta.json"
-        if meta_path.exists() and read_meta(self.dir).get("status") == "complete":
+        # the object only, not the full check: that resolves the scene, which a standalone script cannot import
+        if meta_path.exists() and meta_object(self.dir).get("status") == "complete":
             raise FileExistsError(f"{self.dir} already holds a complete run; choose another --out")
         self.dir.mkdir(parents=True, exist_ok=True)
         if resumed_from is not None:

@@ -189,13 +189,18 @@ def test_packing_records_what_it_was_made_for_and_an_old_file_is_checked_by_its_
     packing.load_packing(inputs / "p.npz", load_scene("asym-shear", {**SMALL, "contact.side.mu": 3.0}))
 
 
-def test_pack_replaces_a_file_only_with_force(inputs, tmp_path):
+def test_pack_replaces_a_packing_only_with_force(inputs, tmp_path):
+    """--force replaces a packing file (here one of seed 2 by one of seed 3); a file that does not read as a
+    packing (a truncated one) it leaves alone (tests/test_output_safety.py: nothing but the tool's own output)."""
     target = tmp_path / "p.npz"
-    shutil.copyfile(inputs / "truncated.npz", target)
-    result = command("reference", "pack", "asym-shear", *SETS, "--seed", "2", "--out", str(target), "--force",
+    shutil.copyfile(inputs / "p.npz", target)
+    result = command("reference", "pack", "asym-shear", *SETS, "--seed", "3", "--out", str(target), "--force",
                      cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    assert packing.load_packing(target)["seed"] == 2 and tree(tmp_path) == {"p.npz"}
+    assert packing.load_packing(target)["seed"] == 3 and tree(tmp_path) == {"p.npz"}
+    shutil.copyfile(inputs / "truncated.npz", target)
+    result = command("reference", "pack", "asym-shear", *SETS, "--out", str(target), "--force", cwd=tmp_path)
+    assert result.returncode == 2 and target.read_bytes() == (inputs / "truncated.npz").read_bytes()
 
 
 def default_sigint() -> None:
