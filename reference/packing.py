@@ -259,7 +259,7 @@ def explicit_packing(scene: dict) -> dict:
              "vel": vel, "seed": None, "scene_hash": scene_hash(scene), "made_for": shape_of(scene),
              "scene_name": scene["name"],
              "start": "explicit", "jitter": 0.0, "as_given": reason, "settle_steps": 0,
-             "ke_per_particle": float("nan"), "ke_threshold": float("nan")}
+             "ke_per_particle": None, "ke_threshold": None}  # not settled: no energy criterion
     where = f"scene '{scene['name']}' (particles.pos, particles.radius, particles.vel)"
     check_arrays(where, given)
     check_fits(given, scene, where)  # used as given: step 0 is this state

@@ -148,3 +148,18 @@ def test_hostile_keys_and_values_are_refused_in_one_line(tmp_path, packing_file,
             override, "--out", out)
     assert r.returncode == 2 and r.stderr.startswith("error: "), r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_an_explicit_start_gives_a_script(tmp_path):
+    """A scene that gives its discs (particles.radii = 'explicit', used as given) is scripted too: its
+    packing record has no settling energy (None, a literal; it was NaN, which no literal carries)."""
+    scene = tmp_path / "two.toml"
+    scene.write_text('name = "two"\ndescription = "two discs"\n[box]\nwidth = 3.0\nn = 2\n[particles]\n'
+                     'radii = "explicit"\npos = [[1.0, 0.1], [2.0, 0.1]]\nradius = [0.1, 0.1]\nmin = 0.1\n'
+                     'max = 0.1\nmean = 0.1\n[packing]\nas_given = "two discs at rest"\n[run]\nsteps = 100\n')
+    out = tmp_path / "two.py"
+    done = subprocess.run([PYTHON, "-m", "yade_scenes", "script", str(scene), "--out", str(out)], cwd=tmp_path,
+                          capture_output=True, text=True, env={"PYTHONPATH": str(REPO)})
+    assert done.returncode == 0, done.stderr
+    packing_record = assigned(out.read_text(), "META")["packing"]
+    assert packing_record["as_given"] == "two discs at rest" and packing_record["ke_per_particle"] is None
