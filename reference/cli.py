@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from contextlib import ExitStack
 from pathlib import Path
 
 from . import batch_spec, engine, packing
@@ -16,7 +17,7 @@ from .integrators import INTEGRATORS
 from .laws import LAWS
 from .progress import Progress, settling_reporter
 from .outputs import RunIncomplete, read_meta, removed_on_error
-from .arguments import output_path, seed_number
+from .arguments import integer, output_path, seed_number
 from .commandline import EXIT_FAILED, EXIT_OK, OneLineParser, guarded, interrupt_on_sigterm, writable
 from .ownership import OutputRefused, check_replaceable, writer_lock
 from .scenes import SceneError, catalogue_text, load_scene, parse_override, scene_hash
@@ -28,7 +29,7 @@ DEFAULT_SEED, DEFAULT_LAW, DEFAULT_INTEGRATOR = 1, "lee1993", "gear5"
 def scene_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments shared by every command that takes a scene."""
     parser.add_argument("scene", nargs="?", help="preset name (see 'list') or path to a .toml scene file")
-    parser.add_argument("--steps", type=int, help="driven steps (overrides run.steps)")
+    parser.add_argument("--steps", type=integer(1), help="driven steps (overrides run.steps)")
     parser.add_argument("--seed", type=seed_number, help=f"seed of the random packing (default {DEFAULT_SEED}; "
                         "with --packing: the file's own seed)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -222,6 +223,15 @@ def summary_line(label: str, meta: dict, out: Path) -> str:
 def command_batch(args) -> int:
     spec = batch_spec.read_spec(args.spec)
     entries = batch_spec.check_members(args.spec, spec)  # every member checked before any file is written
+    outputs = [entry.out for entry in entries] + ([Path(spec["checkpoint"])] if spec["checkpoint"] else [])
+    with ExitStack() as held:  # one batch at a time writes a member's run (or the checkpoint)
+        for path in outputs:
+            held.enter_context(writer_lock(path, f"{args.spec}: output"))
+        return run_members(args, spec, entries)
+
+
+def run_members(args, spec: dict, entries: list) -> int:
+    """Run the members of a checked batch spec that are not complete yet (their writer locks held)."""
     members = [batch_member(entry) for entry in entries if not entry.complete]
     if not members:
         print(f"{args.spec}: all {len(entries)} members already complete")
