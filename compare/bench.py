@@ -39,12 +39,15 @@ import json
 import os
 import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
+from compare.commands import bench as add_arguments
 from compare.bench_cases import (group_batch, group_lammps, group_profile, group_reference, group_scaling,
                                  group_sweep, group_yade, group_yade_lee)
 from compare.bench_report import SCENES, SWEEP, machine_info, markdown, ratios, targets
+from reference.ownership import writer_lock
 
 # Each group: a function of the Bench that adds its cases; run in this order by run_all.
 GROUP_RUNNERS = (
@@ -78,19 +81,6 @@ QUICK = {"repeat": 3, "packing_mode": "lattice",
 
 
 # -- command line ---------------------------------------------------------------------------------------------
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, required=True, help="directory for bench.json and bench.md")
-    parser.add_argument("--quick", action="store_true", help="short version (about 2-3 minutes)")
-    parser.add_argument("--only", help=f"comma-separated groups to run (default all): {','.join(GROUPS)}")
-    parser.add_argument("--scenes", help=f"comma-separated scenes (default {','.join(SCENES)})")
-    parser.add_argument("--repeat", type=int, help="repetitions per timed case (the median is reported)")
-    parser.add_argument("--scale", type=float, default=1.0, help="multiply every step count by this factor")
-    parser.add_argument("--packings", type=Path, help="packing cache directory (default OUT/packings)")
-    parser.add_argument("--packing-mode", choices=("settled", "lattice"),
-                        help="settled: reference.packing.make_packing (full default); lattice: "
-                             "reference.packing.rows_packing, discs in rows, settled (quick default)")
-
-
 def config_from(args) -> dict:
     cfg = json.loads(json.dumps(QUICK if args.quick else FULL))
     if args.repeat:
@@ -143,8 +133,9 @@ class Bench:
 
     def __init__(self, cfg: dict, out: Path, cache: Path):
         self.cfg, self.out, self.cache = cfg, out, cache
-        self.work = out / "work"
-        self.work.mkdir(parents=True, exist_ok=True)
+        out.mkdir(parents=True, exist_ok=True)
+        # a fresh directory of its own, so that removing it at the end removes nothing the bench did not make
+        self.work = Path(tempfile.mkdtemp(dir=out, prefix=".bench-work-"))
         cache.mkdir(parents=True, exist_ok=True)
         self.cases: list[dict] = []
         self.errors: list[str] = []
@@ -203,8 +194,13 @@ def run_all(bench: Bench) -> None:
 def main(args) -> int:
     cfg = config_from(args)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    bench = Bench(cfg, out, Path(args.packings) if args.packings else out / "packings")
+    with writer_lock(out):
+        return bench_into(cfg, out, Path(args.packings) if args.packings else out / "packings")
+
+
+def bench_into(cfg: dict, out: Path, packings: Path) -> int:
+    """Run every case into ``out`` (whose writer lock the caller holds) and write bench.json and bench.md."""
+    bench = Bench(cfg, out, packings)
     info = machine_info()
     run_all(bench)
     info["loadavg_end"] = [round(x, 2) for x in os.getloadavg()]

@@ -14,16 +14,32 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import sys
 import tempfile
 from pathlib import Path
 
-from compare import comparison
-from reference.cli import OneLineParser, guarded, writable
+from compare import commands
+from reference.commandline import OneLineParser, guarded, interrupt_on_sigterm, writable
 from reference.outputs import RunIncomplete, set_differences
-from reference.ownership import OutputRefused
-from reference.packing import PackingError
-from reference.scenes import SceneError, parse_override
+from reference.ownership import OutputRefused, writer_lock
+from reference.scenes import SceneError, load_scene, parse_override
+
+
+def imported_on_first_use(name: str):
+    """Module ``name``, executed when one of its attributes is first read (importlib's LazyLoader) unless it
+    is imported already: the commands use it, the parser does not, and it imports SciPy."""
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.find_spec(name)
+    spec.loader = importlib.util.LazyLoader(spec.loader)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+comparison = imported_on_first_use("compare.comparison")
 
 EXIT_OK, EXIT_DISAGREE, EXIT_BAD_INPUT, EXIT_INCONCLUSIVE = 0, 1, 2, 3
 EXIT_OF = {"agree": EXIT_OK, "disagree": EXIT_DISAGREE, "inconclusive": EXIT_INCONCLUSIVE}
@@ -61,8 +77,8 @@ def build_parser() -> argparse.ArgumentParser:
     xa.add_argument("--out", type=Path, required=True, help="directory for packings and runs")
     xa.add_argument("--report-dir", type=Path, default=Path("compare/reproduction"), help="where XVAL.md goes")
     xa.add_argument("--only", action="append", metavar="LABEL", help="only this preset label (repeatable)")
-    for name, (module, text) in MODULE_COMMANDS.items():
-        importlib.import_module(module).add_arguments(sub.add_parser(name, help=text))
+    for name, (_, add_arguments, text) in MODULE_COMMANDS.items():
+        add_arguments(sub.add_parser(name, help=text))
     d = sub.add_parser("demo", help="quick cross-validation of asym-shear and its table")
     d.add_argument("--out", type=Path, help="output directory (default: a new temporary directory)")
     d.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="lee1993")
@@ -123,10 +139,12 @@ def command_xval(args) -> int:
         raise comparison.BadInput(f"--seeds must be >= 1 (got {args.seeds})")
     if out.exists() and not out.is_dir():
         raise comparison.BadInput(f"--out {out} is a file; give a directory for the cross-validation")
-    writable(out, f"--out {out}")
     power = {"max_seeds": args.max_seeds, "minutes": args.minutes} if args.power else None
-    result = xval.cross_validate(args.scene, out, args.law, args.seeds, args.quick, args.steps, overrides,
-                                 power=power)
+    load_scene(args.scene, overrides)  # a bad scene file is refused before --out is made
+    with writer_lock(out):
+        writable(out, f"--out {out}")
+        result = xval.cross_validate(args.scene, out, args.law, args.seeds, args.quick, args.steps, overrides,
+                                     power=power)
     print_xval(result)
     return xval_exit(result)
 
@@ -136,7 +154,8 @@ def command_demo(args) -> int:
     out = args.out or Path(tempfile.mkdtemp(prefix="compare-demo-"))
     print(f"demo: asym-shear (quick: v_s = 10, 3 seeds, 12 000 steps) in the reference and in YADE ({args.law}) -> {out}",
           file=sys.stderr)
-    result = xval.cross_validate("asym-shear", out, args.law, quick=True)
+    with writer_lock(out):
+        result = xval.cross_validate("asym-shear", out, args.law, quick=True)
     print_xval(result)
     return xval_exit(result)
 
@@ -146,31 +165,48 @@ def command_xval_all(args) -> int:
     for directory, option in ((Path(args.out), "--out"), (Path(args.report_dir), "--report-dir")):
         writable(directory, f"{option} {directory}")  # before an hour of runs, not after the first preset
     command = f"/usr/bin/python3 -m compare xval-all --out {args.out} --report-dir {args.report_dir}"
-    results = xval.cross_validate_all(args.out, only=args.only,
-                                      done=lambda rs: report.write_xval_table(rs, args.report_dir, command))
+    with writer_lock(args.out):
+        results = xval.cross_validate_all(args.out, only=args.only,
+                                          done=lambda rs: report.write_xval_table(rs, args.report_dir, command))
     print(f"table: {report.write_xval_table(results, args.report_dir, command)}")
     verdicts = {r[k].verdict for r in results for k in ("engine", "tier2") if r[k] is not None}
     return EXIT_OF[next((v for v in ("disagree", "inconclusive") if v in verdicts), "agree")]
 
 
 COMMANDS = {"runs": command_runs, "xval": command_xval, "xval-all": command_xval_all, "demo": command_demo}
-# Subcommands that live in their own module, each with add_arguments(parser) and main(args) -> exit status.
+# Subcommands that live in their own module, each with main(args) -> exit status: (module, its arguments, help).
+# The arguments come from the light compare.commands; the module is imported only to run the command.
 MODULE_COMMANDS = {
-    "reproduce": ("compare.reproduce", "run every study of the paper in both engines and write the report"),
-    "bench": ("compare.bench", "time both engines (and LAMMPS when installed) side by side"),
-    "sweep": ("compare.sweep", "run a sweep table with local|yade-batch|dask executors and collect <theta>"),
-    "summary": ("compare.summary", "print one or more runs' observables with their windows and diagnostics"),
-    "export": ("compare.export", "write a run's snapshots as a ParaView time series (VTK multiblock files)"),
-    "movie": ("compare.movie", "render a run (or two side by side) as an MP4 or GIF movie"),
+    "reproduce": ("compare.reproduce", commands.reproduce,
+                  "run every study of the paper in both engines and write the report"),
+    "bench": ("compare.bench", commands.bench, "time both engines (and LAMMPS when installed) side by side"),
+    "sweep": ("compare.sweep", commands.sweep,
+              "run a sweep table with local|yade-batch|dask executors and collect <theta>"),
+    "summary": ("compare.summary", commands.summary,
+                "print one or more runs' observables with their windows and diagnostics"),
+    "export": ("compare.export", commands.export,
+               "write a run's snapshots as a ParaView time series (VTK multiblock files)"),
+    "movie": ("compare.movie", commands.movie, "render a run (or two side by side) as an MP4 or GIF movie"),
 }
+RESUMABLE = ("xval", "xval-all", "demo", "reproduce", "sweep")  # finished runs are found again and skipped
 
 
-BAD_INPUT = (RunIncomplete, comparison.BadInput, SceneError, PackingError, FileExistsError, OutputRefused)
+def bad_input() -> tuple:
+    """The exceptions that are bad input (exit 2), imported once a command runs (not to build the parser)."""
+    from reference.packing import PackingError
+    return RunIncomplete, comparison.BadInput, SceneError, PackingError, FileExistsError, OutputRefused
 
 
 def main(argv=None) -> int:
+    """Parse and run a command; SIGTERM is a Ctrl-C from here on (one line, exit 130)."""
+    interrupt_on_sigterm()
     args = build_parser().parse_args(argv)
-    return guarded(dispatch, args, BAD_INPUT, what_now=lambda: "")
+    return guarded(dispatch, args, bad_input(), what_now=lambda: how_to_continue(args))
+
+
+def how_to_continue(args) -> str:
+    """What to do after a command stopped (Ctrl-C, a full disk): '' when it left nothing to continue."""
+    return "run the same command again: finished runs are kept" if args.command in RESUMABLE else ""
 
 
 def dispatch(args) -> int:

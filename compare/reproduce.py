@@ -12,29 +12,20 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import shutil
 import sys
 import time
+from contextlib import ExitStack
 from pathlib import Path
 
+from compare.commands import reproduce as add_arguments
 from compare.comparison import BadInput
 from compare.jobs import execute
 from compare.studies import BEYOND, STUDIES
 from compare.studies.common import Context
 from reference.outputs import RunIncomplete, read_meta
+from reference.ownership import check_replaceable, remove_output, write_manifest, writer_lock
 
 EXIT_OK = 0
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, required=True, help="directory for the runs (reused on restart)")
-    parser.add_argument("--quick", action="store_true", help="one seed, short runs, fewer points (minutes)")
-    parser.add_argument("--report-dir", type=Path, help="where REPRODUCTION.md and figures/ go (default: --out)")
-    parser.add_argument("--workers", type=int, default=2, help="parallel tasks (default 2: both cores)")
-    parser.add_argument("--only", nargs="+", metavar="STUDY", help="run only these studies (module names)")
-    parser.add_argument("--report", choices=tuple(REPORTS), default="paper",
-                        help="paper: the reproduction (REPRODUCTION.md, default); beyond: the studies beyond the "
-                             "paper (BEYOND.md)")
 
 
 def log(message: str) -> None:
@@ -53,6 +44,16 @@ def selected(only: list[str] | None, report: str = "paper") -> list:
 
 
 def main(args) -> int:
+    """``python3 -m compare reproduce``: exit 0 once the report is written; bad input raises (exit 2). The runs
+    directory and a separate report directory are each held by their writer lock throughout."""
+    with ExitStack() as held:
+        for path in dict.fromkeys(p for p in (args.out, args.report_dir) if p is not None):
+            held.enter_context(writer_lock(path, "--out" if path == args.out else "--report-dir"))
+        return reproduce(args)
+
+
+def reproduce(args) -> int:
+    """Run the selected studies' jobs, then analyse them into the report (the body of :func:`main`)."""
     studies = selected(args.only, args.report)
     report_name, title = REPORTS[args.report][1:]
     if args.workers < 1:
@@ -60,6 +61,9 @@ def main(args) -> int:
     for flag, path in (("--out", args.out), ("--report-dir", args.report_dir)):
         if path is not None and path.exists() and not path.is_dir():
             raise BadInput(f"{flag} {path} is a file; give a directory")
+    report_dir = args.report_dir or args.out
+    figures = report_dir / "figures"
+    check_replaceable(figures, "--report-dir figures")  # before the runs, not after them
     started = time.perf_counter()
     jobs = [j for study in studies for j in study.jobs(args.quick)]
     log(f"{len(studies)} studies, {len(set(jobs))} runs ({'quick' if args.quick else 'full'}) in {args.out}")
@@ -71,10 +75,8 @@ def main(args) -> int:
     if report.failed:
         log(f"{len(report.failed)} run(s) not complete; finished runs are kept in {args.out}: the same command "
             "runs only those again")
-    report_dir = args.report_dir or args.out
-    figures = report_dir / "figures"
     if figures.exists():
-        shutil.rmtree(figures)
+        remove_output(figures)  # only what an earlier report wrote (checked above)
     ctx = Context(Path(args.out), report_dir, figures, args.quick)
     sections = []
     for study in studies:
@@ -83,6 +85,8 @@ def main(args) -> int:
     text = header(args, jobs, run_seconds, time.perf_counter() - started, report.failed, title) + \
         "\n\n".join(sections)
     report_dir.mkdir(parents=True, exist_ok=True)
+    if figures.exists():
+        write_manifest(figures, f"python3 -m compare reproduce --report {args.report}")
     (report_dir / report_name).write_text(text + "\n")
     log(f"report: {report_dir / report_name} ({time.perf_counter() - started:.0f} s in all, "
         f"{len(report.failed)} runs failed: listed in the report)")

@@ -10,16 +10,10 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
+from compare.commands import summary as add_arguments
 from compare.comparison import BadInput, load_runs, total_weight
 from compare.observables.summary import summarize
-
-
-def add_arguments(p) -> None:
-    p.add_argument("runs", nargs="+", metavar="RUN", help="run directories (complete runs of either engine)")
-    p.add_argument("--json", action="store_true", help="print JSON (keys: heap_angle.mean, heap_angle.se, "
-                                                      "heap_angle.window_steps, heap_angle.drift_deg_per_s, ...)")
 
 
 def number(x, unit: str = "", digits: int = 3) -> str:

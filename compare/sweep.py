@@ -22,42 +22,16 @@ import argparse
 import sys
 from pathlib import Path
 
+from compare.commands import sweep as add_arguments
 from compare.executors import EXECUTORS, Execution, run_sweep
 from compare.jobs import Report
-from compare.sweep_jobs import DEFAULT_LAW, ENGINES, SweepError, build_sweep, say
+from compare.sweep_jobs import DEFAULT_LAW, SweepError, build_sweep, say
 from compare.sweep_results import collect, format_results, plot_results, write_results
 from reference.outputs import removed_on_error
+from reference.ownership import OutputRefused, writer_lock
 from reference.scenes import SceneError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The arguments of ``python3 -m compare sweep`` (for :mod:`compare.cli`)."""
-    parser.add_argument("sources", nargs="+", metavar="TABLE",
-                        help="yade-batch table(s) (yade_scenes/batch/*.table), or sweep name(s) / .toml file(s), "
-                             "converted to tables in OUT/tables")
-    parser.add_argument("--engine", choices=ENGINES, required=True)
-    parser.add_argument("--law", choices=("lee1993", "hertz-mindlin"),
-                        help="contact law (default: the table's 'law' column; for a sweep TOML lee1993 with the "
-                             "reference, hertz-mindlin with YADE)")
-    parser.add_argument("--executor", default="local", metavar="local|yade-batch|dask[=ADDRESS]",
-                        help="local: thread pool of subprocesses (default); yade-batch: YADE's batch runner "
-                             "(engine yade); dask: a distributed scheduler at ADDRESS, or a loopback LocalCluster")
-    parser.add_argument("--workers", type=int, default=2, help="parallel tasks / LocalCluster workers (default 2)")
-    parser.add_argument("--out", type=Path, required=True,
-                        help="sweep directory: runs/, packings/, logs/, tables/ and the results")
-    parser.add_argument("--batch-size", type=int, metavar="K",
-                        help="reference: at most K runs per vectorised batch (default: as many as fit 6000 discs); "
-                             "a run that blows up fails its whole batch, so K = 1 confines failures to their point")
-    parser.add_argument("--steps", type=int, default=0, help="driven steps per run, transient its first half "
-                        "(sweep TOML only; 0 = the sweep's own length and windows)")
-    parser.add_argument("--seeds", type=int, nargs="+", help="run only these seeds")
-    parser.add_argument("--points", type=int, nargs="+", help="run only these point indices")
-    parser.add_argument("--x", help="label parameter on the plot's x axis (default: the first one that varies)")
-    parser.add_argument("--collect-only", action="store_true", help="run nothing; collect what is complete")
-    parser.add_argument("--allow-network", action="store_true",
-                        help="yade-batch: run even where 'unshare -rn' is refused (it then listens on 0.0.0.0)")
 
 
 def parse_executor(text: str) -> tuple[str, str | None]:
@@ -71,7 +45,18 @@ def parse_executor(text: str) -> tuple[str, str | None]:
 
 
 def main(args) -> int:
-    """Run ``python3 -m compare sweep`` with parsed ``args``; returns the exit status."""
+    """Run ``python3 -m compare sweep`` with parsed ``args``; returns the exit status. One sweep at a time
+    writes a sweep directory (its writer lock is held throughout)."""
+    try:
+        with writer_lock(args.out):
+            return sweep_and_collect(args)
+    except OutputRefused as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+def sweep_and_collect(args) -> int:
+    """The sweep of ``main`` under its writer lock."""
     try:
         executor, address = parse_executor(args.executor)
         if executor == "yade-batch" and args.engine != "yade":
