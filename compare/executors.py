@@ -11,11 +11,12 @@ without losing other jobs.
 * ``dask`` / ``dask=ADDRESS``: the tasks of :func:`compare.jobs.tasks` (after the packings), each submitted to
   ``distributed.Client(ADDRESS)``, or to a ``LocalCluster`` of ``workers`` single-threaded worker processes
   bound to 127.0.0.1 when no address is given. A task is :func:`run_command`: it runs the subprocess on the
-  worker and returns its exit status; the child gets ``PDEATHSIG`` (``setpriv``), so a killed worker takes its
-  child with it. A task whose worker dies is rescheduled by dask (``distributed.scheduler.allowed-failures``);
-  a task that still fails (``KilledWorker``, exit status, jobs left undone) is resubmitted once by us. A
-  reference batch that is run again resumes from its checkpoint. Remote workers must see the sweep directory
-  and this checkout at the same paths (shared filesystem).
+  worker and returns its exit status; the child dies with its worker (``PR_SET_PDEATHSIG``,
+  :func:`reference.commandline.child_dies_with_us`), so a killed worker takes its child with it. A task whose
+  worker dies is rescheduled by dask (``distributed.scheduler.allowed-failures``); a task that still fails
+  (``KilledWorker``, exit status, jobs left undone) is resubmitted once by us. A reference batch that is run
+  again resumes from its checkpoint. Remote workers must see the sweep directory and this checkout at the same
+  paths (shared filesystem).
 """
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ from pathlib import Path
 from compare import jobs as jobmod
 from compare.jobs import Job, Outcome, Report
 from compare.sweep_jobs import Sweep, SweepError, say
+from reference.commandline import child_dies_with_us
 
 EXECUTORS = ("local", "yade-batch", "dask")
 LOOPBACK_HTTP = "127.0.0.1:0"  # dask HTTP servers (dashboards): loopback, any free port
@@ -116,19 +118,13 @@ def execute_yade_batch(sweep: Sweep, root: Path, workers: int = 2, allow_network
 
 
 # ------------------------------------------------------------------------------------------------------- dask
-def die_with_parent(command: list[str]) -> list[str]:
-    """``command`` under ``setpriv --pdeathsig KILL`` where available: the child dies when its parent does."""
-    exe = shutil.which("setpriv")
-    return [exe, "--pdeathsig", "KILL", "--"] + list(command) if exe else list(command)
-
-
 def run_command(command: list[str], cwd: str, log: str) -> dict:
     """Run one task's subprocess (on a dask worker); returns its exit status, duration, host and worker pid."""
     started = time.perf_counter()
     Path(log).parent.mkdir(parents=True, exist_ok=True)
     with open(log, "w") as fh:
-        rc = subprocess.run(die_with_parent(command), cwd=cwd, env=jobmod.child_env(), stdout=fh,
-                            stderr=subprocess.STDOUT).returncode
+        rc = subprocess.run(command, cwd=cwd, env=jobmod.child_env(), stdout=fh, stderr=subprocess.STDOUT,
+                            preexec_fn=child_dies_with_us()).returncode
     return {"rc": rc, "seconds": time.perf_counter() - started, "host": socket.gethostname(), "pid": os.getpid()}
 
 

@@ -7,8 +7,9 @@ file for the same (scene parameters, seed). Reference jobs that can share a vect
 
 Execution: :func:`execute` makes the missing packings, then runs the subprocess tasks of :func:`tasks` —
 reference batches (``python3 -m reference batch``) and YADE runs (``python3 -m yade_scenes run``) — ``workers``
-at a time; a failed job is retried once, and failures are reported without losing the other jobs. The sweep
-executors (:mod:`compare.executors`) run the same tasks elsewhere (dask, yade-batch).
+at a time; a failed job is retried once, and failures are reported without losing the other jobs. No child
+outlives this process, and a Ctrl-C or SIGTERM stops them all at once, their runs resumable (:class:`Children`).
+The sweep executors (:mod:`compare.executors`) run the same tasks elsewhere (dask, yade-batch).
 """
 from __future__ import annotations
 
@@ -18,18 +19,22 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
+from reference.commandline import child_dies_with_us
 from reference.outputs import RunIncomplete, read_meta
 from reference.scenes import load_scene
 
 PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable  # Debian's, with YADE
 ROOT = Path(__file__).resolve().parents[1]
 MAX_BATCH_PARTICLES = 6000
+ENGINES = ("reference", "yade")  # the engine names a run directory's meta.json records
 # Scene parts that shape the settled packing (walls are fixed while settling; run length does not matter).
 PACKING_KEYS = ("box", "particles", "contact", "gravity", "packing", "options")
 
@@ -222,18 +227,76 @@ def child_env() -> dict:
     return env
 
 
+class Children:
+    """The job subprocesses running now. Each dies with this process (SIGTERM: it cleans up as on a Ctrl-C,
+    and ends its own children). A Ctrl-C or SIGTERM here reaches the main thread only, while pool threads wait
+    for their children: :meth:`stopped_on_interrupt` then ends those children and refuses new ones, so that
+    the pool shuts down at once and no job is retried or cleared (an interrupted run stays resumable)."""
+
+    def __init__(self):
+        self.lock, self.running, self.stopping = threading.Lock(), set(), False
+
+    def run(self, command: list[str], out) -> int:
+        """Run ``command`` (stdout and stderr to the file ``out``) and wait for it; raises KeyboardInterrupt
+        when the jobs are being stopped."""
+        with self.lock:
+            if self.stopping:
+                raise KeyboardInterrupt
+            proc = subprocess.Popen(command, cwd=ROOT, env=child_env(), stdout=out, stderr=subprocess.STDOUT,
+                                    preexec_fn=child_dies_with_us())
+            self.running.add(proc)
+        try:
+            rc = proc.wait()
+        except KeyboardInterrupt:  # waiting in the main thread: the child goes too
+            proc.terminate()
+            proc.wait()
+            raise
+        finally:
+            with self.lock:
+                self.running.discard(proc)
+        if self.stopping:
+            raise KeyboardInterrupt
+        return rc
+
+    @contextmanager
+    def stopped_on_interrupt(self):
+        """A block (inside a pool's ``with``) whose KeyboardInterrupt stops every running child first."""
+        self.stopping = False
+        try:
+            yield
+        except KeyboardInterrupt:
+            with self.lock:
+                self.stopping = True
+                for proc in self.running:
+                    proc.terminate()
+            raise
+
+
+CHILDREN = Children()
+
+
 def run_logged(command: list[str], log: Path) -> tuple[int, Path]:
+    """Run ``command`` with its output in ``log`` (see :class:`Children`); (exit status, log)."""
     with open(log, "w") as fh:
-        return subprocess.run(command, cwd=ROOT, env=child_env(), stdout=fh, stderr=subprocess.STDOUT).returncode, log
+        return CHILDREN.run(command, fh), log
 
 
 def clear_failed(jobs: list[Job], root: Path) -> None:
-    """Before a retry: remove the incomplete run directories of these jobs (the YADE runner refuses to
-    overwrite a run directory)."""
+    """Before a retry: remove the incomplete run directories of these jobs (the runners refuse to overwrite a
+    run directory) — only those whose meta.json one of the engines wrote; anything else is left alone."""
     for j in jobs:
         d = j.run_dir(root)
-        if d.exists() and not j.done(root):
+        if d.exists() and not j.done(root) and written_by_an_engine(d):
             shutil.rmtree(d)
+
+
+def written_by_an_engine(run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds a meta.json that one of the engines wrote."""
+    try:
+        meta = read_meta(run_dir)
+    except RunIncomplete:
+        return False
+    return isinstance(meta, dict) and meta.get("engine") in ENGINES
 
 
 def tail(path: Path, lines: int = 5) -> str:
@@ -247,19 +310,19 @@ def execute(jobs: list[Job], root: Path, workers: int = 2, progress=None, batch_
     """Run every job that is not done yet, ``workers`` tasks at a time (reference batches of at most
     ``batch_size`` runs when given); returns a :class:`Report` (finished jobs count as ok). ``progress(text)``
     is told of each packing and task."""
-    root = Path(root)
+    root = Path(root).absolute()  # the children run in the project's root: a relative root would land there
     todo, report = split_done(jobs, root)
     if not todo:
         return report
     log_dir = root / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
     packing_jobs = list({j.packing_file(root): j for j in todo}.values())
-    with ThreadPoolExecutor(workers) as pool:
+    with ThreadPoolExecutor(workers) as pool, CHILDREN.stopped_on_interrupt():
         for path in pool.map(lambda j: pack_in_subprocess(j, root, log_dir), packing_jobs):
             if progress:
                 progress(f"packing ready: {path}")
     todo_tasks = tasks(todo, root, batch_size)
-    with ThreadPoolExecutor(workers) as pool:
+    with ThreadPoolExecutor(workers) as pool, CHILDREN.stopped_on_interrupt():
         futures = {pool.submit(run_task, batch, cmd, root, log_dir): batch for batch, cmd in todo_tasks}
         for k, future in enumerate(as_completed(futures), 1):
             outcomes = task_outcomes(future, futures[future], root)
