@@ -30,23 +30,16 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.commands import export as add_arguments
 from compare.comparison import BadInput
 from compare.observables.heap import snapshot_walls
 from compare.observables.order import close_pairs, neighbour_counts
+from reference.commandline import writer_failure
 from reference.outputs import load_run
-from reference.ownership import check_replaceable, output_argument, remove_output, write_manifest, writer_lock
+from reference.ownership import check_replaceable, remove_output, write_manifest, writer_lock
 
 SERIES_INDEX = "snapshots.vtm.series"
 WALL_NAMES = ("left", "right", "bottom")
-
-
-def add_arguments(parser) -> None:
-    """The arguments of ``python3 -m compare export`` (for :mod:`compare.cli`)."""
-    parser.add_argument("run", metavar="RUN", help="a complete run directory (either engine)")
-    parser.add_argument("--out", type=output_argument, required=True,
-                        help="directory for the ParaView series (new or empty)")
-    parser.add_argument("--force", action="store_true", help="replace an earlier export in --out (only a directory "
-                        "whose every entry an export wrote; anything else is refused)")
 
 
 # ------------------------------------------------------------------------------------------ snapshot data
@@ -134,14 +127,17 @@ def snapshot_block(pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, walls: 
 
 
 def write_block(block, path: Path) -> None:
-    """Write a multiblock with VTK's XML writer (``path`` .vtm plus its folder of pieces); raises on failure."""
+    """Write a multiblock with VTK's XML writer (``path`` .vtm plus its folder of pieces); raises OSError on
+    failure (ENOSPC for a full disk), VTK's own messages silenced (thousands of lines for one failed series)."""
+    from vtkmodules.vtkCommonCore import vtkObject
     from vtkmodules.vtkIOXML import vtkXMLMultiBlockDataWriter
+    vtkObject.GlobalWarningDisplayOff()
     writer = vtkXMLMultiBlockDataWriter()
     writer.SetFileName(str(path))
     writer.SetInputData(block)
     writer.SetDataModeToAppended()
     if writer.Write() != 1:
-        raise OSError(f"VTK could not write {path}")
+        raise writer_failure(path, "VTK's XML writer")
 
 
 def snapshot_name(step: int) -> str:

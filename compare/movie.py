@@ -9,42 +9,35 @@ those frames). ``--b RUN2`` puts a second run beside the first, frame by frame a
 runs have (a cross-validation: the same scene in two engines). ``.mp4`` is encoded by ffmpeg (Debian's
 ``ffmpeg``), ``.gif`` by Pillow (``python3-pil``), both through matplotlib's animation writers.
 
-The movie is written to a hidden temporary file beside FILE and moved onto FILE (replacing it) when the last
-frame is written; an interrupted movie (Ctrl-C, SIGTERM, an error) removes its temporary file and leaves
-FILE as it was. Exit status 0; 2 on bad input (one line on stderr); 130 when interrupted.
+The movie is written to a hidden temporary file beside FILE and moved onto FILE when the last frame is written
+(onto an existing FILE only with ``--force``, and only onto an MP4 or GIF file); an interrupted movie (Ctrl-C,
+SIGTERM, an error) removes its temporary file and leaves FILE as it was. Exit status 0; 2 on bad input (one line on stderr); 130 when interrupted.
 """
 from __future__ import annotations
 
+import errno
+import logging
 import os
-import signal
+import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from compare.commands import PANEL_INCHES
+from compare.commands import movie as add_arguments
 from compare.comparison import BadInput
 from compare.export import snapshot_times, wall_segments, wall_top
 from compare.observables.heap import snapshot_walls
+from reference.commandline import writer_failure
 from reference.outputs import load_run
+from reference.ownership import check_replaceable, writer_lock
 from reference.scenes.drive import drive_frequency, wall_speed
 
 FORMATS = (".mp4", ".gif")
-PANEL_INCHES = 4.0      # each panel's width
 TITLE_INCHES = 1.2      # above and below a panel's box: its two title lines and the x axis label
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, the shell's convention
-
-
-def add_arguments(parser) -> None:
-    """The arguments of ``python3 -m compare movie`` (for :mod:`compare.cli`)."""
-    parser.add_argument("run", metavar="RUN", help="a complete run directory (either engine)")
-    parser.add_argument("--out", type=Path, required=True, help="movie file, .mp4 (ffmpeg) or .gif (Pillow)")
-    parser.add_argument("--b", metavar="RUN2", help="a second run, drawn beside the first at the common snapshots")
-    parser.add_argument("--trails", type=int, default=0, metavar="K",
-                        help="draw each disc's path through the previous K frames (default 0: none)")
-    parser.add_argument("--every", type=int, default=1, metavar="K", help="use every K-th snapshot (default 1)")
-    parser.add_argument("--fps", type=float, default=10.0, help="frames per second (default 10)")
-    parser.add_argument("--dpi", type=int, default=100, help=f"pixels per inch (default 100); a panel is {PANEL_INCHES:g} in wide")
 
 
 @dataclass
@@ -168,6 +161,7 @@ def movie_writer(suffix: str, fps: float):
         return animation.PillowWriter(fps=fps)
     if not animation.writers.is_available("ffmpeg"):
         raise BadInput("writing .mp4 needs ffmpeg (apt-get install ffmpeg); or write a .gif")
+    logging.getLogger(animation.__name__).setLevel(logging.ERROR)  # ffmpeg's own failure report: one line is ours
     return animation.FFMpegWriter(fps=fps, codec="h264", extra_args=["-pix_fmt", "yuv420p"])
 
 
@@ -178,8 +172,18 @@ def check_args(args) -> None:
         raise BadInput(f"--out {args.out} is a directory")
     if not args.out.parent.is_dir():
         raise BadInput(f"--out {args.out}: directory {args.out.parent} does not exist")
+    if args.out.exists() and not args.force:
+        raise BadInput(f"--out {args.out} exists; choose another name or give --force to replace it")
+    check_replaceable(args.out, "--out", own_file=is_movie_file)
     if args.every < 1 or args.trails < 0 or args.fps <= 0 or args.dpi < 1:
         raise BadInput("--every and --dpi must be >= 1, --trails >= 0, --fps > 0")
+
+
+def is_movie_file(path: Path) -> bool:
+    """Whether ``path`` starts as a GIF or an MP4 file does (what ``--force`` may replace)."""
+    with open(path, "rb") as fh:
+        head = fh.read(12)
+    return head[:6] in (b"GIF87a", b"GIF89a") or head[4:8] == b"ftyp"
 
 
 def write_movie(panels: list[Panel], out: Path, every: int = 1, trails: int = 0, fps: float = 10.0,
@@ -195,7 +199,9 @@ def write_movie(panels: list[Panel], out: Path, every: int = 1, trails: int = 0,
                 drawing.draw(f)
                 writer.grab_frame()
         os.replace(partial, out)
-    except OSError as err:
+    except (OSError, subprocess.CalledProcessError) as err:
+        if not isinstance(err, OSError) or err.errno == errno.EPIPE:  # ffmpeg gave up: it says why only to itself
+            err = writer_failure(partial, "ffmpeg")
         raise BadInput(f"cannot write --out {out}: {err.strerror or err}") from None
     finally:
         partial.unlink(missing_ok=True)
@@ -206,11 +212,11 @@ def write_movie(panels: list[Panel], out: Path, every: int = 1, trails: int = 0,
 def main(args) -> int:
     """``python3 -m compare movie``: exit 0, 130 when interrupted, BadInput / RunIncomplete (exit 2 from
     :mod:`compare.cli`)."""
-    check_args(args)
+    check_args(args)  # before the lock, which would make FILE's missing directory
     panels = [Panel.load(args.run)] + ([Panel.load(args.b)] if args.b else [])
-    signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM unwinds like Ctrl-C: no partial file
-    try:
-        n = write_movie(panels, args.out, args.every, args.trails, args.fps, args.dpi)
+    try:  # SIGTERM unwinds as Ctrl-C does (compare.cli): no partial file
+        with writer_lock(args.out):
+            n = write_movie(panels, args.out, args.every, args.trails, args.fps, args.dpi)
     except KeyboardInterrupt:
         print(f"interrupted: {args.out} not written", file=sys.stderr)
         return EXIT_INTERRUPTED
