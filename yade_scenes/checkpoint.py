@@ -12,10 +12,15 @@ Taking the same path in both cases makes a resumed run bit-identical to an unint
 """
 from __future__ import annotations
 
+import gzip
 import os
+import zlib
 from pathlib import Path
 
 import numpy as np
+
+from reference.commandline import writer_failure
+from reference.outputs import write_npz_atomic
 
 CHECKPOINT = "checkpoint.npz"
 YADE_SUFFIX = ".bin.gz"         # O.save's binary format: doubles round-trip exactly
@@ -27,10 +32,9 @@ def temporary(path: Path, suffix: str) -> Path:
 
 
 def write(path: Path, arrays: dict) -> None:
-    """``np.savez`` to ``path`` atomically: a kill during the write leaves the previous checkpoint."""
-    tmp = temporary(path, ".npz")
-    np.savez(tmp, **arrays)
-    os.replace(tmp, path)
+    """``np.savez`` to ``path`` atomically: a kill during the write leaves the previous checkpoint, a failed
+    write (a full disk) raises OSError and leaves it too, and no temporary file."""
+    write_npz_atomic(path, arrays)
 
 
 def read(path: Path) -> dict:
@@ -60,9 +64,20 @@ def save_scene_bytes(O, near: Path) -> np.ndarray:
     tmp = temporary(near, YADE_SUFFIX)
     try:
         O.save(str(tmp))
-        return np.frombuffer(tmp.read_bytes(), np.uint8)
+        blob = tmp.read_bytes()
+        if not saved_whole(blob):  # O.save says nothing when it cannot write (a full disk: an empty file)
+            raise writer_failure(tmp, "YADE's O.save")
+        return np.frombuffer(blob, np.uint8)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def saved_whole(blob: bytes) -> bool:
+    """Whether ``blob`` is a whole gzip stream (an ``O.save`` file that was written to its end)."""
+    try:
+        return bool(blob) and bool(gzip.decompress(blob))
+    except (OSError, EOFError, zlib.error):
+        return False
 
 
 def take(built, sampler, stepping_s: float, path: Path) -> dict:

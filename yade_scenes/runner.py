@@ -21,12 +21,15 @@ import zipfile
 from collections import deque
 from pathlib import Path
 
+from reference.commandline import child_dies_with_us
 from reference.outputs import RunIncomplete, load_run, read_meta, write_json_atomic
+from reference.ownership import OutputRefused, writer_lock
 from reference.packing import (PackingError, explicit_packing, file_hash, load_packing, make_packing,
                                save_packing)
 from reference.progress import Progress, settling_reporter
 from reference.scenes import SceneError, load_scene, parse_override
 
+from . import checkpoint
 from .build import LAWS
 
 DEFAULT_LAW = "hertz-mindlin"
@@ -147,17 +150,21 @@ def mark_failed(out: Path, error: str, job: dict) -> None:
 
 
 def run_worker(job: dict, out: Path, label: str, quiet: bool = False) -> None:
-    """Run the worker on ``job``; raises RunFailed (after marking the run failed) unless it completes."""
+    """Run the worker on ``job``; raises RunFailed (after marking the run failed) unless it completes, OSError
+    when a file of the run could not be written (a full disk; the worker marked the run failed where the disk
+    let it). The worker dies with this process and never outlives this function; the temporary files of a
+    checkpoint it was writing when stopped are removed."""
     log_path = out / "yade.log"
     env = {**os.environ, "OMP_NUM_THREADS": str(job["threads"]), "PYTHONUNBUFFERED": "1",
            "PYTHONPATH": os.pathsep.join([str(REPO)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])}
     tail: deque[str] = deque(maxlen=LOG_TAIL_LINES)
     bar = None if quiet else Progress(job["scene"]["run"]["steps"], label)
     done_seen = False
-    failure = None
-    with open(log_path, "a" if job.get("resume") else "w") as log:
+    failure = unwritable = None
+    with open(log_path, "ab" if job.get("resume") else "wb", buffering=0) as log:  # unbuffered: see log_line
         proc = subprocess.Popen([sys.executable, "-m", "yade_scenes.worker"], cwd=str(REPO), env=env,
-                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                preexec_fn=child_dies_with_us(signal.SIGKILL))
         try:
             proc.stdin.write(json.dumps(job))
             proc.stdin.close()
@@ -170,18 +177,23 @@ def run_worker(job: dict, out: Path, label: str, quiet: bool = False) -> None:
                         done_seen = True
                     elif words[1] == "failed":
                         failure = line.split(None, 2)[2].strip()
+                    elif words[1] == "unwritable":
+                        unwritable = OSError(*json.loads(line.split(None, 2)[2]))
                     continue
-                log.write(line)
-                log.flush()
+                log = log_line(log, line)
                 tail.append(line.rstrip("\n"))
             rc = proc.wait()
         except KeyboardInterrupt:
-            proc.kill()             # checkpoints are written atomically: any moment will do
-            proc.wait()
             raise Interrupted("interrupted") from None
         finally:
+            if proc.poll() is None:
+                proc.kill()         # checkpoints are written atomically: any moment will do
+                proc.wait()
+            checkpoint.remove_stale(out)
             if bar is not None:
                 bar.close()
+    if unwritable is not None:
+        raise unwritable
     if rc < 0 and -rc in KILLS:
         raise RunKilled(f"the YADE worker was killed by {signal.Signals(-rc).name}")
     if failure is not None:
@@ -198,6 +210,17 @@ def run_worker(job: dict, out: Path, label: str, quiet: bool = False) -> None:
     error = problem + ("; log tail:\n" + "\n".join(tail) if tail else "")
     mark_failed(out, error, job)
     raise RunFailed(f"{problem} (log: {log_path})\n--- last lines of the log ---\n" + "\n".join(tail))
+
+
+def log_line(log, line: str):
+    """Append ``line`` to the worker's log (an unbuffered binary file); returns the log, or None from the first
+    line that cannot be written on (a full disk: the log loses its lines, the run and its tail go on)."""
+    if log is not None:
+        try:
+            log.write(line.encode())
+        except OSError:
+            return None
+    return log
 
 
 # -- the command ------------------------------------------------------------------------------------------------
@@ -259,16 +282,34 @@ def resume_job(args) -> tuple[dict, Path]:
 
 
 def run_command(args) -> int:
-    """``run``: returns the exit status."""
+    """``run``: returns the exit status. The run directory's writer lock is held from before its checks to the
+    end, so that a second ``run`` of the same directory is refused at once."""
+    target, option = (args.resume, "--resume") if args.resume is not None else (args.out, "--out")
+    if target is None or (args.resume is None and args.scene is None):
+        sys.stderr.write("error: run needs a SCENE and --out DIR (or --resume DIR)\n")
+        return EXIT_BAD_INPUT
+    try:
+        with writer_lock(Path(target), option):
+            return run_locked(args)
+    except OutputRefused as err:
+        sys.stderr.write(f"error: {err}\n")
+        return EXIT_BAD_INPUT
+
+
+def run_locked(args) -> int:
+    """``run`` once its writer lock is held."""
     try:
         job, out = resume_job(args) if args.resume is not None else new_job(args)
     except BadInput as err:
         sys.stderr.write(f"error: {err}\n")
         return EXIT_BAD_INPUT
-    job["parent"] = os.getpid()
+    except OSError as err:      # the packing could not be saved (a full disk)
+        return unwritable(err, None)
     label = f"{job['scene']['name']} yade/{job['law']}"
     try:
         run_worker(job, out, label, quiet=args.quiet)
+    except OSError as err:
+        return unwritable(err, out)
     except RunKilled as err:
         sys.stderr.write(f"{err}: {out} stays resumable (python3 -m yade_scenes run --resume {out})\n")
         return EXIT_INTERRUPTED if isinstance(err, Interrupted) else EXIT_RUN_FAILED
@@ -279,3 +320,14 @@ def run_command(args) -> int:
     print(f"{label}: {meta['steps_done']} steps in {meta['wall_clock_s']:.1f} s ({meta['particle_steps_per_s']:.0f} "
           f"particle-steps/s) -> {out} (observables: python3 -m compare summary {out})")
     return 0
+
+
+def unwritable(err: OSError, out: Path | None) -> int:
+    """One line for a file that could not be written (a full disk), saying how to go on; exit status 2."""
+    where = f"{err.filename}: " if err.filename else ""
+    if out is not None and (out / "meta.json").exists():
+        then = f"the run is kept; continue it with: python3 -m yade_scenes run --resume {out}"
+    else:
+        then = "choose a writable output"
+    sys.stderr.write(f"error: {where}{err.strerror or err}; {then}\n")
+    return EXIT_BAD_INPUT

@@ -9,18 +9,20 @@ like) kills only the child and is reported by the parent. The job is a JSON obje
 With ``"resume": true`` the run continues from ``out/checkpoint.npz`` when there is one.
 
 Protocol lines on stdout start with :data:`MARK`: ``progress DONE TOTAL`` while running, ``failed WHY`` when the
-run fails its check (blow-up) and ``done`` at the end; everything else (YADE's own messages) is log. Exit status
-0 = complete run, 1 = failed run or Python error (the run is marked failed by the Recorder).
+run fails its check (blow-up), ``unwritable [ERRNO, STRERROR, FILENAME]`` (JSON) when a file of the run could not
+be written (a full disk) and ``done`` at the end; everything else (YADE's own messages) is log. Exit status
+0 = complete run, 1 = failed run, unwritable file or Python error (the run is marked failed by the Recorder
+where the disk lets it).
 
 The worker belongs to its parent: it ignores SIGINT (a Ctrl-C reaches the whole process group; the parent stops
-the worker and keeps the run resumable) and dies with the parent (``PR_SET_PDEATHSIG``), so that a killed
-``run`` leaves its run directory ``running``, resumable from its last checkpoint, as a killed reference run does. Test hook: ``YADE_SCENES_TEST_ABORT=K`` calls ``os.abort()`` once step K is
+the worker and keeps the run resumable) and dies with the parent (``PR_SET_PDEATHSIG``, requested by the parent
+when it starts the worker), so that a killed ``run`` leaves its run directory ``running``, resumable from its
+last checkpoint, as a killed reference run does. Test hook: ``YADE_SCENES_TEST_ABORT=K`` calls ``os.abort()`` once step K is
 sampled, to exercise the parent's crash handling; ``YADE_SCENES_TEST_KILL_PARENT=K`` sends SIGKILL to the parent
 once step K is sampled (``kill -9`` of a run at a known step; the worker then dies with it).
 """
 from __future__ import annotations
 
-import ctypes
 import json
 import os
 import signal
@@ -30,7 +32,6 @@ import traceback
 MARK = "@@yade_scenes"
 ABORT_ENV = "YADE_SCENES_TEST_ABORT"
 KILL_ENV = "YADE_SCENES_TEST_KILL_PARENT"
-PR_SET_PDEATHSIG = 1            # linux/prctl.h
 
 
 def emit(*words) -> None:
@@ -42,15 +43,9 @@ def emit(*words) -> None:
         os._exit(1)             # leaves the run 'running', resumable, like a kill
 
 
-def follow_parent(parent: int) -> None:
-    """Die with the parent process (SIGKILL on its death) and let it handle Ctrl-C."""
+def leave_ctrl_c_to_parent() -> None:
+    """Ignore SIGINT: the parent stops the worker on a Ctrl-C (and keeps the run resumable)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-    except (OSError, AttributeError):
-        pass                    # not Linux: the broken pipe of emit() still ends the worker
-    if os.getppid() != parent:  # the parent died before prctl took effect
-        os._exit(1)
 
 
 def progress_reporter(abort_at: int | None, kill_at: int | None):
@@ -75,7 +70,7 @@ def step_from_env(name: str) -> int | None:
 
 def main() -> int:
     job = json.load(sys.stdin)
-    follow_parent(job.get("parent", os.getppid()))
+    leave_ctrl_c_to_parent()
     from .yadeimport import import_yade
     yade = import_yade(job.get("threads", 1))
     from reference.packing import load_packing
@@ -89,6 +84,9 @@ def main() -> int:
                        resume=job.get("resume", False))
     except BlowUp as err:
         emit("failed", err)
+        return 1
+    except OSError as err:      # a full disk: the parent reports it in one line, the run stays resumable
+        emit("unwritable", json.dumps([err.errno, err.strerror or str(err), err.filename]))
         return 1
     except Exception:
         traceback.print_exc()
