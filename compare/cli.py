@@ -20,6 +20,7 @@ import tempfile
 from pathlib import Path
 
 from compare import commands
+from reference.arguments import integer, number, output_path
 from reference.commandline import OneLineParser, guarded, interrupt_on_sigterm, writable
 from reference.outputs import RunIncomplete, set_differences
 from reference.ownership import OutputRefused, writer_lock
@@ -54,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("pair", nargs="*", metavar="RUN", help="two run directories A B")
     r.add_argument("--a", nargs="+", default=[], metavar="DIR", help="run directories of set A (seeds)")
     r.add_argument("--b", nargs="+", default=[], metavar="DIR", help="run directories of set B (seeds)")
-    r.add_argument("--transient", type=int, help="steps excluded from averages (default: scene's transient_steps)")
+    r.add_argument("--transient", type=integer(0), help="steps excluded from averages (default: scene's transient_steps)")
     r.add_argument("--trajectory", action="store_true",
                    help="tier-1 trajectory comparison of two runs from the same packing instead of statistics")
     r.add_argument("--allow-mixed", action="store_true",
@@ -63,24 +64,24 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("scene", help="preset name or .toml scene file")
     x.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="lee1993",
                    help="YADE's law (the reference also runs it with leapfrog); default lee1993")
-    x.add_argument("--seeds", type=int, help="number of seeds (1..K)")
+    x.add_argument("--seeds", type=integer(1), help="number of seeds (1..K)")
     x.add_argument("--quick", action="store_true", help="small, stationary settings (see compare/xval.py)")
-    x.add_argument("--steps", type=int, help="driven steps per run")
+    x.add_argument("--steps", type=integer(1), help="driven steps per run")
     x.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="scene override for both engines (repeatable)")
-    x.add_argument("--out", type=Path, help="output directory (default: xval-SCENE-LAW)")
+    x.add_argument("--out", type=output_path, help="output directory (default: xval-SCENE-LAW)")
     x.add_argument("--power", action="store_true",
                    help="add batches of seeds until every row is decided or the budget is spent")
-    x.add_argument("--max-seeds", type=int, default=16, help="--power: at most this many seeds (default 16)")
-    x.add_argument("--minutes", type=float, default=20.0, help="--power: stop adding seeds after this (default 20)")
+    x.add_argument("--max-seeds", type=integer(1), default=16, help="--power: at most this many seeds (default 16)")
+    x.add_argument("--minutes", type=number(0, above_minimum=True), default=20.0, help="--power: stop adding seeds after this (default 20)")
     xa = sub.add_parser("xval-all", help="tier 2 of every preset, both YADE laws: the table XVAL.md")
-    xa.add_argument("--out", type=Path, required=True, help="directory for packings and runs")
-    xa.add_argument("--report-dir", type=Path, default=Path("compare/reproduction"), help="where XVAL.md goes")
+    xa.add_argument("--out", type=output_path, required=True, help="directory for packings and runs")
+    xa.add_argument("--report-dir", type=output_path, default=Path("compare/reproduction"), help="where XVAL.md goes")
     xa.add_argument("--only", action="append", metavar="LABEL", help="only this preset label (repeatable)")
     for name, (_, add_arguments, text) in MODULE_COMMANDS.items():
         add_arguments(sub.add_parser(name, help=text))
     d = sub.add_parser("demo", help="quick cross-validation of asym-shear and its table")
-    d.add_argument("--out", type=Path, help="output directory (default: a new temporary directory)")
+    d.add_argument("--out", type=output_path, help="output directory (default: a new temporary directory)")
     d.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="lee1993")
     return p
 
@@ -135,8 +136,6 @@ def command_xval(args) -> int:
     from compare import xval
     overrides = dict(parse_override(t) for t in args.overrides)
     out = args.out or Path(f"xval-{Path(args.scene).stem}-{args.law}")
-    if args.seeds is not None and args.seeds < 1:
-        raise comparison.BadInput(f"--seeds must be >= 1 (got {args.seeds})")
     if out.exists() and not out.is_dir():
         raise comparison.BadInput(f"--out {out} is a file; give a directory for the cross-validation")
     power = {"max_seeds": args.max_seeds, "minutes": args.minutes} if args.power else None

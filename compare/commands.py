@@ -9,23 +9,24 @@ light or would make a cycle; tests/test_signals_faults.py checks that they agree
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from compare.bench_report import SCENES
 from compare.sweep_jobs import ENGINES
-from reference.arguments import output_path
+from reference.arguments import MAX_WORKERS, integer, number, output_path, seed_number
 
 REPORTS = ("paper", "beyond")  # the keys of compare.reproduce.REPORTS (which studies, which report file)
 BENCH_GROUPS = ("reference", "yade", "yade-lee", "batch", "lammps", "sweep", "scaling", "profile")  # bench.GROUPS
 PANEL_INCHES = 4.0  # the width of each panel of a movie (compare.movie), which --dpi turns into pixels
+MAX_DPI = 1000      # a 4-inch panel is then 4000 px wide: beyond it a frame no longer fits a video encoder's limits
+MAX_FPS = 1000.0    # a GIF's frame delay is counted in ms: faster than one frame per ms it cannot show
 
 
 def reproduce(parser: argparse.ArgumentParser) -> None:
     """``python3 -m compare reproduce``."""
-    parser.add_argument("--out", type=Path, required=True, help="directory for the runs (reused on restart)")
+    parser.add_argument("--out", type=output_path, required=True, help="directory for the runs (reused on restart)")
     parser.add_argument("--quick", action="store_true", help="one seed, short runs, fewer points (minutes)")
-    parser.add_argument("--report-dir", type=Path, help="where REPRODUCTION.md and figures/ go (default: --out)")
-    parser.add_argument("--workers", type=int, default=2, help="parallel tasks (default 2: both cores)")
+    parser.add_argument("--report-dir", type=output_path, help="where REPRODUCTION.md and figures/ go (default: --out)")
+    parser.add_argument("--workers", type=integer(1, MAX_WORKERS), default=2, help="parallel tasks (default 2: both cores)")
     parser.add_argument("--only", nargs="+", metavar="STUDY", help="run only these studies (module names)")
     parser.add_argument("--report", choices=REPORTS, default="paper",
                         help="paper: the reproduction (REPRODUCTION.md, default); beyond: the studies beyond the "
@@ -34,13 +35,13 @@ def reproduce(parser: argparse.ArgumentParser) -> None:
 
 def bench(parser: argparse.ArgumentParser) -> None:
     """``python3 -m compare bench``."""
-    parser.add_argument("--out", type=Path, required=True, help="directory for bench.json and bench.md")
+    parser.add_argument("--out", type=output_path, required=True, help="directory for bench.json and bench.md")
     parser.add_argument("--quick", action="store_true", help="short version (about 2-3 minutes)")
     parser.add_argument("--only", help=f"comma-separated groups to run (default all): {','.join(BENCH_GROUPS)}")
     parser.add_argument("--scenes", help=f"comma-separated scenes (default {','.join(SCENES)})")
-    parser.add_argument("--repeat", type=int, help="repetitions per timed case (the median is reported)")
-    parser.add_argument("--scale", type=float, default=1.0, help="multiply every step count by this factor")
-    parser.add_argument("--packings", type=Path, help="packing cache directory (default OUT/packings)")
+    parser.add_argument("--repeat", type=integer(1), help="repetitions per timed case (the median is reported)")
+    parser.add_argument("--scale", type=number(0, above_minimum=True), default=1.0, help="multiply every step count by this factor")
+    parser.add_argument("--packings", type=output_path, help="packing cache directory (default OUT/packings)")
     parser.add_argument("--packing-mode", choices=("settled", "lattice"),
                         help="settled: reference.packing.make_packing (full default); lattice: "
                              "reference.packing.rows_packing, discs in rows, settled (quick default)")
@@ -58,16 +59,17 @@ def sweep(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--executor", default="local", metavar="local|yade-batch|dask[=ADDRESS]",
                         help="local: thread pool of subprocesses (default); yade-batch: YADE's batch runner "
                              "(engine yade); dask: a distributed scheduler at ADDRESS, or a loopback LocalCluster")
-    parser.add_argument("--workers", type=int, default=2, help="parallel tasks / LocalCluster workers (default 2)")
-    parser.add_argument("--out", type=Path, required=True,
+    parser.add_argument("--workers", type=integer(1, MAX_WORKERS), default=2,
+                        help="parallel tasks / LocalCluster workers (default 2)")
+    parser.add_argument("--out", type=output_path, required=True,
                         help="sweep directory: runs/, packings/, logs/, tables/ and the results")
-    parser.add_argument("--batch-size", type=int, metavar="K",
+    parser.add_argument("--batch-size", type=integer(1), metavar="K",
                         help="reference: at most K runs per vectorised batch (default: as many as fit 6000 discs); "
                              "a run that blows up fails its whole batch, so K = 1 confines failures to their point")
-    parser.add_argument("--steps", type=int, default=0, help="driven steps per run, transient its first half "
+    parser.add_argument("--steps", type=integer(0), default=0, help="driven steps per run, transient its first half "
                         "(sweep TOML only; 0 = the sweep's own length and windows)")
-    parser.add_argument("--seeds", type=int, nargs="+", help="run only these seeds")
-    parser.add_argument("--points", type=int, nargs="+", help="run only these point indices")
+    parser.add_argument("--seeds", type=seed_number, nargs="+", help="run only these seeds")
+    parser.add_argument("--points", type=integer(0), nargs="+", help="run only these point indices")
     parser.add_argument("--x", help="label parameter on the plot's x axis (default: the first one that varies)")
     parser.add_argument("--collect-only", action="store_true", help="run nothing; collect what is complete")
     parser.add_argument("--allow-network", action="store_true",
@@ -97,9 +99,10 @@ def movie(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="replace an existing movie FILE (only an MP4 or GIF "
                         "file; anything else is refused)")
     parser.add_argument("--b", metavar="RUN2", help="a second run, drawn beside the first at the common snapshots")
-    parser.add_argument("--trails", type=int, default=0, metavar="K",
+    parser.add_argument("--trails", type=integer(0), default=0, metavar="K",
                         help="draw each disc's path through the previous K frames (default 0: none)")
-    parser.add_argument("--every", type=int, default=1, metavar="K", help="use every K-th snapshot (default 1)")
-    parser.add_argument("--fps", type=float, default=10.0, help="frames per second (default 10)")
-    parser.add_argument("--dpi", type=int, default=100,
+    parser.add_argument("--every", type=integer(1), default=1, metavar="K", help="use every K-th snapshot (default 1)")
+    parser.add_argument("--fps", type=number(0, MAX_FPS, above_minimum=True), default=10.0,
+                        help="frames per second (default 10)")
+    parser.add_argument("--dpi", type=integer(10, MAX_DPI), default=100,
                         help=f"pixels per inch (default 100); a panel is {PANEL_INCHES:g} in wide")

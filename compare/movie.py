@@ -175,8 +175,6 @@ def check_args(args) -> None:
     if args.out.exists() and not args.force:
         raise BadInput(f"--out {args.out} exists; choose another name or give --force to replace it")
     check_replaceable(args.out, "--out", own_file=is_movie_file)
-    if args.every < 1 or args.trails < 0 or args.fps <= 0 or args.dpi < 1:
-        raise BadInput("--every and --dpi must be >= 1, --trails >= 0, --fps > 0")
 
 
 def is_movie_file(path: Path) -> bool:

@@ -56,8 +56,6 @@ def reproduce(args) -> int:
     """Run the selected studies' jobs, then analyse them into the report (the body of :func:`main`)."""
     studies = selected(args.only, args.report)
     report_name, title = REPORTS[args.report][1:]
-    if args.workers < 1:
-        raise BadInput(f"--workers must be >= 1 (got {args.workers})")
     for flag, path in (("--out", args.out), ("--report-dir", args.report_dir)):
         if path is not None and path.exists() and not path.is_dir():
             raise BadInput(f"{flag} {path} is a file; give a directory")

@@ -62,10 +62,6 @@ def sweep_and_collect(args) -> int:
         if executor == "yade-batch" and args.engine != "yade":
             raise SweepError("--executor yade-batch runs YADE jobs only: use --engine yade, or --executor "
                              "local|dask for the reference")
-        if args.workers < 1:
-            raise SweepError("--workers must be >= 1")
-        if args.batch_size is not None and args.batch_size < 1:
-            raise SweepError("--batch-size must be >= 1")
         if args.out.exists() and not args.out.is_dir():
             raise SweepError(f"--out {args.out} is a file; give a directory for the sweep")
         # a sweep refused before any run started leaves no directory behind; started runs are kept

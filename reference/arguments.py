@@ -9,6 +9,8 @@ import argparse
 import math
 from pathlib import Path
 
+MAX_WORKERS = 1024  # threads, jobs or workers: far above any machine's cores, a bound against typos
+
 
 def output_path(text: str) -> Path:
     """An output path (``--out``, ``--report-dir``, ...): an empty or blank text is refused, since it would

@@ -172,7 +172,7 @@ def test_mp4_frames(runs, tmp_path):
 def test_interrupted_movie_leaves_nothing(runs, tmp_path, monkeypatch):
     """A movie stopped at its third frame leaves no partial file and an existing FILE untouched."""
     out = tmp_path / "a.gif"
-    out.write_bytes(b"an older movie")
+    out.write_bytes(b"GIF89a an older movie")
     draw = movie.Drawing.draw
 
     def stop_at_third(self, f):
@@ -181,10 +181,10 @@ def test_interrupted_movie_leaves_nothing(runs, tmp_path, monkeypatch):
         draw(self, f)
 
     monkeypatch.setattr(movie.Drawing, "draw", stop_at_third)
-    args = argparse.Namespace(run=str(runs[0]), out=out, b=None, trails=0, every=1, fps=10.0, dpi=DPI)
+    args = argparse.Namespace(run=str(runs[0]), out=out, b=None, trails=0, every=1, fps=10.0, dpi=DPI, force=True)
     assert movie.main(args) == movie.EXIT_INTERRUPTED
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # main installed its handler in this process
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif"] and out.read_bytes() == b"an older movie"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif"] and out.read_bytes() == b"GIF89a an older movie"
 
 
 def test_sigterm_mid_movie_leaves_nothing(runs, tmp_path):

@@ -6,12 +6,11 @@ import os
 import sys
 from pathlib import Path
 
-from reference.arguments import integer, output_path, seed_number
+from reference.arguments import MAX_WORKERS, integer, output_path, seed_number
 from reference.commandline import interrupt_on_sigterm
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
-MAX_THREADS = 1024  # far above any machine's cores: a bound against typos, not a tuning limit
 NO_INTEGRATOR = ("There is no --integrator: YADE's NewtonIntegrator is leapfrog (the reference's 'leapfrog'); "
                  "the reference's gear5 has no YADE counterpart.")
 
@@ -48,7 +47,7 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("scene", nargs="?", help="preset name (see 'list') or a .toml scene file")
     scene_options(run)
     run.add_argument("--steps", type=integer(1), help="driven steps (default: the scene's run.steps)")
-    run.add_argument("--threads", type=integer(1, MAX_THREADS), default=1, help="OpenMP threads for YADE (default 1)")
+    run.add_argument("--threads", type=integer(1, MAX_WORKERS), default=1, help="OpenMP threads for YADE (default 1)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--out", type=output_path, help="run directory to write")
     run.add_argument("--resume", type=output_path, metavar="DIR", help="continue the killed or failed run in DIR from its last "
@@ -78,7 +77,7 @@ def parser() -> argparse.ArgumentParser:
 
     batch = sub.add_parser("batch", help="run yade-batch on a table inside a private network namespace")
     batch.add_argument("table", help="table file (see batch-table)")
-    batch.add_argument("-j", "--jobs", type=integer(1, MAX_THREADS), default=2, help="simultaneous jobs (default 2)")
+    batch.add_argument("-j", "--jobs", type=integer(1, MAX_WORKERS), default=2, help="simultaneous jobs (default 2)")
     batch.add_argument("--log-dir", type=output_path, help="job logs (default: runs/yade/batch-logs/<table name>)")
     batch.add_argument("--allow-network", action="store_true",
                        help="run yade-batch even where 'unshare -rn' is refused (it then listens on 0.0.0.0)")
