@@ -209,8 +209,8 @@ def meta_object(run_dir: Path) -> dict:
 
 def check_meta(path: Path, meta: dict) -> None:
     """Raise :class:`RunIncomplete` naming ``path`` and the field unless ``meta`` holds every field that its
-    status needs (:data:`META_OF`), each field of :data:`META_TYPES` has its type, and the scene resolves to
-    itself (a resolved scene)."""
+    status needs (:data:`META_OF`), each field of :data:`META_TYPES` has its type, and the scene has the shape of
+    a resolved one (:func:`reference.scenes.schema.recorded_scene_problem`)."""
     for key in META_OF[meta["status"]]:
         if key not in meta:
             raise RunIncomplete(f"{path}: a {meta['status']} run's meta.json lacks the field '{key}'; run it again")
@@ -220,14 +220,10 @@ def check_meta(path: Path, meta: dict) -> None:
             raise RunIncomplete(f"{path}: field '{key}' is {json.dumps(value)[:60]}, not of type "
                                 f"{' or '.join('null' if t is type(None) else t.__name__ for t in types)}; "
                                 "run it again")
-    from .scenes.schema import SceneError, resolve
-    try:
-        resolved = resolve(meta["scene"])
-    except SceneError as err:
-        raise RunIncomplete(f"{path}: field 'scene' is not a valid scene ({err}); run it again") from None
-    if resolved != meta["scene"]:
-        raise RunIncomplete(f"{path}: field 'scene' is not a resolved scene (at "
-                            f"{first_difference(meta['scene'], resolved)}); run it again")
+    from .scenes.schema import recorded_scene_problem
+    problem = recorded_scene_problem(meta["scene"])
+    if problem:
+        raise RunIncomplete(f"{path}: field 'scene' is not a recorded scene ({problem}); run it again")
 
 
 def load_run(run_dir: str | os.PathLike) -> tuple[dict, dict]:

@@ -271,6 +271,9 @@ def start_of(scene: dict) -> str:
     return "explicit" if scene["particles"]["radii"] == "explicit" else scene["packing"]["start"]
 
 
+IDENTITY = ("file", "hash")  # of a loaded packing: where its file is and the file's SHA-256
+
+
 def save_packing(path: str | os.PathLike, packing: dict) -> str:
     """Write a packing atomically (through a hidden temporary file, removed when the write fails); returns
     its SHA-256. The parent directory must exist or be creatable; raises OSError when it cannot be written and
@@ -279,7 +282,7 @@ def save_packing(path: str | os.PathLike, packing: dict) -> str:
     check_arrays(path, packing)
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {k: packing[k] for k in PACKING_ARRAYS}
-    info = {k: v for k, v in packing.items() if k not in arrays}
+    info = {k: v for k, v in packing.items() if k not in arrays and k not in IDENTITY}
     write_npz_atomic(path, {**arrays, "info": np.array(json.dumps(info))})
     return file_hash(path)
 
@@ -350,11 +353,12 @@ def check_info(path, info: np.ndarray) -> dict:
         if key in value and not (isinstance(value[key], types) and not isinstance(value[key], bool)):
             raise PackingError(f"{path}: info field '{key}' is {value[key]!r}, not of type "
                                f"{' or '.join(t.__name__ for t in types)}; {REMAKE}")
-    shadowing = sorted(set(value) & {*PACKING_ARRAYS, "hash", "file"})
+    shadowing = sorted(set(value) & set(PACKING_ARRAYS))
     if shadowing:
-        raise PackingError(f"{path}: info field '{shadowing[0]}' would replace an array or the file's identity; "
-                           f"{REMAKE}")
-    return value
+        raise PackingError(f"{path}: info field '{shadowing[0]}' would replace an array; {REMAKE}")
+    # where the file is and its hash are the file's own, never a record inside it (one re-saved from a loaded
+    # packing may carry the old ones)
+    return {k: v for k, v in value.items() if k not in IDENTITY}
 
 
 def check_fits(packing: dict, scene: dict, path) -> None:

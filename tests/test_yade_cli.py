@@ -61,7 +61,7 @@ def tiny_scene(tmp_path):
     (["run", "asym-shear", "--set", "contact.side.nope=1"], "contact.side.nope"),
     (["run", "asym-shear", "--set", "contact.side.mu=-1"], "contact.side.mu"),
     (["run", "asym-shear", "--set", "nokeyvalue"], "KEY=VALUE"),
-    (["run", "asym-shear", "--steps", "0"], "run.steps"),
+    (["run", "asym-shear", "--steps", "0"], "--steps"),
     (["run", "asym-shear", "--packing", "/nonexistent/p.npz"], "/nonexistent/p.npz"),
     (["run", "asym-shear", "--law", "nope"], "--law"),
 ])

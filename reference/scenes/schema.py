@@ -282,6 +282,30 @@ def resolve_schedule(raw: dict, scene: dict) -> None:
     sch["steps"], sch["values"] = steps, [float(v) for v in values]
 
 
+def recorded_scene_problem(scene, schema: dict = SCHEMA, prefix: str = "") -> str | None:
+    """What makes ``scene`` unfit as the scene a run recorded, or None: its shape only — every table of the
+    schema a table (``schedule``, left out when empty, may be absent), every value given of its field's type.
+    The schema's rules (ranges, the time-step bound) are not applied again: a run recorded under earlier,
+    looser rules stays readable."""
+    if not isinstance(scene, dict):
+        return f"'{prefix.rstrip('.') or 'scene'}' is a {type(scene).__name__}, not a table"
+    for key, spec in schema.items():
+        path = prefix + key
+        if isinstance(spec, dict):
+            if key not in scene:
+                if path == "schedule":
+                    continue
+                return f"'{path}' is missing"
+            problem = recorded_scene_problem(scene[key], spec, path + ".")
+            if problem:
+                return problem
+        elif key in scene:
+            value, kind = scene[key], KINDS[spec.kind]
+            if (isinstance(value, bool) and spec.kind is not bool) or not isinstance(value, kind):
+                return f"'{path}' is {value!r}, not of type {spec.kind.__name__}"
+    return None
+
+
 def check_leaf(path: str, value, spec: Field):
     """Type-check one value (ints are accepted for floats) and apply the field's range check."""
     ok = KINDS[spec.kind]
