@@ -32,7 +32,7 @@ from compare.export import snapshot_times, wall_segments, wall_top
 from compare.observables.heap import snapshot_walls
 from reference.commandline import writer_failure
 from reference.outputs import load_run
-from reference.ownership import check_replaceable, writer_lock
+from reference.ownership import check_file_output, writer_lock
 from reference.scenes.drive import drive_frequency, wall_speed
 
 FORMATS = (".mp4", ".gif")
@@ -172,9 +172,7 @@ def check_args(args) -> None:
         raise BadInput(f"--out {args.out} is a directory")
     if not args.out.parent.is_dir():
         raise BadInput(f"--out {args.out}: directory {args.out.parent} does not exist")
-    if args.out.exists() and not args.force:
-        raise BadInput(f"--out {args.out} exists; choose another name or give --force to replace it")
-    check_replaceable(args.out, "--out", own_file=is_movie_file)
+    check_file_output(args.out, args.force, is_movie_file)
 
 
 def is_movie_file(path: Path) -> bool:

@@ -19,7 +19,7 @@ from .progress import Progress, settling_reporter
 from .outputs import RunIncomplete, read_meta, removed_on_error
 from .arguments import integer, output_path, seed_number
 from .commandline import EXIT_FAILED, EXIT_OK, OneLineParser, guarded, interrupt_on_sigterm, writable
-from .ownership import OutputRefused, check_replaceable, writer_lock
+from .ownership import OutputRefused, check_file_output, writer_lock
 from .scenes import SceneError, catalogue_text, load_scene, parse_override, scene_hash
 from .scenes.schema import check_time_step, resolve
 
@@ -118,9 +118,7 @@ def check_new_file(path: Path, force: bool) -> None:
     only a packing file), or whose directory exists but is no directory."""
     if path.is_dir():
         raise SceneError(f"--out {path} is a directory; give a file name such as {path / 'packing.npz'}")
-    if path.exists() and not force:
-        raise SceneError(f"--out {path} exists; choose another name or give --force to replace it")
-    check_replaceable(path, "--out", own_file=is_packing_file)
+    check_file_output(path, force, is_packing_file)
     parent = next((p for p in path.absolute().parents if p.exists()), None)
     if parent is not None and not parent.is_dir():
         raise SceneError(f"--out {path}: {parent} is a file, not a directory")

@@ -101,6 +101,21 @@ def check_replaceable(path: Path, what: str, inputs=(), own_file=None) -> None:
                             "own files: choose another name or remove it yourself")
 
 
+def check_file_output(path: Path, force: bool, own_file, what: str = "--out") -> None:
+    """An output file that exists is refused without ``force``, and with it unless ``own_file(path)`` says it
+    is one of the command's own (:func:`check_replaceable`). Raises :class:`OutputRefused`."""
+    path = Path(path)
+    if path.exists() and not force:
+        raise OutputRefused(f"{what} {path} exists; choose another name or give --force to replace it")
+    check_replaceable(path, what, own_file=own_file)
+
+
+def starts_with(path: Path, prefix: bytes) -> bool:
+    """Whether the file at ``path`` begins with ``prefix`` (a recogniser for :func:`check_file_output`)."""
+    with open(path, "rb") as fh:
+        return fh.read(len(prefix)) == prefix
+
+
 def remove_output(path: Path) -> None:
     """Delete an output that :func:`check_replaceable` accepted: the entries its manifest lists and the
     manifest, then the directory when nothing else is left (a file: the file). Nothing unlisted is touched."""

@@ -245,3 +245,22 @@ def test_a_busy_export_is_refused(run, tmp_path):
         proc.terminate()
         proc.wait()
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv, suffix", [
+    (("yade_scenes", "script", "asym-shear", "--set", "box.n=5", "--set", "box.width=1.0"), ".py"),
+    (("yade_scenes", "batch-table", "sweep-mu-pw"), ".table"),
+], ids=["script", "batch-table"])
+def test_script_and_table_replace_only_their_own_files(tmp_path, argv, suffix):
+    """Both wrote over any existing file: a user's own analysis.py was lost to a script of the same name."""
+    mine, out = tmp_path / f"mine{suffix}", tmp_path / f"made{suffix}"
+    mine.write_text("print('a user's own file')\n")
+    assert command(*argv, "--out", out, cwd=tmp_path).returncode == 0
+    made = out.read_bytes()
+    before = snapshot(tmp_path)
+    assert refused(command(*argv, "--out", out, cwd=tmp_path), "--force")
+    assert refused(command(*argv, "--out", mine, "--force", cwd=tmp_path), "not a file this command wrote")
+    assert snapshot(tmp_path) == before
+    again = command(*argv, "--out", out, "--force", cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert out.read_bytes().replace(b" --force", b"") == made  # the same output (its header names the command)

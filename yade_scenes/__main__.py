@@ -62,6 +62,8 @@ def parser() -> argparse.ArgumentParser:
     script.add_argument("scene", help="preset name (see 'list') or a .toml scene file")
     scene_options(script)
     script.add_argument("--out", type=output_path, help="script file to write (.py)")
+    script.add_argument("--force", action="store_true", help="replace an existing script (only one this command "
+                        "wrote; anything else is refused)")
 
     listing = sub.add_parser("list", help="list preset scenes and sweeps, one per line: name, kind, description")
     listing.add_argument("--json", action="store_true", help="a JSON list of {name, kind, description}")
@@ -69,6 +71,8 @@ def parser() -> argparse.ArgumentParser:
     table = sub.add_parser("batch-table", help="write a yade-batch table for a sweep")
     table.add_argument("sweep", help="sweep name (reference/scenes/sweeps) or .toml file")
     table.add_argument("--out", type=output_path, required=True, help="table file to write")
+    table.add_argument("--force", action="store_true", help="replace an existing table (only one this command "
+                       "wrote; anything else is refused)")
     table.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="hertz-mindlin")
     table.add_argument("--steps", type=integer(0), default=0, help="driven steps per job (default: the sweep's)")
     table.add_argument("--out-root", type=output_path, default="runs/yade", help="root of the jobs' run directories")
@@ -92,10 +96,12 @@ def list_command(args) -> int:
 
 def table_command(args) -> int:
     from reference.scenes import SceneError
-    from .batch.tables import write_table
+    from reference.ownership import check_file_output, starts_with
+    from .batch.tables import TABLE_HEADER, write_table
     try:
+        check_file_output(args.out, args.force, lambda path: starts_with(path, TABLE_HEADER.encode()))
         n = write_table(args.sweep, args.out, args.law, args.steps, args.out_root, args.seeds, args.points)
-    except (SceneError, ValueError) as err:
+    except (SceneError, ValueError) as err:  # OutputRefused is a ValueError
         sys.stderr.write(f"error: {err}\n")
         return EXIT_BAD_INPUT
     except OSError as err:

@@ -32,6 +32,7 @@ import sys
 from pathlib import Path
 
 from reference import outputs
+from reference.ownership import OutputRefused, check_file_output, starts_with
 from reference.engine import MAX_OVERLAP_RATIO
 from reference.particles import disc_masses
 from reference.scenes import drive
@@ -42,6 +43,7 @@ from .layout import FIRST_PARTICLE, WALL_AXIS, WALL_KIND, WALLS
 from .runner import DEFAULT_LAW, BadInput, check_law, obtain_packing, resolve_scene
 from .simulate import scene_meta
 
+WRITTEN_BY = "Written by: "  # the header line that names the command: what --force recognises
 TEMPLATE = Path(__file__).with_name("script_template.txt")
 EXIT_BAD_INPUT = 2
 KINDS = ("particle", "side", "bottom")
@@ -323,7 +325,7 @@ def header(scene: dict, law: str, packing: dict, seed, out_name: str, command: s
     lines += [f"Options:  {', '.join(f'{k} = {v}' for k, v in scene['options'].items())}",
               f"Run:      {run['steps']} steps of dt = {run['dt']} s; a sample every {run['sample_every']} steps, "
               f"a snapshot every {run['snapshot_every']}",
-              "", f"Written by: {command}", "",
+              "", f"{WRITTEN_BY}{command}", "",
               f"Run it (OUT, the first argument, is the run directory it writes; default {shlex.quote(out_name)}):",
               f"    yade {script} OUT",
               "        GUI: shows the discs, writes OUT after the last step",
@@ -395,6 +397,12 @@ def one_line(text: str) -> str:
     return "".join(c if c.isprintable() else escape(c) for c in text)
 
 
+def head(path: Path, size: int = 65536) -> str:
+    """The first ``size`` bytes of a file as text (undecodable bytes replaced)."""
+    with open(path, "rb") as fh:
+        return fh.read(size).decode("utf-8", "replace")
+
+
 def script_command(args) -> int:
     """``script``: returns the exit status."""
     try:
@@ -402,6 +410,7 @@ def script_command(args) -> int:
             raise BadInput("script needs --out FILE.py")
         out = Path(args.out)
         check_script_path(out)
+        check_file_output(out, args.force, lambda path: starts_with(path, b'"""') and WRITTEN_BY in head(path))
         law, seed = args.law or DEFAULT_LAW, 1 if args.seed is None else args.seed
         scene = resolve_scene(args.scene, args.set or [], None)
         check_law(scene, law)
@@ -410,7 +419,7 @@ def script_command(args) -> int:
             seed = packing.get("seed")
         text = generate(scene, law, packing, seed, shlex.join(["python3", "-m", "yade_scenes", *sys.argv[1:]]),
                         out.name)
-    except BadInput as err:
+    except (BadInput, OutputRefused) as err:
         sys.stderr.write(f"error: {one_line(str(err))}\n")      # the input's text may hold line breaks
         return EXIT_BAD_INPUT
     except ScriptError as err:
