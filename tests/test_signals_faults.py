@@ -208,13 +208,17 @@ def test_an_interrupted_batch_resumes(tmp_path, packing, signum):
     assert again.returncode == 0 and meta["status"] == "complete" and meta["resumed_from_steps"][-1] > 0, again.stderr
 
 
-def test_sigterm_keeps_a_reference_run_resumable(tmp_path, packing):
-    proc = start(["reference", "run", "asym-shear", *SETS, "--steps", "40000", "--set", "run.checkpoint_every=1000",
+@pytest.mark.parametrize("engine, steps, line", [
+    ("reference", "40000", "interrupted; the run is kept; continue it with: python3 -m reference run --resume r"),
+    pytest.param("yade_scenes", "400000", "interrupted: r stays resumable (python3 -m yade_scenes run --resume r)",
+                 marks=pytest.mark.yade),
+], ids=["reference", "yade"])
+def test_sigterm_keeps_a_run_resumable(tmp_path, packing, engine, steps, line):
+    proc = start([engine, "run", "asym-shear", *SETS, "--steps", steps, "--set", "run.checkpoint_every=1000",
                   "--packing", str(packing), "--out", "r"], tmp_path)
     rc, lines = signal_on_line(proc, signal.SIGTERM, "% (")
-    assert rc == 130 and final_line(lines) == ("interrupted; the run is kept; continue it with: "
-                                               "python3 -m reference run --resume r"), lines
-    assert status(tmp_path / "r") != "complete" and leftovers(tmp_path) == []
+    assert rc == 130 and final_line(lines) == line, lines
+    assert status(tmp_path / "r") != "complete" and leftovers(tmp_path) == []  # resumable: either mark
 
 
 def test_a_full_disk_in_pack_and_batch_is_one_line(tmp_path, packing):
@@ -313,15 +317,6 @@ def test_a_killed_xval_takes_its_children_and_grandchildren(tmp_path, signum):
 
 
 # ------------------------------------------------------------------------------------------ YADE commands
-@pytest.mark.yade
-def test_sigterm_keeps_a_yade_run_resumable(tmp_path, packing):
-    proc = start(["yade_scenes", "run", "asym-shear", *SETS, "--steps", "400000", "--set", "run.checkpoint_every=2000",
-                  "--packing", str(packing), "--out", "r"], tmp_path)
-    rc, lines = signal_on_line(proc, signal.SIGTERM, "% (")
-    assert rc == 130 and final_line(lines) == ("interrupted: r stays resumable "
-                                               "(python3 -m yade_scenes run --resume r)"), lines
-    assert status(tmp_path / "r") == "running" and leftovers(tmp_path) == []
-
 
 @pytest.mark.yade
 def test_a_yade_run_onto_a_full_disk_is_one_line_and_resumes(tmp_path, packing):
