@@ -20,6 +20,7 @@ import tempfile
 from pathlib import Path
 
 from compare import commands
+from compare.errors import BadInput
 from reference.arguments import integer, number, output_path
 from reference.commandline import OneLineParser, guarded, interrupt_on_sigterm, writable
 from reference.outputs import RunIncomplete, set_differences
@@ -40,7 +41,7 @@ def imported_on_first_use(name: str):
     return module
 
 
-comparison = imported_on_first_use("compare.comparison")
+comparison = imported_on_first_use("compare.crossval.comparison")
 
 EXIT_OK, EXIT_DISAGREE, EXIT_BAD_INPUT, EXIT_INCONCLUSIVE = 0, 1, 2, 3
 EXIT_OF = {"agree": EXIT_OK, "disagree": EXIT_DISAGREE, "inconclusive": EXIT_INCONCLUSIVE}
@@ -65,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="lee1993",
                    help="YADE's law (the reference also runs it with leapfrog); default lee1993")
     x.add_argument("--seeds", type=integer(1), help="number of seeds (1..K)")
-    x.add_argument("--quick", action="store_true", help="small, stationary settings (see compare/xval.py)")
+    x.add_argument("--quick", action="store_true", help="small, stationary settings (see compare/crossval/xval.py)")
     x.add_argument("--steps", type=integer(1), help="driven steps per run")
     x.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="scene override for both engines (repeatable)")
@@ -88,26 +89,26 @@ def build_parser() -> argparse.ArgumentParser:
 
 def command_runs(args) -> int:
     if args.pair and (args.a or args.b):
-        raise comparison.BadInput("give either two runs A B or --a ... --b ..., not both")
+        raise BadInput("give either two runs A B or --a ... --b ..., not both")
     if args.pair:
         if len(args.pair) != 2:
-            raise comparison.BadInput(f"'runs' needs exactly two run directories (got {len(args.pair)})")
+            raise BadInput(f"'runs' needs exactly two run directories (got {len(args.pair)})")
         a_paths, b_paths = [args.pair[0]], [args.pair[1]]
     else:
         if not args.a or not args.b:
-            raise comparison.BadInput("give two runs A B, or sets with --a DIR... --b DIR...")
+            raise BadInput("give two runs A B, or sets with --a DIR... --b DIR...")
         a_paths, b_paths = args.a, args.b
     a, b = comparison.load_runs(a_paths), comparison.load_runs(b_paths)
     for name, runs in (("A", a), ("B", b)):
         differences = set_differences([run.meta for run in runs])
         if differences and not args.allow_mixed:
-            raise comparison.BadInput(f"set {name} mixes runs that differ in {'; '.join(differences)}; give runs "
+            raise BadInput(f"set {name} mixes runs that differ in {'; '.join(differences)}; give runs "
                                       "of one experiment (seeds), or --allow-mixed")
         if differences:
             print(f"warning: set {name} mixes runs: {'; '.join(differences)}", file=sys.stderr)
     if args.trajectory:
         if len(a) != 1 or len(b) != 1:
-            raise comparison.BadInput("--trajectory compares one run with one run")
+            raise BadInput("--trajectory compares one run with one run")
         c = comparison.compare_trajectories(a[0], b[0])
     else:
         c = comparison.compare_sets(a, b, args.transient)
@@ -133,11 +134,11 @@ def xval_exit(result: dict) -> int:
 
 
 def command_xval(args) -> int:
-    from compare import xval
+    from compare.crossval import xval
     overrides = dict(parse_override(t) for t in args.overrides)
     out = args.out or Path(f"xval-{Path(args.scene).stem}-{args.law}")
     if out.exists() and not out.is_dir():
-        raise comparison.BadInput(f"--out {out} is a file; give a directory for the cross-validation")
+        raise BadInput(f"--out {out} is a file; give a directory for the cross-validation")
     power = {"max_seeds": args.max_seeds, "minutes": args.minutes} if args.power else None
     load_scene(args.scene, overrides)  # a bad scene file is refused before --out is made
     with writer_lock(out):
@@ -149,7 +150,7 @@ def command_xval(args) -> int:
 
 
 def command_demo(args) -> int:
-    from compare import xval
+    from compare.crossval import xval
     out = args.out or Path(tempfile.mkdtemp(prefix="compare-demo-"))
     print(f"demo: asym-shear (quick: v_s = 10, 3 seeds, 12 000 steps) in the reference and in YADE ({args.law}) -> {out}",
           file=sys.stderr)
@@ -160,7 +161,7 @@ def command_demo(args) -> int:
 
 
 def command_xval_all(args) -> int:
-    from compare import report, xval
+    from compare.crossval import report, xval
     for directory, option in ((Path(args.out), "--out"), (Path(args.report_dir), "--report-dir")):
         writable(directory, f"{option} {directory}")  # before an hour of runs, not after the first preset
     command = f"/usr/bin/python3 -m compare xval-all --out {args.out} --report-dir {args.report_dir}"
@@ -178,14 +179,14 @@ COMMANDS = {"runs": command_runs, "xval": command_xval, "xval-all": command_xval
 MODULE_COMMANDS = {
     "reproduce": ("compare.reproduce", commands.reproduce,
                   "run every study of the paper in both engines and write the report"),
-    "bench": ("compare.bench", commands.bench, "time both engines (and LAMMPS when installed) side by side"),
-    "sweep": ("compare.sweep", commands.sweep,
+    "bench": ("compare.bench.suite", commands.bench, "time both engines (and LAMMPS when installed) side by side"),
+    "sweep": ("compare.execution.sweep", commands.sweep,
               "run a sweep table with local|yade-batch|dask executors and collect <theta>"),
-    "summary": ("compare.summary", commands.summary,
+    "summary": ("compare.viewers.summary", commands.summary,
                 "print one or more runs' observables with their windows and diagnostics"),
-    "export": ("compare.export", commands.export,
+    "export": ("compare.viewers.export", commands.export,
                "write a run's snapshots as a ParaView time series (VTK multiblock files)"),
-    "movie": ("compare.movie", commands.movie, "render a run (or two side by side) as an MP4 or GIF movie"),
+    "movie": ("compare.viewers.movie", commands.movie, "render a run (or two side by side) as an MP4 or GIF movie"),
 }
 RESUMABLE = ("xval", "xval-all", "demo", "reproduce", "sweep")  # finished runs are found again and skipped
 
@@ -193,7 +194,7 @@ RESUMABLE = ("xval", "xval-all", "demo", "reproduce", "sweep")  # finished runs 
 def bad_input() -> tuple:
     """The exceptions that are bad input (exit 2), imported once a command runs (not to build the parser)."""
     from reference.packing import PackingError
-    return RunIncomplete, comparison.BadInput, SceneError, PackingError, FileExistsError, OutputRefused
+    return RunIncomplete, BadInput, SceneError, PackingError, FileExistsError, OutputRefused
 
 
 def main(argv=None) -> int:
@@ -210,7 +211,7 @@ def how_to_continue(args) -> str:
 
 def dispatch(args) -> int:
     """Run the subcommand; a failed subprocess of xval exits 2 when it was bad input, else 1."""
-    from compare.xval import JobFailed
+    from compare.crossval.xval import JobFailed
     try:
         if args.command in MODULE_COMMANDS:
             return importlib.import_module(MODULE_COMMANDS[args.command][0]).main(args)

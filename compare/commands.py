@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import argparse
 
-from compare.bench_report import SCENES
-from compare.sweep_jobs import ENGINES
+from compare.bench.report import SCENES
+from compare.execution.sweep_jobs import ENGINES
 from reference.arguments import MAX_WORKERS, integer, number, output_path, seed_number
 
 REPORTS = ("paper", "beyond")  # the keys of compare.reproduce.REPORTS (which studies, which report file)
 BENCH_GROUPS = ("reference", "yade", "yade-lee", "batch", "lammps", "sweep", "scaling", "profile")  # bench.GROUPS
-PANEL_INCHES = 4.0  # the width of each panel of a movie (compare.movie), which --dpi turns into pixels
+PANEL_INCHES = 4.0  # the width of each panel of a movie (compare.viewers.movie), which --dpi turns into pixels
 MAX_DPI = 1000      # a 4-inch panel is then 4000 px wide: beyond it a frame no longer fits a video encoder's limits
 MAX_FPS = 1000.0    # a GIF's frame delay is counted in ms: faster than one frame per ms it cannot show
 

@@ -18,10 +18,10 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from compare.commands import reproduce as add_arguments
-from compare.comparison import BadInput
-from compare.jobs import execute
+from compare.errors import BadInput
+from compare.execution.jobs import execute
 from compare.studies import BEYOND, STUDIES
-from compare.studies.common import Context
+from compare.studies.shared.common import Context
 from reference.outputs import RunIncomplete, read_meta
 from reference.ownership import check_replaceable, remove_output, write_manifest, writer_lock
 

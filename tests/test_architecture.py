@@ -1,6 +1,8 @@
 """Architecture: data flows one way (scene → engine → run directory → observables → comparison), so no module
 of ``reference/`` or ``yade_scenes/`` imports ``compare``, and no two modules import each other, directly or
-through others.
+through others. Inside ``compare/`` the rooms keep their boundaries (:data:`ROOM_BOUNDARIES`): observables
+are computed from run outputs alone, running work knows nothing of what is analysed, and neither the
+benchmarks nor the viewers reach into the studies.
 
 The import graph is read from the source with :mod:`ast` (nothing is imported): every ``import`` and ``from
 ... import`` statement counts, at module level or inside a function, relative ones resolved against the
@@ -19,6 +21,17 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("reference", "yade_scenes", "compare", "tests")
 LOWER_LAYERS = ("reference", "yade_scenes")  # neither may import this one:
 UPPER_LAYER = "compare"
+# room of compare/ → the rooms it must not import
+ROOM_BOUNDARIES = {
+    "compare.observables": ("compare.crossval", "compare.execution", "compare.bench", "compare.viewers",
+                            "compare.studies", "compare.reproduce", "compare.cli"),
+    "compare.execution": ("compare.crossval", "compare.bench", "compare.viewers", "compare.studies",
+                          "compare.reproduce", "compare.cli"),
+    "compare.crossval": ("compare.bench", "compare.viewers", "compare.studies", "compare.reproduce", "compare.cli"),
+    "compare.bench": ("compare.crossval", "compare.viewers", "compare.studies", "compare.reproduce", "compare.cli"),
+    "compare.viewers": ("compare.execution", "compare.bench", "compare.studies", "compare.reproduce", "compare.cli"),
+    "compare.studies": ("compare.bench", "compare.reproduce", "compare.cli"),
+}
 
 
 def module_name(path: Path, root: Path) -> str:
@@ -77,6 +90,16 @@ def layer_violations(graph: dict[str, set[str]]) -> list[str]:
                   for t in targets if layer(t) == UPPER_LAYER)
 
 
+def in_room(module: str, room: str) -> bool:
+    return module == room or module.startswith(room + ".")
+
+
+def boundary_violations(graph: dict[str, set[str]], boundaries: dict = ROOM_BOUNDARIES) -> list[str]:
+    """'a imports b' for every module of a room that imports a room its boundary excludes."""
+    return sorted(f"{m} imports {t}" for m, targets in graph.items() for room, banned in boundaries.items()
+                  if in_room(m, room) for t in targets if any(in_room(t, b) for b in banned))
+
+
 def find_cycle(graph: dict[str, set[str]]) -> list[str]:
     """One import cycle as [a, b, ..., a], or [] when the graph is acyclic (iterative depth-first search)."""
     state: dict[str, int] = {}  # 1: on the current path, 2: finished
@@ -124,12 +147,16 @@ def test_checks_fail_on_a_bad_synthetic_graph():
     assert find_cycle(bad) == ["compare.executors", "compare.jobs", "compare.sweep_jobs", "compare.executors"]
     good = synthetic(reference__engine="import numpy\n", compare__jobs="from reference import engine\n")
     assert layer_violations(good) == [] and find_cycle(good) == []
+    rooms = synthetic(compare__viewers__movie="from compare.execution.jobs import Job\n",
+                      compare__execution__jobs="from compare.observables import heap\n",
+                      compare__observables__heap="import numpy\n")
+    assert boundary_violations(rooms) == ["compare.viewers.movie imports compare.execution.jobs"]
 
 
 @pytest.fixture(scope="module")
 def graph():
     graph = project_graph()
-    assert {"reference.engine", "yade_scenes.runner", "compare.jobs"} <= graph.keys()  # the walk found the tree
+    assert {"reference.engine", "yade_scenes.runner", "compare.execution.jobs"} <= graph.keys()  # the walk found the tree
     return graph
 
 
@@ -139,3 +166,14 @@ def test_reference_and_yade_scenes_never_import_compare(graph):
 
 def test_no_import_cycle_in_the_project(graph):
     assert find_cycle(graph) == []
+
+
+def test_the_rooms_of_compare_keep_their_boundaries(graph):
+    assert boundary_violations(graph) == []
+
+
+def test_compare_has_few_top_level_modules_and_each_room_says_its_job():
+    top = sorted(p.stem for p in (ROOT / "compare").glob("*.py") if p.stem not in ("__init__", "__main__"))
+    assert len(top) <= 8, top
+    for room in [p for p in (ROOT / "compare").iterdir() if p.is_dir() and (p / "__init__.py").exists()]:
+        assert ast.get_docstring(ast.parse((room / "__init__.py").read_text())), f"{room} has no docstring"

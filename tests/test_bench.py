@@ -1,11 +1,11 @@
-"""compare.bench (with bench_cases, bench_report): a tiny configuration writes bench.json / bench.md with the
+"""compare.bench.suite (with bench_cases, bench_report): a tiny configuration writes bench.json / bench.md with the
 expected keys (no timing assertions)."""
 import argparse
 import json
 
 import pytest
 
-from compare import bench, bench_report
+from compare.bench import suite as bench, report as bench_report
 
 ENTRY_KEYS = {"scene", "engine", "law", "N", "B", "steps", "wall_clock_s", "particle_steps_per_s"}
 
@@ -70,7 +70,7 @@ def test_yade_native_case_is_written(tmp_path):
 
 
 def test_case_reports_median_min_max_and_load_of_given_times():
-    from compare.bench_cases import case
+    from compare.bench.cases import case
     entry = case("x", "asym-shear", "e", "l", "i", 10, 2, 5, {"times": [4.0, 1.0, 2.0], "loadavg": [1.5, 2.5]}, "t")
     assert (entry["wall_clock_s"], entry["wall_clock_min_s"], entry["wall_clock_max_s"]) == (2.0, 1.0, 4.0)
     assert entry["particle_steps_per_s"] == 50.0 and entry["particle_steps_per_s_range"] == [25.0, 100.0]
@@ -80,7 +80,7 @@ def test_case_reports_median_min_max_and_load_of_given_times():
 
 
 def test_yade_ratios_come_from_the_medians_and_meet_their_targets():
-    from compare.bench_cases import case
+    from compare.bench.cases import case
     def entry(name, scene, times):
         return case(name, scene, "yade", "l", "i", 100, 1, 1000, {"times": times, "loadavg": [0, 0]}, "t")
     cases = [entry("yade-bare", "asym-shear", [1.0, 1.0, 9.0]), entry("yade-native", "asym-shear", [1.0, 1.04, 0.5]),
@@ -97,7 +97,7 @@ def test_yade_ratios_come_from_the_medians_and_meet_their_targets():
 
 
 def test_scaling_flatness_is_relative_to_n_1000():
-    from compare.bench_cases import relative_costs, scaling_spec
+    from compare.bench.cases import relative_costs, scaling_spec
     rows = relative_costs([{"N": n, "us_per_particle_step": c} for n, c in
                            ((150, 0.5), (1000, 1.0), (20000, 1.29), (100000, 1.31))])
     assert [r["relative_cost"] for r in rows] == [0.5, 1.0, 1.29, 1.31]
@@ -108,7 +108,7 @@ def test_scaling_flatness_is_relative_to_n_1000():
 
 def test_yade_bare_refuses_bad_input_in_one_line(tmp_path):
     import subprocess
-    from compare.jobs import PYTHON, ROOT
+    from compare.execution.jobs import PYTHON, ROOT
     for args, word in ((["asym-shear", str(tmp_path / "none.npz"), "10"], "not a readable packing file"),
                        (["nonsense", str(tmp_path / "none.npz"), "10"], "unknown scene"),
                        (["asym-shear", str(tmp_path / "none.npz"), "0"], "positive integer"),

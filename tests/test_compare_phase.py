@@ -4,7 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from compare import cli, comparison
+from compare import cli
+from compare.crossval import comparison
 from reference.outputs import Recorder
 from reference.scenes import load_scene
 

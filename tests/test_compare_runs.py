@@ -4,8 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from compare import cli, comparison
-from compare import tolerances as tol
+from compare import cli
+from compare.crossval import comparison
+from compare.crossval import tolerances as tol
 from reference.outputs import Recorder
 from reference.scenes import load_scene
 

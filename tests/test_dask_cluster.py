@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from compare import sweep as sw
+from compare.execution import sweep as sw
 from test_sweep import SCENE, loopback_only, sweep_text
 
 pytestmark = pytest.mark.slow

@@ -1,4 +1,4 @@
-"""ParaView export (compare/export.py): the series read back with VTK equals the run's snapshots.
+"""ParaView export (compare/viewers/export.py): the series read back with VTK equals the run's snapshots.
 
 One small reference run (40 discs, 2000 steps, 5 snapshots) is exported through the CLI; every .vtm is read
 with VTK's own XML reader. Positions, velocities and radii must come back exactly (the appended raw binary
@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare import export
+from compare.viewers import export
 from reference.outputs import load_run
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""Movies (compare/movie.py): GIFs read back with Pillow, MP4s with ffprobe, interrupted movies leave nothing.
+"""Movies (compare/viewers/movie.py): GIFs read back with Pillow, MP4s with ffprobe, interrupted movies leave nothing.
 
 One small reference run (40 discs sheared for 4000 steps, 41 snapshots) and a copy of it sampled half as
 often (a second run with other snapshot steps) serve every test.
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from compare import movie
+from compare.viewers import movie
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = "/usr/bin/python3"

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from compare.jobs import Job, execute
+from compare.execution.jobs import Job, execute
 from compare.studies import STUDIES
 from reference.outputs import read_meta
 

@@ -149,7 +149,8 @@ def test_the_compare_parser_imports_no_plotting_study_or_scipy_module():
 
 def test_the_light_argument_definitions_match_their_commands():
     """compare.commands repeats names that the heavy modules define: they agree."""
-    from compare import bench, commands, reproduce
+    from compare.bench import suite as bench
+    from compare import commands, reproduce
     assert set(commands.REPORTS) == set(reproduce.REPORTS) and commands.BENCH_GROUPS == bench.GROUPS
 
 

@@ -1,4 +1,4 @@
-"""Sweeps (compare/sweep.py and its parts): table → jobs → executor (local pool, dask LocalCluster, yade-batch) → results.
+"""Sweeps (compare/execution/sweep.py and its parts): table → jobs → executor (local pool, dask LocalCluster, yade-batch) → results.
 
 Small and deterministic: 40 discs sheared by the sidewalls, 4 points of a few hundred steps, one seed. The
 points differ in ``run.steps`` as well as in v_s, so that every point is its own batched task under both
@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare import executors as ex
-from compare import jobs as jobmod
-from compare import sweep as sw
-from compare import sweep_jobs as sj
-from compare import sweep_results as sr
+from compare.execution import executors as ex
+from compare.execution import jobs as jobmod
+from compare.execution import sweep as sw
+from compare.execution import sweep_jobs as sj
+from compare.execution import sweep_results as sr
 from yade_scenes.batch.tables import read_table
 
 SCENE = """\

@@ -1,4 +1,4 @@
-"""The physical floors of compare/tolerances.py on synthetic runs, in the units of their derivation (fractions of
+"""The physical floors of compare/crossval/tolerances.py on synthetic runs, in the units of their derivation (fractions of
 the weight W): a difference that matters (1.5x the derived floor) disagrees, one that does not (half of it)
 agrees, though both are many standard errors large, so the floor, not the noise, decides.
 
@@ -8,7 +8,7 @@ agree; either fails these tests.
 """
 import pytest
 
-from compare import comparison
+from compare.crossval import comparison
 from tests.test_compare_phase import write_vibrated
 from tests.test_compare_runs import write_run
 

@@ -1,7 +1,7 @@
 """Verdicts with power: A/A false-alarm rates measured over many trials, detectable differences, inconclusive rows.
 
 A/A trials compare two estimates of the *same* quantity (same mean), so every "disagree" is a false alarm. The
-rule of compare.tolerances.decide promises at most the normal rate of k = 3, 2·Φ(−3) = 0.27 % per row. Each test
+rule of compare.crossval.tolerances.decide promises at most the normal rate of k = 3, 2·Φ(−3) = 0.27 % per row. Each test
 counts false alarms over n independent trials and asserts the count is at most the binomial 99.9 % quantile of
 n trials at p = 0.27 % (deterministic seeds: the bound is the statement "a rule at 0.27 % exceeds this count in
 only 0.1 % of such experiments", not a flaky threshold). The same trials run with a rule known to be wrong
@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from compare import comparison
-from compare import tolerances as tol
-from compare.comparison import Value
+from compare.crossval import comparison
+from compare.crossval import tolerances as tol
+from compare.crossval.comparison import Value
 from compare.observables import stats
 from reference.outputs import Recorder
 from reference.scenes import load_scene
@@ -238,7 +238,7 @@ def fake_runs(decided_at):
 @pytest.mark.parametrize("decided_at, max_seeds, seeds_run", [(7, 16, [3, 6, 9]), (30, 10, [3, 6, 9]),
                                                                (2, 16, [3])])
 def test_power_adds_batches_until_decided_or_budget(monkeypatch, tmp_path, decided_at, max_seeds, seeds_run):
-    from compare import report, xval
+    from compare.crossval import report, xval
     run_and_compare, calls = fake_runs(decided_at)
     monkeypatch.setattr(xval, "run_and_compare", run_and_compare)
     monkeypatch.setattr(comparison, "compare_trajectories", lambda a, b: None)

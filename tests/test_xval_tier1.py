@@ -3,7 +3,7 @@
 The tier-1 box: 30 discs in a 1.2 cm wide box; the right wall moves up at 2 cm/s (sliding friction μ_pw = 5 at
 a moving sidewall), the bottom plate vibrates with A = 0.1 cm at 20 Hz (Γ = 1.6: the discs leave the plate, so
 contacts open and close); 2000 steps. Reference (leapfrog, law L) vs YADE (law L) for L = hertz-mindlin and
-lee1993: positions and wall forces agree within the tolerances of :mod:`compare.tolerances` over the horizon
+lee1993: positions and wall forces agree within the tolerances of :mod:`compare.crossval.tolerances` over the horizon
 (1000 steps); and the same check fails when one of k_n, k_s, γ_n, μ_pw or the plate amplitude is changed by 1 %
 in one engine (the reference). With ``hertz-mindlin`` k_s is not a parameter of the model (YADE's kso comes
 from E and ν = 0.5, reference.mapping), so that case is skipped with the reason.
@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare import comparison
-from compare import tolerances as tol
-from compare.tier1 import format_table, one_row
+from compare.crossval import comparison
+from compare.crossval import tolerances as tol
+from compare.crossval.tier1 import format_table, one_row
 from reference import engine, packing
 from conftest import TIER1_BOX
 from reference.scenes import load_scene
@@ -149,7 +149,7 @@ def test_full_size_vibrated_bottom_agrees(full_size, law):
 @pytest.mark.slow
 @pytest.mark.parametrize("preset", ["vibrated-bottom", "vibrated-box"])
 def test_full_size_native_mindlin_agrees_over_a_plate_cycle(tmp_path_factory, preset):
-    """The vibrated presets' rows of compare/tier1.py (seed 1, YADE's native Law2_ScGeom_MindlinPhys_Mindlin
+    """The vibrated presets' rows of compare/crossval/tier1.py (seed 1, YADE's native Law2_ScGeom_MindlinPhys_Mindlin
     against the reference's hertz-mindlin): within the scene's own tolerance over its chaotic horizon, and that
     horizon spans a plate cycle (1000 steps at 20 Hz). While the reference turned the shear force exactly,
     these rows differed by 4.6e-4 and 3.2e-3 cm at H = 1000 (tolerance 1e-4; compare/reproduction/TIER1.md)."""

@@ -1,6 +1,6 @@
 """Tier 2: scene statistics, reference Eq. (1) + Gear vs YADE (both laws), several seeds.
 
-CI-sized (``compare.xval.QUICK``): the asymmetric shear at v_s = 10 cm/s (stationary), 3 seeds of
+CI-sized (``compare.crossval.xval.QUICK``): the asymmetric shear at v_s = 10 cm/s (stationary), 3 seeds of
 12 000 steps with a 4 000-step transient: ⟨θ⟩ of reference lee1993+gear5 vs YADE lee1993 and vs YADE
 hertz-mindlin; and a small vibrated bottom (4 cm, 240 discs, 6 cycles, 2 seeds): c(φ) and f_s(φ) of reference
 lee1993+gear5 vs YADE lee1993. The tests claim only what their seeds can decide: no row disagrees where the
@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare import comparison, xval
+from compare.crossval import comparison, xval
 
 pytestmark = [pytest.mark.yade, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[1]

@@ -161,9 +161,9 @@ def test_script_text_imports_nothing_of_the_project(packing_file, tmp_path, law)
     assert project_imports(text) == []
     assert "O.engines = [" in text and ("LeeHook" in text) == (law == "lee1993")
     # the check sees every way of importing the project, also inside a function
-    planted = text + "\ndef f():\n    from reference.outputs import Recorder\n    import compare.tier1\n" \
+    planted = text + "\ndef f():\n    from reference.outputs import Recorder\n    import compare.crossval.tier1\n" \
                      "    from . import build\n    from yade_scenes import sampler\n"
-    assert project_imports(planted) == ["reference.outputs", "compare.tier1", ".", "yade_scenes"]
+    assert project_imports(planted) == ["reference.outputs", "compare.crossval.tier1", ".", "yade_scenes"]
 
 
 def bad_inputs(tmp_path, packing_file):

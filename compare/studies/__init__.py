@@ -1,7 +1,7 @@
 """The studies, one module per figure or claim (hoomd-validation's layout): :data:`STUDIES` reproduce the
 paper (REPRODUCTION.md), :data:`BEYOND` go beyond it (BEYOND.md).
 
-Each module defines ``TITLE``, ``jobs(quick)`` (the runs it needs, as :class:`compare.jobs.Job`) and
+Each module defines ``TITLE``, ``jobs(quick)`` (the runs it needs, as :class:`compare.execution.jobs.Job`) and
 ``analyse(ctx)`` (a markdown section with its figures). To add a study: write the module, add it here.
 """
 from . import (fig1a_asymmetric_shear, fig1b_wall_friction, fig1c_symmetric_shear, fig2_vibrated_bottom,

@@ -1,8 +1,8 @@
 """Fig. 1a: asymmetric shear (v_s = 0.2): the paper shows the configuration after 80 000 steps, with ⟨θ⟩ > 0."""
 from __future__ import annotations
 
-from .common import Context, single_scene_jobs
-from .shear_heap import heap_section
+from .shared.common import Context, single_scene_jobs
+from .shared.shear_heap import heap_section
 
 TITLE = "Fig. 1a — asymmetric shear (v_s = 0.2)"
 SCENE = "asym-shear"

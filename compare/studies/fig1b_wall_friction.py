@@ -1,9 +1,9 @@
 """Fig. 1b: ⟨θ⟩ against the sidewall friction μ_pw (μ_pp = 0.2, v_s = 0.2, bottom μ = 0)."""
 from __future__ import annotations
 
-from .common import Context, fmt, label_of, table, verdict
-from .plots import estimates_against
-from .sweeps import estimates, sweep_jobs
+from .shared.common import Context, fmt, label_of, table, verdict
+from .shared.plots import estimates_against
+from .shared.sweeps import estimates, sweep_jobs
 
 TITLE = "Fig. 1b — ⟨θ⟩ against the sidewall friction μ_pw"
 SWEEP, ENGINES, QUICK_POINTS = "sweep-mu-pw", ("reference", "yade-hm"), ("mu_pw=0.5", "mu_pw=5.0")

@@ -1,8 +1,8 @@
 """Fig. 1c: both sidewalls move down at 1.0 cm/s; after 50 000 steps a heap peaked in the middle."""
 from __future__ import annotations
 
-from .common import Context, single_scene_jobs
-from .shear_heap import heap_section
+from .shared.common import Context, single_scene_jobs
+from .shared.shear_heap import heap_section
 
 TITLE = "Fig. 1c — symmetric shear"
 SCENE, ENGINES = "sym-shear", ("reference", "yade-hm", "yade-lee")

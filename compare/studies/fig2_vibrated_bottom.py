@@ -1,8 +1,8 @@
 """Fig. 2: vibrated bottom (A = 0.19 cm, f = 20 Hz), fixed sidewalls: heap, convection, c(φ) and f_s(φ)."""
 from __future__ import annotations
 
-from .common import Context
-from .vibration import analyse_vibration, vibration_jobs
+from .shared.common import Context
+from .shared.vibration import analyse_vibration, vibration_jobs
 
 TITLE = "Fig. 2 — vibrated bottom, fixed sidewalls"
 SCENE, ENGINES = "vibrated-bottom", ("reference", "yade-hm", "yade-lee")

@@ -13,13 +13,13 @@ import math
 
 import numpy as np
 
-from compare.figures import COLOURS
+from compare.crossval.figures import COLOURS
 from compare.observables import diagnostics
 from compare.observables.order import bond_order_per_disc
 from compare.observables.windows import analysis_window
 
-from .common import Context, fmt, job, load, over_seeds, table, verdict
-from .plots import plt
+from .shared.common import Context, fmt, job, load, over_seeds, table, verdict
+from .shared.plots import plt
 
 TITLE = "Monodisperse shear — hexagonal to square packing"
 SCENE, ENGINE = "mono-shear", "reference"

@@ -7,9 +7,9 @@ import numpy as np
 
 from compare.observables.stats import Estimate
 
-from .common import Context, fmt, label_of, table, verdict
-from .plots import estimates_against
-from .sweeps import estimates, sweep_jobs
+from .shared.common import Context, fmt, label_of, table, verdict
+from .shared.plots import estimates_against
+from .shared.sweeps import estimates, sweep_jobs
 
 TITLE = "⟨θ⟩ against the particle friction μ_pp (both readings of μ_pw)"
 SWEEP, ENGINES = "sweep-mu-pp", ("reference", "yade-hm")

@@ -18,14 +18,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from compare.figures import COLOURS  # noqa: E402
+from compare.crossval.figures import COLOURS  # noqa: E402
 from compare.observables import diagnostics, flow, heap, stats, summary, transition  # noqa: E402
 from compare.observables.windows import analysis_window  # noqa: E402
 from reference.scenes.drive import steps_per_cm  # noqa: E402
 
-from .common import Context, fmt, grouped, job, over_seeds, table  # noqa: E402
-from .plots import finish  # noqa: E402
-from .sweeps import points, sweep_jobs  # noqa: E402
+from .shared.common import Context, fmt, grouped, job, over_seeds, table  # noqa: E402
+from .shared.plots import finish  # noqa: E402
+from .shared.sweeps import points, sweep_jobs  # noqa: E402
 
 TITLE = "Order of the μ_pw transition: width of the rise, bimodality, hysteresis, build-up time"
 FINE, RAMPS, WIDE = "sweep-mu-pw-fine", "hysteresis-mu-pw", "sweep-mu-pw-wide"

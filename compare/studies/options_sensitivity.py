@@ -6,8 +6,8 @@ from compare.observables.windows import analysis_window, first_cycle
 from reference.scenes import SceneError
 from reference.scenes.drive import drive_frequency
 
-from .common import Context, fmt, job, load, over_seeds, table, theta_windows
-from .plots import phase_panels
+from .shared.common import Context, fmt, job, load, over_seeds, table, theta_windows
+from .shared.plots import phase_panels
 
 TITLE = "Sensitivity to the open points of the paper (mass, normal, shear_history)"
 VARIANTS = {"defaults (disc, literal, total)": {}, "mass = sphere": {"options.mass": "sphere"},

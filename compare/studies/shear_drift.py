@@ -15,14 +15,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from compare.figures import COLOURS  # noqa: E402
+from compare.crossval.figures import COLOURS  # noqa: E402
 from compare.observables import diagnostics, heap, transition  # noqa: E402
 from compare.observables.stats import Estimate  # noqa: E402
 from reference.scenes.drive import steps_per_cm  # noqa: E402
 
-from .common import Context, fmt, grouped, job, over_seeds, table  # noqa: E402
-from .plots import finish  # noqa: E402
-from .sweeps import points  # noqa: E402
+from .shared.common import Context, fmt, grouped, job, over_seeds, table  # noqa: E402
+from .shared.plots import finish  # noqa: E402
+from .shared.sweeps import points  # noqa: E402
 
 TITLE = "The slow drift of the sheared heap: long runs, jamming of the wall columns, options"
 SWEEPS = ("drift-shear", "drift-shear-sphere")

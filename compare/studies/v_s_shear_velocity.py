@@ -1,9 +1,9 @@
 """⟨θ⟩ against the shear velocity v_s (μ_pw = 5, μ_pp = 0.2): the paper finds it insensitive."""
 from __future__ import annotations
 
-from .common import Context, fmt, label_of, table, verdict
-from .plots import estimates_against
-from .sweeps import estimates, sweep_jobs
+from .shared.common import Context, fmt, label_of, table, verdict
+from .shared.plots import estimates_against
+from .shared.sweeps import estimates, sweep_jobs
 
 TITLE = "⟨θ⟩ against the shear velocity v_s"
 SWEEP, ENGINES, QUICK_POINTS = "sweep-v-s", ("reference", "yade-hm"), ("v_s=0.2", "v_s=10.0")

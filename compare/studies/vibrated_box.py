@@ -1,8 +1,8 @@
 """The whole box vibrates (sidewalls move with the bottom): the paper finds convection but no heap."""
 from __future__ import annotations
 
-from .common import Context
-from .vibration import analyse_vibration, vibration_jobs
+from .shared.common import Context
+from .shared.vibration import analyse_vibration, vibration_jobs
 
 TITLE = "Vibrated box — sidewalls vibrate with the bottom"
 SCENE, ENGINES = "vibrated-box", ("reference", "yade-hm")

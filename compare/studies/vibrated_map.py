@@ -19,8 +19,8 @@ from compare.observables import flow, summary  # noqa: E402
 from reference.outputs import read_meta, RunIncomplete  # noqa: E402
 from reference.scenes import load_sweep  # noqa: E402
 
-from .common import Context, fmt, job, load, over_seeds, table  # noqa: E402
-from .sweeps import points  # noqa: E402
+from .shared.common import Context, fmt, job, load, over_seeds, table  # noqa: E402
+from .shared.sweeps import points  # noqa: E402
 
 TITLE = "Heaping map of the vibrated bottom over Γ and f"
 SWEEP = "heaping-map-vibrated-bottom"
@@ -129,7 +129,7 @@ def figure(grid: dict, path) -> None:
     plt.close(fig)
 
 
-HEAP_FLOOR_DEG = 2.0  # a heap counts when ⟨θ⟩ exceeds the heap-angle floor of compare/tolerances.py at 2 se
+HEAP_FLOOR_DEG = 2.0  # a heap counts when ⟨θ⟩ exceeds the heap-angle floor of compare/crossval/tolerances.py at 2 se
 
 
 def heap_call(est) -> str:

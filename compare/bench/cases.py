@@ -1,6 +1,6 @@
 """The benchmark's measurements: the timing helpers, one function per group of cases (each takes the
 :class:`compare.bench.Bench` in progress and adds its cases), and the scaling worker and profile that also run
-in child processes. The cases and what each times: :mod:`compare.bench`.
+in child processes. The cases and what each times: :mod:`compare.bench.suite`.
 """
 from __future__ import annotations
 
@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.bench_report import SWEEP
-from compare.jobs import PYTHON, ROOT, child_env, toml_value
+from compare.bench.report import SWEEP
+from compare.execution.jobs import PYTHON, ROOT, child_env, toml_value
 
 TIMING_ONLY = {"observables.transient_steps": 0, "observables.window_steps": 0}
 
@@ -232,7 +232,7 @@ def yade_batch_sweep(bench, runs: list, steps: int, n: int) -> None:
                      "label": m["label"], "seed": m["seed"], "law": "hertz-mindlin", "steps": steps,
                      "out": str(out)})
     table = root / "bench.table"
-    table.write_text(format_table(rows, SWEEP, "compare/bench.py"))
+    table.write_text(format_table(rows, SWEEP, "compare/bench/suite.py"))
     start = load1()
     t0 = time.perf_counter()
     proc = subprocess.run([PYTHON, "-m", "yade_scenes", "batch", str(table), "-j", "2", "--log-dir",
@@ -251,7 +251,7 @@ def yade_batch_sweep(bench, runs: list, steps: int, n: int) -> None:
 
 
 def group_lammps(bench) -> None:
-    from compare import bench_lammps
+    from compare.bench import lammps as bench_lammps
     if not bench_lammps.lammps_available():
         raise RuntimeError("lmp not installed")
     bench.extra["lammps_version"] = bench_lammps.lammps_version()
@@ -284,7 +284,7 @@ def group_scaling(bench) -> None:
     rows = []
     for n in bench.cfg["scaling_N"]:
         spec = scaling_spec(n, bench.cfg)
-        code = ("import json, sys; from compare.bench_cases import scaling_worker; "
+        code = ("import json, sys; from compare.bench.cases import scaling_worker; "
                 "print('@@' + json.dumps(scaling_worker(json.loads(sys.argv[1]))))")
         start = load1()
         proc = subprocess.run([PYTHON, "-c", code, json.dumps(spec)], cwd=ROOT, env=child_env(), capture_output=True,

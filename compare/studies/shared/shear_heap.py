@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from compare.figures import heap_angle_series
+from compare.crossval.figures import heap_angle_series
 from compare.observables import diagnostics
 from compare.observables.windows import analysis_window
 from reference.scenes.drive import window_text

@@ -2,12 +2,12 @@
 
 For each preset and law: a packing of the preset's own (``python3 -m reference pack``), the chaotic
 amplification of the reference (two in-process leapfrog runs whose initial states differ by 1e-12 cm in one
-disc), the horizon it allows (:func:`compare.tolerances.chaotic_horizon`), the 1 %-change signal (the reference
+disc), the horizon it allows (:func:`compare.crossval.tolerances.chaotic_horizon`), the 1 %-change signal (the reference
 with k_n of the particles × 1.01 against the unchanged reference) and the engines' difference over that horizon
 (``compare runs A B --trajectory`` on the CLI runs). :func:`run_table` writes the table
 ``compare/reproduction/TIER1.md`` and keeps the file's notes below it (from its first ``## `` heading on)::
 
-    /usr/bin/python3 -c "from compare.tier1 import run_table; run_table('/tmp/tier1')"
+    /usr/bin/python3 -c "from compare.crossval.tier1 import run_table; run_table('/tmp/tier1')"
 """
 from __future__ import annotations
 
@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from compare import comparison
-from compare import tolerances as tol
-from compare.jobs import PYTHON, ROOT, child_env
+from compare.crossval import comparison
+from compare.crossval import tolerances as tol
+from compare.execution.jobs import PYTHON, ROOT, child_env
 from reference.engine import Simulation
 from reference.packing import load_packing
 from reference.scenes import load_scene
@@ -118,10 +118,10 @@ def format_table(rows: list[Row], seed: int) -> str:
     lines = ["# Tier 1 at full size", "",
              f"Reference (`--integrator leapfrog`) against `yade_scenes`, the same law and the same packing "
              f"(`python3 -m reference pack PRESET --seed {seed}`), over the horizon H of each scene "
-             "(compare/tolerances.py, tier 1). G(n): chaotic amplification of a 1e-12 cm displacement of the disc "
+             "(compare/crossval/tolerances.py, tier 1). G(n): chaotic amplification of a 1e-12 cm displacement of the disc "
              "nearest the lower right corner after n steps (reference, the same law). Signal: the reference with "
              "the particles' k_n × 1.01 against the reference. Tolerance: sqrt(ε_e/ε_p) of the signal, at most "
-             "the 30-disc box's. Written by `compare.tier1.run_table`.", "",
+             "the 30-disc box's. Written by `compare.crossval.tier1.run_table`.", "",
              "| preset | law | G(100) | G(H) | H (steps) | 1 % signal dx (cm) | dF (W) | engines dx (cm) | "
              "dF (W) | tol dx (cm) | tol dF (W) | agree |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]

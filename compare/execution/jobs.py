@@ -9,7 +9,7 @@ Execution: :func:`execute` makes the missing packings, then runs the subprocess 
 reference batches (``python3 -m reference batch``) and YADE runs (``python3 -m yade_scenes run``) — ``workers``
 at a time; a failed job is retried once, and failures are reported without losing the other jobs. No child
 outlives this process, and a Ctrl-C or SIGTERM stops them all at once, their runs resumable (:class:`Children`).
-The sweep executors (:mod:`compare.executors`) run the same tasks elsewhere (dask, yade-batch).
+The sweep executors (:mod:`compare.execution.executors`) run the same tasks elsewhere (dask, yade-batch).
 """
 from __future__ import annotations
 

@@ -1,14 +1,14 @@
-"""Sweep executors: run the jobs of a :class:`compare.sweep_jobs.Sweep` that are not done yet.
+"""Sweep executors: run the jobs of a :class:`compare.execution.sweep_jobs.Sweep` that are not done yet.
 
 Each runs only the jobs not done; a task that leaves a job undone is retried once; failures are reported
 without losing other jobs.
 
-* ``local``: :func:`compare.jobs.execute` — reference jobs batched into vectorised tasks (``python3 -m
+* ``local``: :func:`compare.execution.jobs.execute` — reference jobs batched into vectorised tasks (``python3 -m
   reference batch``), YADE jobs one subprocess each, ``workers`` at a time.
 * ``yade-batch`` (engine yade only): the jobs not done are written as a table whose ``out`` column holds their
   run directories, and run by :func:`yade_scenes.batch.launch.run_batch` (yade-batch inside ``unshare -rn``);
   each run directory gets the shared packing file first, so the reference and YADE start from the same one.
-* ``dask`` / ``dask=ADDRESS``: the tasks of :func:`compare.jobs.tasks` (after the packings), each submitted to
+* ``dask`` / ``dask=ADDRESS``: the tasks of :func:`compare.execution.jobs.tasks` (after the packings), each submitted to
   ``distributed.Client(ADDRESS)``, or to a ``LocalCluster`` of ``workers`` single-threaded worker processes
   bound to 127.0.0.1 when no address is given. A task is :func:`run_command`: it runs the subprocess on the
   worker and returns its exit status; the child dies with its worker (``PR_SET_PDEATHSIG``,
@@ -28,9 +28,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from compare import jobs as jobmod
-from compare.jobs import Job, Outcome, Report
-from compare.sweep_jobs import Sweep, SweepError, say
+from compare.execution import jobs as jobmod
+from compare.execution.jobs import Job, Outcome, Report
+from compare.execution.sweep_jobs import Sweep, SweepError, say
 from reference.commandline import child_dies_with_us
 
 EXECUTORS = ("local", "yade-batch", "dask")

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.jobs import Report
-from compare.sweep_jobs import Sweep, say
+from compare.execution.jobs import Report
+from compare.execution.sweep_jobs import Sweep, say
 from reference.scenes.drive import drive_frequency
 
 

@@ -1,6 +1,6 @@
 """The benchmark's report: ratios between cases, the speed targets, and ``bench.md``.
 
-Reads the case entries written by :mod:`compare.bench_cases` (``case``, ``scene``, ``particle_steps_per_s``,
+Reads the case entries written by :mod:`compare.bench.cases` (``case``, ``scene``, ``particle_steps_per_s``,
 ``wall_clock_s``, ...); SCENES and SWEEP name the scenes the cases run on.
 """
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """``python3 -m compare movie RUN --out FILE.mp4|FILE.gif [--b RUN2] [--trails K] [--every K]``: a run as a movie.
 
 One frame per snapshot (every K-th with ``--every K``): the discs to scale (matplotlib EllipseCollection in
-data units), the three walls at their positions of that snapshot (:func:`compare.export.wall_segments`), and
+data units), the three walls at their positions of that snapshot (:func:`compare.viewers.export.wall_segments`), and
 in each panel's title the time in s and, for a vibrated scene, the drive phase φ = f t mod 1, for a sheared
 one the wall travel in cm (the largest displacement of a wall's reference point since the first sample).
 ``--trails K`` draws each disc's path through its positions in the previous K frames (the displacement over
@@ -27,8 +27,8 @@ import numpy as np
 
 from compare.commands import PANEL_INCHES
 from compare.commands import movie as add_arguments
-from compare.comparison import BadInput
-from compare.export import snapshot_times, wall_segments, wall_top
+from compare.errors import BadInput
+from compare.viewers.export import snapshot_times, wall_segments, wall_top
 from compare.observables.heap import snapshot_walls
 from reference.commandline import writer_failure
 from reference.outputs import load_run

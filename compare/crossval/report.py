@@ -4,9 +4,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from compare import figures
-from compare.comparison import Comparison, VERDICT_TEXT, fmt, overall_text
-from compare.tolerances import TRAJECTORY_HORIZON
+from compare.crossval import figures
+from compare.crossval.comparison import Comparison, VERDICT_TEXT, fmt, overall_text
+from compare.crossval.tolerances import TRAJECTORY_HORIZON
 from reference.outputs import read_meta
 
 
@@ -82,7 +82,7 @@ def write_report(result: dict, out: Path) -> Path:
              f"- packings: `packings/seed*.npz` (one per seed, shared by all engines)",
              f"- wall-clock: packings {t.get('packings_s', 0):.0f} s, runs {t.get('runs_s', 0):.0f} s", "",
              "Error bars: seed means with the standard error from the seed spread (never less than the runs' own "
-             "block/cycle errors combined); tolerances and their derivations: `compare/tolerances.py`.", "",
+             "block/cycle errors combined); tolerances and their derivations: `compare/crossval/tolerances.py`.", "",
              "## Engine comparison (code-to-code: same law, both leapfrog)", "", engine_section(result["engine"]), "",
              "## Tier 2: reference Eq. (1) + Gear vs YADE", "", markdown_table(result["tier2"]), "",
              classification(result["tier2"]), ""]
@@ -139,14 +139,14 @@ MECHANISMS = (
 
 
 PROTOCOL = (
-    "Protocols (compare/xval.py, ALL_PRESETS): power comes from seeds, not from longer windows. The seed spread of "
+    "Protocols (compare/crossval/xval.py, ALL_PRESETS): power comes from seeds, not from longer windows. The seed spread of "
     "a time mean is a property of the packing: at asym-shear, v_s = 10 (YADE hertz-mindlin against reference "
     "Eq. (1)) se_c(⟨θ⟩) was 1.57° with 4 seeds over 3 cm of travel and 1.02° with 10 seeds over 21 cm, i.e. "
     "2.3° per seed either way (F_left_y: 537 and 546 dyn per seed), so a 7× longer window bought nothing. Shear "
     "presets therefore run at v_s = 10 cm/s (stationary, 12 000 steps for the scenes' 6 cm of travel, window the "
     "last 3 cm) with as many seeds as the budget allows; sym-shear runs its own 1 cm/s over 3 cm with 6 seeds and "
     "the vibrated presets the preset's 40 cycles in a 4 cm box with 7–10 seeds, each with both YADE laws. Floors "
-    "(compare/tolerances.py): ⟨θ⟩ 2°, coordination 0.1, mean wall forces 0.1 W (was 0.02 W), f_s(φ) per bin 0.1 W (was 0.05 W), f_s summaries 0.05 W (was 0.02 W), kinetic energy "
+    "(compare/crossval/tolerances.py): ⟨θ⟩ 2°, coordination 0.1, mean wall forces 0.1 W (was 0.02 W), f_s(φ) per bin 0.1 W (was 0.05 W), f_s summaries 0.05 W (was 0.02 W), kinetic energy "
     "10 % of the mean, centre-of-mass height 0.02 cm, packing fraction per bin 0.02.")
 
 
@@ -209,7 +209,7 @@ def write_xval_table(results: list[dict], report_dir: Path, command: str) -> Pat
              f"{sum(by_preset.values()):.0f} core-minutes (each run's share of its batch's wall-clock, from its "
              "meta.json: " + "; ".join(f"{label}: {m:.0f}" for label, m in by_preset.items()) + "). "
              "A = reference lee1993+gear5, "
-             "B = YADE. Verdicts (compare/tolerances.py): *agree* only when the detectable difference (flagged with "
+             "B = YADE. Verdicts (compare/crossval/tolerances.py): *agree* only when the detectable difference (flagged with "
              "80 % probability) is at most the physical floor; *inconclusive* when the errors cannot decide; "
              "*disagree* when |A − B| exceeds both k_ν·se_c and the floor. Errors from the seed spread (t with "
              "seeds − 1 dof).", "", PROTOCOL, ""]

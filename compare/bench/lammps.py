@@ -1,4 +1,4 @@
-"""LAMMPS as a speed peer for the benchmark (:mod:`compare.bench`): a scene + packing -> data file + input script.
+"""LAMMPS as a speed peer for the benchmark (:mod:`compare.bench.suite`): a scene + packing -> data file + input script.
 
 This is a *speed* peer, not a physics match. The input uses what the Debian LAMMPS (20220106) offers and
 departs from Lee's Eq. (1) as follows (recorded in ``BENCHMARKS.md``):
@@ -54,7 +54,7 @@ def write_data(path: Path, scene: dict, radius: np.ndarray, pos: np.ndarray, vel
     amp = max(abs(scene["walls"][w]["amplitude"][1]) for w in ("bottom",))
     top = float((pos[:, 1] + radius).max())
     box = (-0.5, width + 0.5, -1.0 - amp, top + 5.0 + 0.2 * width)
-    lines = ["LAMMPS data file: benchmark packing (compare/bench_lammps.py)", "",
+    lines = ["LAMMPS data file: benchmark packing (compare/bench/lammps.py)", "",
              f"{len(radius)} atoms", "1 atom types", "",
              f"{box[0]} {box[1]} xlo xhi", f"{box[2]} {box[3]} ylo yhi", "-0.5 0.5 zlo zhi", "",
              "Atoms # sphere", ""]
@@ -90,7 +90,7 @@ def write_input(path: Path, data_file: Path, scene: dict, radius: np.ndarray, st
     c = scene["contact"]
     walls = scene["walls"]
     lines = [
-        "# benchmark peer written by compare/bench_lammps.py (speed peer, not a physics match)",
+        "# benchmark peer written by compare/bench/lammps.py (speed peer, not a physics match)",
         "units cgs", "dimension 2", "boundary f f p", "atom_style sphere", "atom_modify map array",
         "comm_modify vel yes", "newton off",
         f"read_data {data_file}",

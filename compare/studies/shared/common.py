@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.jobs import Job
+from compare.execution.jobs import Job
 from compare.observables import diagnostics, heap, summary
 from compare.observables.stats import Estimate, seed_mean, time_average
 from reference.outputs import RunIncomplete, load_run
@@ -64,7 +64,7 @@ def load(ctx: Context, j: Job):
 
 def grouped(ctx: Context, runs: list[dict], key, analyse) -> dict:
     """{key(run): [analyse(series, scene) of each finished run]} over ``runs`` (dicts with scene, seed,
-    overrides and label, as :func:`compare.studies.sweeps.points` gives; reference engine)."""
+    overrides and label, as :func:`compare.studies.shared.sweeps.points` gives; reference engine)."""
     out: dict = {}
     for r in runs:
         loaded = load(ctx, job("reference", r["scene"], r["seed"], r["overrides"], r["label"]))
@@ -138,7 +138,7 @@ def final_snapshot(series: dict, scene: dict) -> tuple[np.ndarray, np.ndarray, f
     return series["snap_pos"][-1], walls, heap.heap_angle(series["snap_pos"][-1], series["radius"], walls, scene)
 
 
-ZERO_FLOOR_DEG = 2.0  # a claimed zero angle: effects below the heap-angle floor of compare/tolerances.py (2°)
+ZERO_FLOOR_DEG = 2.0  # a claimed zero angle: effects below the heap-angle floor of compare/crossval/tolerances.py (2°)
 
 
 def verdict(est: Estimate | None, expected: str, paper: float | None = None, floor: float = ZERO_FLOOR_DEG) -> str:

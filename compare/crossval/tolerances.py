@@ -201,7 +201,7 @@ def decide(difference: float, se_a: float, se_b: float, dof_a: float, dof_b: flo
     return Decision(se_c, dof, allowed, detectable, floor, "inconclusive", "detectable > floor (more seeds); ")
 
 # -- tier 1 ---------------------------------------------------------------------------------------------
-# At full size (compare/tier1.py, compare/reproduction/TIER1.md) the 30-disc derivation carries over once the
+# At full size (compare/crossval/tier1.py, compare/reproduction/TIER1.md) the 30-disc derivation carries over once the
 # engines are identical where the scheme is. Both divergences on the vibrated presets came from YADE's first-order
 # turn of shearElastic with the contact (ScGeom::rotate lengthens it by sqrt(1 + dθ²) per step), amplified by the
 # stiff sidewall springs near the plate (dθ ~ 1e-3 there):
@@ -222,7 +222,7 @@ def decide(difference: float, se_a: float, se_b: float, dof_a: float, dof_b: flo
 # Rates: a 1e-12 cm displacement of one disc grows x1.3 per 50 steps (disc 0) to x10 per 50 steps in bursts
 # (the disc at the plate-sidewall corner) in vibrated-bottom (reference, lee1993, seed 1); each scene's horizon
 # is chaotic_horizon of that growth, and its tolerance geometric_tolerance of its own 1 % k_n signal, never looser
-# than the box's (compare/tier1.py).
+# than the box's (compare/crossval/tier1.py).
 ENGINE_FORCE_EPSILON = 3e-6     # relative per-step force difference of the engines (bound, see above)
 PARAMETER_EPSILON = 1e-2        # a 1 % parameter change
 TRAJECTORY_HORIZON = 1000       # steps compared (dt = 5e-5 s: 0.05 s, one plate cycle at 20 Hz)

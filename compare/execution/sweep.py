@@ -2,16 +2,16 @@
 results table and a plot.
 
 Usage: ``/usr/bin/python3 -m compare sweep SOURCE... --engine reference|yade [--law L]
---executor local|yade-batch|dask[=ADDRESS] --out DIR`` (also ``/usr/bin/python3 -m compare.sweep ...``).
+--executor local|yade-batch|dask[=ADDRESS] --out DIR`` (also ``/usr/bin/python3 -m compare.execution.sweep ...``).
 
 SOURCE is a yade-batch table (:mod:`yade_scenes.batch.tables`: columns description, sweep, point, label, seed,
 law, steps, out; one line = one point × one seed), or a sweep name (``reference/scenes/sweeps/*.toml``) or
 ``.toml`` path, which is converted to a table first (written to ``DIR/tables/``). The parts, one module each:
 
-* :mod:`compare.sweep_jobs` — table lines → :class:`compare.jobs.Job` (run directories and packings under
+* :mod:`compare.execution.sweep_jobs` — table lines → :class:`compare.execution.jobs.Job` (run directories and packings under
   DIR follow from the job alone, so a sweep started again skips every finished run);
-* :mod:`compare.executors` — ``local`` (:func:`compare.jobs.execute`), ``yade-batch``, ``dask``;
-* :mod:`compare.sweep_results` — per point ⟨θ⟩ (and, vibrated, c_down − c_up and f_s) over seeds, written as
+* :mod:`compare.execution.executors` — ``local`` (:func:`compare.execution.jobs.execute`), ``yade-batch``, ``dask``;
+* :mod:`compare.execution.sweep_results` — per point ⟨θ⟩ (and, vibrated, c_down − c_up and f_s) over seeds, written as
   ``DIR/sweep-ENGINE-LAW.csv`` and ``.npz`` and plotted to ``DIR/sweep-ENGINE-LAW.png``.
 
 Exit status: 0 every point complete, 1 a point failed or is incomplete, 2 bad input. Progress on stderr.
@@ -23,10 +23,10 @@ import sys
 from pathlib import Path
 
 from compare.commands import sweep as add_arguments
-from compare.executors import EXECUTORS, Execution, run_sweep
-from compare.jobs import Report
-from compare.sweep_jobs import DEFAULT_LAW, SweepError, build_sweep, say
-from compare.sweep_results import collect, format_results, plot_results, write_results
+from compare.execution.executors import EXECUTORS, Execution, run_sweep
+from compare.execution.jobs import Report
+from compare.execution.sweep_jobs import DEFAULT_LAW, SweepError, build_sweep, say
+from compare.execution.sweep_results import collect, format_results, plot_results, write_results
 from reference.outputs import removed_on_error
 from reference.ownership import OutputRefused, writer_lock
 from reference.scenes import SceneError
@@ -92,7 +92,7 @@ def sweep_and_collect(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python3 -m compare.sweep", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python3 -m compare.execution.sweep", description=__doc__.splitlines()[0])
     add_arguments(parser)
     return parser
 

@@ -7,7 +7,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from compare.figures import COLOURS, draw_configuration  # noqa: E402
+from compare.crossval.figures import COLOURS, draw_configuration  # noqa: E402
 
 from .common import final_snapshot  # noqa: E402
 
@@ -108,9 +108,9 @@ def per_cycle_panels(sets: dict, path) -> None:
 
 
 def movie(path, label: str, meta: dict, series: dict, every: int = 1, trails: int = 0, dpi: int = 60) -> None:
-    """A GIF of one run's snapshots (already truncated to the part to show) via :mod:`compare.movie`."""
-    from compare.export import snapshot_times, wall_top
-    from compare.movie import Panel, write_movie
+    """A GIF of one run's snapshots (already truncated to the part to show) via :mod:`compare.viewers.movie`."""
+    from compare.viewers.export import snapshot_times, wall_top
+    from compare.viewers.movie import Panel, write_movie
     from compare.observables.heap import snapshot_walls
     panel = Panel(label, meta["scene"], series["snap_step"], snapshot_times(series), series["snap_pos"],
                   series["radius"], snapshot_walls(series), wall_top(series), series["wall_pos"][0])

@@ -4,7 +4,7 @@ Data flow: run directories → :func:`load_runs` (complete runs only, :class:`re
 otherwise) → :func:`observe_run` (per run: ⟨θ⟩ after the transient with its block error, mean coordination, mean
 wall forces, and for vibrated scenes c(φ), f_s(φ) and their cycle summaries; all from :mod:`compare.observables`)
 → :func:`observe_set` (seed means, error from the seed spread) → :func:`compare_sets` (one :class:`Row` per
-observable with the tolerance of :mod:`compare.tolerances`) → :func:`format_table`.
+observable with the tolerance of :mod:`compare.crossval.tolerances`) → :func:`format_table`.
 
 Trajectories (tier 1): :func:`compare_trajectories` for two runs from the same packing.
 
@@ -20,17 +20,14 @@ from pathlib import Path
 
 import numpy as np
 
-from compare import tolerances as tol
+from compare.crossval import tolerances as tol
 from compare.observables import bulk, phase, stats, summary, windows
+from compare.errors import BadInput
 from reference.outputs import RunIncomplete, load_run
 from reference.particles import disc_masses
 from reference.scenes.drive import drive_frequency, window_text
 
 WALL_COMPONENTS = summary.WALL_COMPONENTS
-
-
-class BadInput(ValueError):
-    """Runs that cannot be compared (different discs, packings, sampling); exit status 2."""
 
 
 @dataclass
@@ -76,7 +73,7 @@ class Value:
 class Row:
     """One line of a comparison table.
 
-    verdict: 'agree' | 'inconclusive' | 'disagree' (:func:`compare.tolerances.decide`); rows built with ``ok``
+    verdict: 'agree' | 'inconclusive' | 'disagree' (:func:`compare.crossval.tolerances.decide`); rows built with ``ok``
     alone (trajectories) get 'agree' or 'disagree'. detectable: the |A − B| the row flags with 80 % probability;
     threshold: the physical threshold (floor) in the row's unit.
     """
@@ -299,7 +296,7 @@ def compare_values(name: str, a: Value, b: Value, weight: float) -> Row:
 
 def compare_scalar(name, a, a_se, b, b_se, t: tol.Tolerance, weight, unit, dof_a=math.inf, dof_b=math.inf,
                    reliable=True) -> Row:
-    """One row from two estimates (mean, se, dof) with the verdict of :func:`compare.tolerances.decide`."""
+    """One row from two estimates (mean, se, dof) with the verdict of :func:`compare.crossval.tolerances.decide`."""
     diff = a - b
     magnitude = max(abs(a), abs(b)) if math.isfinite(a) and math.isfinite(b) else math.nan
     d = tol.decide(diff, a_se, b_se, dof_a, dof_b, t, reliable, weight, magnitude)

@@ -1,6 +1,6 @@
 """Speed benchmark of the reference solver against YADE 2023.02a and LAMMPS, measured side by side in one run.
 
-``/usr/bin/python3 -m compare.bench [--quick] --out DIR`` (or ``python3 -m compare bench`` once registered:
+``/usr/bin/python3 -m compare.bench.suite [--quick] --out DIR`` (or ``python3 -m compare bench`` once registered:
 :func:`add_arguments`, :func:`main`) writes ``DIR/bench.json`` (one entry per case: scene, engine, law, N, B,
 steps, wall_clock_s, particle_steps_per_s) and ``DIR/bench.md`` (tables, ratios, targets, scaling, profile).
 
@@ -19,7 +19,7 @@ Cases:
 * ``sweep-ref`` / ``sweep-yade-batch``: the same 32 short sweep runs, both cores: two ``python3 -m reference batch``
   processes of 16 members each, against ``python3 -m yade_scenes batch TABLE -j 2`` (yade-batch, 32 native jobs);
   wall-clock of the whole command, process start included;
-* ``lammps``: ``lmp -in`` (serial) on the same scenes and packings, a speed peer (see :mod:`compare.bench_lammps`).
+* ``lammps``: ``lmp -in`` (serial) on the same scenes and packings, a speed peer (see :mod:`compare.bench.lammps`).
 
 Every timed case runs ``repeat`` times (3, also with ``--quick``) and reports the median wall-clock with the
 minimum and maximum, and the 1-minute load average before and after; rates and ratios come from the medians.
@@ -30,7 +30,7 @@ ru_maxrss and tracemalloc peak), ``profile`` is cProfile of 1000 steps. Packings
 quick default), cached in ``--packings``.
 
 This module is the command line, the configuration and the :class:`Bench` in progress; the measurements are
-:mod:`compare.bench_cases`, the ratios, targets and ``bench.md`` :mod:`compare.bench_report`.
+:mod:`compare.bench.cases`, the ratios, targets and ``bench.md`` :mod:`compare.bench.report`.
 """
 from __future__ import annotations
 
@@ -44,9 +44,9 @@ import time
 from pathlib import Path
 
 from compare.commands import bench as add_arguments
-from compare.bench_cases import (group_batch, group_lammps, group_profile, group_reference, group_scaling,
+from compare.bench.cases import (group_batch, group_lammps, group_profile, group_reference, group_scaling,
                                  group_sweep, group_yade, group_yade_lee)
-from compare.bench_report import SCENES, SWEEP, machine_info, markdown, ratios, targets
+from compare.bench.report import SCENES, SWEEP, machine_info, markdown, ratios, targets
 from reference.ownership import writer_lock
 
 # Each group: a function of the Bench that adds its cases; run in this order by run_all.
@@ -217,6 +217,6 @@ def bench_into(cfg: dict, out: Path, packings: Path) -> int:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(prog="python3 -m compare.bench", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python3 -m compare.bench.suite", description=__doc__.splitlines()[0])
     add_arguments(parser)
     sys.exit(main(parser.parse_args()))

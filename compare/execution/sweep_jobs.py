@@ -1,4 +1,4 @@
-"""A sweep as jobs: yade-batch tables (or sweep TOMLs, converted to tables) → one :class:`compare.jobs.Job` per line.
+"""A sweep as jobs: yade-batch tables (or sweep TOMLs, converted to tables) → one :class:`compare.execution.jobs.Job` per line.
 
 A table (format and its one reader: :mod:`yade_scenes.batch.tables`) has one line per point × seed. Every
 line becomes a Job: scene = the sweep's base, overrides = :func:`yade_scenes.batch.tables.point_overrides`
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-from compare.jobs import Job
+from compare.execution.jobs import Job
 from reference.scenes import SWEEPS, SceneError, load_sweep
 from yade_scenes.batch.tables import TableError, format_table, point_overrides, read_table, table_rows
 

@@ -3,18 +3,18 @@
 Steps of :func:`cross_validate`:
 1. one packing per seed, in ``OUT/packings/``; 2. from each packing, three runs: the reference with ``lee1993``
    + ``gear5`` (the paper's model and integrator: the tier-2 target), the reference with the chosen law +
-   ``leapfrog`` (YADE's scheme: code-to-code), and YADE with the chosen law — all through :mod:`compare.jobs`
+   ``leapfrog`` (YADE's scheme: code-to-code), and YADE with the chosen law — all through :mod:`compare.execution.jobs`
    (deterministic run directories under ``OUT/runs/``, reference seeds batched, two tasks at a time);
-3. two comparisons with :func:`compare.comparison.compare_sets`: *engine* (reference law+leapfrog vs YADE law:
+3. two comparisons with :func:`compare.crossval.comparison.compare_sets`: *engine* (reference law+leapfrog vs YADE law:
    only engine differences) and *tier 2* (reference lee1993+gear5 vs YADE law: integrator, and for
    ``hertz-mindlin`` the model); plus the trajectories of the first seed (engine pair; reported, not checked,
    as the tier-1 tolerances are derived for the 30-disc tier-1 box);
-4. a markdown report with figures (:mod:`compare.report`).
+4. a markdown report with figures (:mod:`compare.crossval.report`).
 
 Seeds by power (``power``): after the first batch, batches of as many seeds again are added (reference seeds
 batched, YADE runs two at a time) until no row is inconclusive or the seed or time budget is spent; the report
 lists each batch. :func:`cross_validate_all` runs tier 2 of every preset (:data:`ALL_PRESETS`) for both YADE laws
-and :func:`compare.report.write_xval_table` writes the table (``compare/reproduction/XVAL.md``).
+and :func:`compare.crossval.report.write_xval_table` writes the table (``compare/reproduction/XVAL.md``).
 
 Quick settings (:data:`QUICK`), chosen to finish in a few minutes on 2 cores and to be stationary:
 * shear scenes: v_s = 10 cm/s instead of 0.2. At v_s = 0.2 θ drifts over 10⁶ steps; at v_s = 10 the
@@ -32,8 +32,9 @@ import sys
 import time
 from pathlib import Path
 
-from compare import comparison
-from compare.jobs import Job, execute
+from compare.crossval import comparison
+from compare.errors import BadInput
+from compare.execution.jobs import Job, execute
 from reference.scenes import load_scene
 
 TIER2_LAW, TIER2_INTEGRATOR = "lee1993", "gear5"
@@ -169,12 +170,12 @@ def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int 
     try:
         if engine_table:
             traj = comparison.compare_trajectories(loaded["ref-c2c"][0], loaded["yade"][0])
-    except comparison.BadInput as err:
+    except BadInput as err:
         log(f"trajectory comparison skipped: {err}")
     result = {"scene": scene_name, "law": law, "settings": cfg, "dirs": dirs, "runs": loaded, "engine": engine_cmp,
               "tier2": tier2_cmp, "trajectory": traj, "quick": quick, "power": history if power else None,
               "timing": {"runs_s": t_runs}}
-    from compare import report  # late import: matplotlib only when a report is written
+    from compare.crossval import report  # late import: matplotlib only when a report is written
     result["report"] = report.write_report(result, out)
     result["timing"]["total_s"] = time.perf_counter() - t_start
     log(f"report {result['report']} (total {result['timing']['total_s']:.0f} s)")
