@@ -32,7 +32,7 @@ from reference.outputs import RunIncomplete, read_meta
 from reference.scenes import load_scene
 
 PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable  # Debian's, with YADE
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]  # the project root, above compare/execution/
 MAX_BATCH_PARTICLES = 6000
 ENGINES = ("reference", "yade")  # the engine names a run directory's meta.json records
 # Scene parts that shape the settled packing (walls are fixed while settling; run length does not matter).
