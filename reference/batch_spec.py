@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import packing
+from .engine import RUN_SHARED
 from .forces import SHARED_KEYS, BatchMismatch, shared_value
 from .integrators import INTEGRATORS
 from .laws import LAWS
@@ -30,8 +31,7 @@ MEMBER_KEYS = {"scene": (str, "a preset name or .toml file"), "overrides": (dict
                "out": (str, "a run directory")}
 REQUIRED = ("scene", "seed", "packing", "out")
 # What the members of one batch share: the force field's keys and the run's sampling (reference.engine.run_batch).
-BATCH_SHARED = SHARED_KEYS + tuple(("run", key) for key in ("steps", "sample_every", "snapshot_every",
-                                                             "checkpoint_every"))
+BATCH_SHARED = SHARED_KEYS + tuple(("run", key) for key in RUN_SHARED)
 # What settling reads of a scene (packing.settling_simulation fixes the walls; the run's length, outputs and
 # schedule play no part): members sharing a packing file that is still to be made must agree on these.
 SETTLING_KEYS = ("box", "particles", "gravity", "contact", "options", "packing")

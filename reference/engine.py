@@ -21,6 +21,7 @@ from .integrators import INTEGRATORS
 from .outputs import Recorder, write_npz_atomic
 
 ENGINE = "reference"
+RUN_SHARED = ("steps", "sample_every", "snapshot_every", "checkpoint_every")  # run.* a batch's members share
 # An overlap beyond 0.9 of the smaller radius means the run has blown up (a disc is about to pass through a
 # wall or another disc). Deep but stable overlaps occur: up to 0.6 radii with the native Hertz–Mindlin mapping
 # at v_s >= 2, μ_pw = 5, where the sidewalls drag discs into the bottom corners (YADE shows the same).
@@ -149,7 +150,7 @@ def run_batch(members: list[Member], law="lee1993", integrator="gear5", progress
     others continue from that checkpoint (or from their start) without it. Returns the metas; raises
     :class:`MembersFailed` at the end when any member failed.
     """
-    for key in ("steps", "sample_every", "snapshot_every", "checkpoint_every"):
+    for key in RUN_SHARED:
         if len({m.scene["run"][key] for m in members}) > 1:
             raise BatchMismatch(f"members of one batch must share run.{key}")
     counts = np.array([len(m.radius) for m in members])

@@ -15,11 +15,10 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-from compare.execution.jobs import Job
+from compare.execution.jobs import ENGINES, Job
 from reference.scenes import SWEEPS, SceneError, load_sweep
 from yade_scenes.batch.tables import TableError, format_table, point_overrides, read_table, table_rows
 
-ENGINES = ("reference", "yade")
 DEFAULT_LAW = {"reference": "lee1993", "yade": "hertz-mindlin"}
 
 
