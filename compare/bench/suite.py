@@ -118,8 +118,7 @@ def packing_file(cache: Path, scene: dict, tag: str, seed: int, mode: str, log) 
 
 def sweep_members(count: int) -> list[dict]:
     """``count`` runs of the μ_pw sweep: (point, seed) with points cycling fastest, seeds 1, 2, ..."""
-    from reference.scenes import load_sweep
-    from yade_scenes.batch.tables import point_overrides
+    from reference.scenes import load_sweep, point_overrides
     sweep = load_sweep(SWEEP)
     n_points = len(sweep["points"])
     return [{"point": k % n_points, "label": sweep["points"][k % n_points]["label"], "seed": 1 + k // n_points,

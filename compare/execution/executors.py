@@ -88,10 +88,9 @@ def execute_yade_batch(sweep: Sweep, root: Path, workers: int = 2, allow_network
         jobmod.pack_in_subprocess(job, root, log_dir)
     row_of = {j: r for r, j in zip(sweep.rows, sweep.jobs)}
     n_tasks, remaining = 0, list(todo)
-    for attempt in (1, 2):
-        if attempt == 2:
-            jobmod.clear_failed(remaining, root)
-            say(f"{len(remaining)} yade-batch line(s) failed; retrying them once")
+    for attempt in range(1, jobmod.MAX_ATTEMPTS + 1):
+        if attempt > 1:
+            say(f"{len(remaining)} yade-batch line(s) failed; running them again (try {attempt})")
         rows = []
         for job in remaining:
             out = job.run_dir(root).resolve()
@@ -109,7 +108,7 @@ def execute_yade_batch(sweep: Sweep, root: Path, workers: int = 2, allow_network
             run_batch(table, workers, log_dir / "yade-batch", allow_network=allow_network, cwd=jobmod.ROOT)
         except BatchUnavailable as err:
             raise SweepError(str(err)) from None
-        remaining = [j for j in remaining if not j.done(root)]
+        remaining = jobmod.jobs_to_retry(remaining, root, attempt)
         if not remaining:
             break
     report.outcomes += [Outcome(j, j.done(root), attempt, "" if j.done(root) else
@@ -203,12 +202,11 @@ def execute_dask(jobs: list[Job], root: Path, workers: int = 2, address=None,
             except Exception as err:  # KilledWorker, CancelledError, ...
                 result, message = None, f"{type(err).__name__}: {err}"
             done = [j.done(root) for j in batch]
-            if not all(done) and attempt == 1:
+            if jobmod.jobs_to_retry(batch, root, attempt):
                 say(f"task of {len(batch)} run(s) ({batch[0].label} s{batch[0].seed}...) failed ({message}); "
-                    "retrying once")
-                jobmod.clear_failed(batch, root)
+                    f"running it again (try {attempt + 1})")
                 retry = submit(client, cmd, log)
-                pending[retry] = (batch, cmd, log, 2)
+                pending[retry] = (batch, cmd, log, attempt + 1)
                 queue.add(retry)
                 n_tasks += 1
                 continue

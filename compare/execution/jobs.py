@@ -205,12 +205,8 @@ def run_task(jobs: list[Job], command: list[str], root: Path, log_dir: Path) -> 
     members of a failed batch are retried one by one, so that one diverging system cannot sink the others."""
     started = time.perf_counter()
     rc, log = run_logged(command, log_dir / f"{jobs[0].key()}.log")
-    messages = {}
-    undone = [j for j in jobs if not j.done(root)]
-    for j in undone:
-        messages[j] = f"exit {rc}; log {log}: {tail(log)}"
-    clear_failed(undone, root)
-    for j in undone:
+    messages = {j: f"exit {rc}; log {log}: {tail(log)}" for j in jobs if not j.done(root)}
+    for j in jobs_to_retry(jobs, root, attempt=1):
         retry = batch_command([j], root) if j.engine == "reference" else command
         rc, log = run_logged(retry, log_dir / f"{j.key()}.retry.log")
         if not j.done(root):
@@ -279,6 +275,20 @@ def run_logged(command: list[str], log: Path) -> tuple[int, Path]:
     """Run ``command`` with its output in ``log`` (see :class:`Children`); (exit status, log)."""
     with open(log, "w") as fh:
         return CHILDREN.run(command, fh), log
+
+
+MAX_ATTEMPTS = 2  # every executor runs a job left undone once more: a second failure is the job's, not a fluke
+
+
+def jobs_to_retry(jobs: list[Job], root: Path, attempt: int) -> list[Job]:
+    """The retry policy of every executor: after try number ``attempt`` (1-based) of a task, the jobs to run
+    again — those left undone, their incomplete run directories cleared (:func:`clear_failed`) — or none once
+    :data:`MAX_ATTEMPTS` tries have run."""
+    if attempt >= MAX_ATTEMPTS:
+        return []
+    undone = [j for j in jobs if not j.done(root)]
+    clear_failed(undone, root)
+    return undone
 
 
 def clear_failed(jobs: list[Job], root: Path) -> None:

@@ -1,7 +1,7 @@
 """A sweep as jobs: yade-batch tables (or sweep TOMLs, converted to tables) → one :class:`compare.execution.jobs.Job` per line.
 
 A table (format and its one reader: :mod:`yade_scenes.batch.tables`) has one line per point × seed. Every
-line becomes a Job: scene = the sweep's base, overrides = :func:`yade_scenes.batch.tables.point_overrides`
+line becomes a Job: scene = the sweep's base, overrides = :func:`reference.scenes.point_overrides`
 (the sweep's ``set``, the point's ``set``, then ``run.steps`` and a transient of half of it when the line's
 ``steps`` > 0), the line's seed
 and label; the law is the one asked for, else the line's, else the engine's default. The run directory and
@@ -16,8 +16,8 @@ from functools import lru_cache
 from pathlib import Path
 
 from compare.execution.jobs import ENGINES, Job
-from reference.scenes import SWEEPS, SceneError, load_sweep
-from yade_scenes.batch.tables import TableError, format_table, point_overrides, read_table, table_rows
+from reference.scenes import SWEEPS, SceneError, load_sweep, point_overrides
+from yade_scenes.batch.tables import TableError, format_table, read_table, table_rows
 
 DEFAULT_LAW = {"reference": "lee1993", "yade": "hertz-mindlin"}
 

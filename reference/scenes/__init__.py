@@ -21,7 +21,7 @@ WALL_AXIS = (0, 0, 1)                 # per wall: the coordinate that its plane 
 WALL_KIND = ("side", "side", "bottom")  # per wall: its contact parameter set
 
 __all__ = ["SceneError", "catalogue_text", "load_scene", "load_sweep", "list_presets", "list_sweeps", "apply_overrides",
-           "parse_override", "scene_hash", "sweep_runs", "WALLS", "WALL_AXIS", "WALL_KIND"]
+           "parse_override", "point_overrides", "scene_hash", "sweep_runs", "WALLS", "WALL_AXIS", "WALL_KIND"]
 
 
 def list_presets() -> dict[str, str]:
@@ -187,11 +187,19 @@ def check_points(path: Path, points: list) -> None:
                              f"{point['set']!r}")
 
 
-def sweep_runs(sweep: dict) -> list[dict]:
-    """Expand a sweep into runs: one dict per (point, seed) with ``label``, ``seed`` and ``overrides``."""
-    runs = []
-    for point in sweep["points"]:
-        overrides = {**sweep.get("set", {}), **point.get("set", {})}
-        for seed in sweep["seeds"]:
-            runs.append({"label": point["label"], "seed": int(seed), "overrides": overrides})
-    return runs
+def point_overrides(sweep: dict, point: int, steps: int = 0) -> dict:
+    """The overrides of one point of a sweep: the sweep's ``set``, then the point's ``set``, then, when ``steps``
+    > 0 (a shortened run, e.g. a smoke test), ``run.steps`` with the transient set to its first half (the
+    sweep's transient, in wall travel, would not fit a shortened run). Raises IndexError for a point the sweep
+    does not have."""
+    overrides = {**sweep.get("set", {}), **sweep["points"][point].get("set", {})}
+    if steps > 0:
+        overrides.update({"run.steps": steps, "observables.transient_steps": steps // 2})
+    return overrides
+
+
+def sweep_runs(sweep: dict, steps: int = 0) -> list[dict]:
+    """Expand a sweep into runs, points outer and seeds inner: one dict per (point, seed) with ``point`` (its
+    index), ``label``, ``seed`` and ``overrides`` (:func:`point_overrides`)."""
+    return [{"point": k, "label": point["label"], "seed": int(seed), "overrides": point_overrides(sweep, k, steps)}
+            for k, point in enumerate(sweep["points"]) for seed in sweep["seeds"]]

@@ -4,7 +4,7 @@ Run by ``yade-batch TABLE yade_scenes/batch/sweep_job.py`` (better: ``python3 -m
 which isolates the network), i.e. under the ``yade`` launcher with ``YADE_BATCH=TABLE:LINE``. Parameters come
 from ``utils.readParamsFromTable`` (columns of :mod:`yade_scenes.batch.tables`): sweep, point, label, seed,
 law, steps (0 = the sweep's run.steps) and out. The scene is the sweep's base with the sweep's and the point's
-overrides (:func:`yade_scenes.batch.tables.point_overrides`); the packing is ``out/packing.npz`` when it is
+overrides (:func:`reference.scenes.point_overrides`); the packing is ``out/packing.npz`` when it is
 already there (``compare sweep`` puts the shared one there), else it is made by
 :func:`reference.packing.obtain_packing` for that scene and seed and saved there. The run uses the same build/sampler/Recorder code as the
 CLI. Exit status 0 = complete run, 1 = error (the run directory is then marked failed).
@@ -53,8 +53,7 @@ def tag(name: str) -> str:
 def run_job(p: dict) -> dict:
     """Resolve the scene of the table line, make or reuse the packing, run; returns the run's meta."""
     from reference.packing import load_packing, obtain_packing, save_packing
-    from reference.scenes import load_scene, load_sweep
-    from yade_scenes.batch.tables import point_overrides
+    from reference.scenes import load_scene, load_sweep, point_overrides
     from yade_scenes.simulate import run_simulation
 
     if not p["out"]:

@@ -17,7 +17,7 @@ import ast
 import re
 from pathlib import Path
 
-from reference.scenes import SceneError, load_scene, load_sweep, sweep_runs
+from reference.scenes import SceneError, load_scene, load_sweep, point_overrides, sweep_runs
 
 COLUMNS = ("description", "sweep", "point", "label", "seed", "law", "steps", "out")
 REQUIRED_COLUMNS = ("sweep", "point", "seed")  # what a hand-written table must have at least
@@ -36,27 +36,14 @@ def table_rows(sweep_name: str, law: str = "hertz-mindlin", steps: int = 0,
     """One row per (point, seed) of the sweep, in the sweep's order; every point's scene is validated."""
     sweep = load_sweep(sweep_name)
     name = sweep.get("name", Path(sweep_name).stem)
-    labels = [p["label"] for p in sweep["points"]]
     rows = []
-    for run in sweep_runs(sweep):
-        point = labels.index(run["label"])
-        load_scene(sweep["base"], point_overrides(sweep, point, steps))  # validates the line's scene
+    for run in sweep_runs(sweep, steps):
+        load_scene(sweep["base"], run["overrides"])  # validates the line's scene
         tag = f"{safe_name(run['label'])}-s{run['seed']}"
-        rows.append({"description": f"{safe_name(name)}-{tag}", "sweep": name, "point": point,
+        rows.append({"description": f"{safe_name(name)}-{tag}", "sweep": name, "point": run["point"],
                      "label": run["label"], "seed": run["seed"], "law": law, "steps": steps,
                      "out": f"{out_root}/{safe_name(name)}/{law}/{tag}"})
     return rows
-
-
-def point_overrides(sweep: dict, point: int, steps: int = 0) -> dict:
-    """The overrides of one table line: the sweep's ``set``, then its point's ``set``, then, when ``steps`` > 0
-    (the line's ``steps`` column: a shortened run, e.g. a smoke test), ``run.steps`` with the transient set to its
-    first half (the sweep's transient, in wall travel, would not fit a shortened run). Raises IndexError for a
-    point the sweep does not have."""
-    overrides = {**sweep.get("set", {}), **sweep["points"][point].get("set", {})}
-    if steps > 0:
-        overrides.update({"run.steps": steps, "observables.transient_steps": steps // 2})
-    return overrides
 
 
 def format_value(column: str, value) -> str:
