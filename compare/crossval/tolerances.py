@@ -1,5 +1,8 @@
 """Tolerances of the cross-validation checks, each number with its derivation.
 
+How the rules and floors came to be (earlier rules and floors, the measurements that changed them):
+compare/crossval/HISTORY.md.
+
 Two kinds of check.
 
 **Statistical observables (tier 2 and ``compare runs``).** A difference d = A − B of two estimates with standard
@@ -27,10 +30,9 @@ Why these choices:
   ratio d/se_c follows Student's t, whose tail at 3 is 4 % for ν = 4. k_ν keeps the false-alarm rate at 0.27 %
   per row whatever ν is (measured on A/A trials in tests/test_xval_power.py). With ~10 rows per table a false
   alarm is ~3 % per table.
-* The earlier ``cap`` (a row failed whenever |d| exceeded it, however large the errors) is dropped: a noisy row
-  then failed whenever noise alone exceeded the cap, so A/A comparisons "disagreed" far more often than 0.27 %.
-  Its purpose — no "agree" from large error bars — is now served by the power condition, which is stricter
-  (detectable <= floor instead of k·se_c <= cap).
+* There is no fixed cap on |d| that fails a row whatever its errors: a noisy row would then fail whenever noise
+  alone exceeded the cap, and A/A comparisons would "disagree" far more often than 0.27 %. That large error bars
+  give no "agree" is the power condition's part (detectable <= floor).
 * ``floor``: the physical threshold, the size of difference that matters for the paper's claims. Differences
   below it are never "disagree" (with many samples, engine differences far below any physical relevance become
   significant), and "agree" requires the power to see a difference of this size.
@@ -50,9 +52,6 @@ Per observable (numbers below):
   how W is split among the walls and how hard the moving walls drag: in the sheared heaps the loads are 0.2–1.7 W
   (asym-shear at v_s = 10, reference Eq. (1): F_left_y = −0.8 W, F_bottom_y = 1.7 W, F_right_x = −0.2 W), and a
   shift of a tenth of W in that split is the smallest a user acts on (it moves a load of 0.2–1.7 W by 6–50 %).
-  The earlier 0.02 W was the inertial correction of a window (d(momentum)/dt of a heap drifting by ~0.1 cm): a
-  limit of what a time mean resolves, not a difference that matters; it lay below the seed spread of one run's
-  mean (0.1–0.3 W over 3 cm of travel), so no affordable protocol could decide it.
 * phase profiles c(φ) per bin (:data:`COORDINATION_PROFILE`): 20 bins compared at once, so k = 3.5 (per bin
   two-sided p = 4.7e-4, family-wise 1 % for 20 bins, Bonferroni); floor 0.15 (1.5× the mean's: a bin holds 1/20
   of a cycle).
@@ -81,10 +80,11 @@ of dt = 5e-5 s, :data:`TRAJECTORY_HORIZON`) max_t,i |x_A − x_B| <= :data:`POSI
   (x_w(t_n) − x_w(t_{n−1}))/dt), so no truncation-error difference at all;
 * float summation order of the force sums: ~1e-16 relative per step;
 * YADE's first-order shear rotation (ScGeom::rotate): per step ~dθ²/2 with dθ = |v_t| dt / (a_i + a_j) <=
-  (10 cm/s · 5e-5 s)/0.2 = 2.5e-3, i.e. <= 3e-6 of the shear force. This bound is the ε_e below; both laws now
-  remove it: the hook hands lee1993's force through the inverse turn, and the reference's hertz-mindlin applies
-  the same turn to the same 2-D shear force as the native law (reference/laws.py), so only round-off remains
-  (measured at full size: <= 3e-15 W in wall force after 10 steps, see the tier-1 section below);
+  (10 cm/s · 5e-5 s)/0.2 = 2.5e-3, i.e. <= 3e-6 of the shear force. This bound is the ε_e below; neither law
+  shows it: lee1993's hook computes Eq. (1) itself, YADE's native law adding zero force (yade_scenes/lee_hook.py),
+  and the reference's hertz-mindlin applies the same turn to the same 2-D shear force as the native law
+  (reference/laws.py), so only round-off remains (at full size <= 3e-15 W in wall force after 10 steps,
+  compare/reproduction/TIER1.md);
 * the hook's first-step correction: new contacts recomputed exactly, so only round-off remains.
 So the engines' forces differ by ε_e ≲ 3e-6 (relative) per step, while a 1 % change of k_n, k_s, γ_n, μ_pw or
 the plate amplitude changes the affected forces by ε_p = 1e-2. Trajectory differences grow with time (granular
@@ -94,9 +94,9 @@ The tolerance is put at the geometric mean, sqrt(ε_e/ε_p) ≈ 1/60 of the 1 %-
 tier-1 box (30 discs, W = 1.2, right wall up at 2 cm/s, plate A = 0.1 cm at 20 Hz) at H = 1000 steps, the
 smallest signal over the five parameters and both laws is D_1% = 4e-3 cm in position and 0.24 W in wall force,
 giving POSITION = 1e-4 cm (1e-3 of the mean radius) and TRAJECTORY_FORCE = 5e-3 W. The observed YADE–reference
-differences were 2.2e-6 cm and 1.1e-4 W (45× below) while the turn differed; with it in both laws they are
-8.3e-13 cm (hertz-mindlin) and 1.1e-13 cm (lee1993), and 6e-6 W in the step-0 sample, <= 2e-10 W after it. Beyond ~1500 steps the chaotic growth brings even the
-engines' differences to the 1 % level, hence the horizon; the full-run divergence is reported, not checked.
+differences are 8.3e-13 cm (hertz-mindlin) and 1.1e-13 cm (lee1993), and 6e-6 W in the step-0 sample, <= 2e-10 W
+after it. Beyond ~1500 steps the chaotic growth brings even the engines' differences to the 1 % level, hence the
+horizon; the full-run divergence is reported, not checked.
 """
 from __future__ import annotations
 
@@ -201,28 +201,14 @@ def decide(difference: float, se_a: float, se_b: float, dof_a: float, dof_b: flo
     return Decision(se_c, dof, allowed, detectable, floor, "inconclusive", "detectable > floor (more seeds); ")
 
 # -- tier 1 ---------------------------------------------------------------------------------------------
-# At full size (compare/crossval/tier1.py, compare/reproduction/TIER1.md) the 30-disc derivation carries over once the
-# engines are identical where the scheme is. Both divergences on the vibrated presets came from YADE's first-order
-# turn of shearElastic with the contact (ScGeom::rotate lengthens it by sqrt(1 + dθ²) per step), amplified by the
-# stiff sidewall springs near the plate (dθ ~ 1e-3 there):
-# * lee1993: the hook handed the law -k_s ds s_{n-1}, so every shear force was too large by dθ²/2 (~3e-7); it now
-#   hands the inverse turn (vibrated-bottom seed 1: 8.5e-12 cm at step 390, was 7e-4 cm).
-# * hertz-mindlin: the native law accumulates the turn over each contact's life while the reference turned its
-#   shear force exactly; the reference now carries YADE's state (the 2-D elastic shear force and the previous
-#   normal) and applies the same turn, increment and cap. hertz-mindlin, 1000 steps, max|dx| before -> after:
-#   vibrated-bottom seed 1 4.6e-4 -> 1.2e-11 cm, seed 3 8.4e-4 -> 9.3e-12 cm; vibrated-box seed 1 3.2e-3 ->
-#   7.0e-11 cm, seed 3 1.3e-4 -> 5.9e-11 cm. max|dF| 2.4e-3 .. 1.0e-2 W -> 4.4e-6 W, which is the step-0 sample
-#   (the same for lee1993); from step 10 on <= 2.3e-10 W. At step 10 the wall forces differed by 1.3e-7 ..
-#   1.6e-7 W before and by 2e-17 .. 3e-15 W after.
-# ε_e = 3e-6 stays the bound the tolerances are derived from: what the derivation allows per step, not what is
-# observed (round-off). The remaining difference grows 5.7 .. 9.4 e-folds per 1000 steps (fit of ln max|dx| over
-# steps 200-1000), in the range of the divergent one (6.0 .. 9.8): the scenes' amplification of any difference;
-# the one-disc amplification G grows 4.4 .. 6.3 e-folds over the same steps (it perturbs one disc, round-off
-# every contact; compare/reproduction/TIER1.md).
-# Rates: a 1e-12 cm displacement of one disc grows x1.3 per 50 steps (disc 0) to x10 per 50 steps in bursts
-# (the disc at the plate-sidewall corner) in vibrated-bottom (reference, lee1993, seed 1); each scene's horizon
-# is chaotic_horizon of that growth, and its tolerance geometric_tolerance of its own 1 % k_n signal, never looser
-# than the box's (compare/crossval/tier1.py).
+# At full size (compare/crossval/tier1.py, compare/reproduction/TIER1.md) the 30-disc derivation carries over: the
+# engines are identical where the scheme is (both turn the shear force alike, see the module docstring), so what
+# remains is round-off, amplified as each scene amplifies any difference. ε_e = 3e-6 stays the bound the
+# tolerances are derived from: what the derivation allows per step, not what is observed. Each scene's horizon is
+# chaotic_horizon of its measured growth of a 1e-12 cm displacement of one disc, and its tolerance
+# geometric_tolerance of its own 1 % k_n signal, never looser than the box's (compare/crossval/tier1.py). The
+# vibrated divergences before the engines turned alike, and the measurements of their removal: TIER1.md and
+# compare/crossval/HISTORY.md.
 ENGINE_FORCE_EPSILON = 3e-6     # relative per-step force difference of the engines (bound, see above)
 PARAMETER_EPSILON = 1e-2        # a 1 % parameter change
 TRAJECTORY_HORIZON = 1000       # steps compared (dt = 5e-5 s: 0.05 s, one plate cycle at 20 Hz)
