@@ -1,7 +1,8 @@
 """The discipline of every command line of the project (``reference``, ``yade_scenes``, ``compare``).
 
-* Errors: :class:`OneLineParser` and :func:`guarded` — bad input, an unwritable output or a full disk is one
-  line on stderr and exit 2; Ctrl-C is one line and exit 130.
+* Errors: :class:`BadInput`, :class:`OneLineParser` and :func:`guarded` — bad input, an unwritable output or a
+  full disk is one line on stderr (:func:`one_line`: a line break in an input's text cannot split it) and exit
+  2; Ctrl-C is one line and exit 130.
 * Signals: :func:`interrupt_on_sigterm` — SIGTERM (``kill``, a batch system's stop) takes the path of a
   Ctrl-C, so that the same cleanup runs (temporary files and staging folders removed, a run left resumable)
   and the command ends with the same line and exit status.
@@ -31,6 +32,20 @@ PR_SET_PDEATHSIG = 1  # linux/prctl.h
 LOW_ROOM = 1 << 20  # bytes: a file system with less room left than this is full for a writer that gave up
 
 
+class BadInput(ValueError):
+    """Input that a command refuses before it writes anything: one line, exit status 2."""
+
+
+def escape(c: str) -> str:
+    """The escape sequence of one character, as in a Python string literal (``\\n``, ``\\x00``, ``\\u2028``)."""
+    return c.encode("unicode_escape").decode("ascii")
+
+
+def one_line(text: str) -> str:
+    """``text`` with every line break and other unprintable character written as its escape sequence."""
+    return "".join(c if c.isprintable() else escape(c) for c in text)
+
+
 class OneLineParser(argparse.ArgumentParser):
     """An argument parser whose errors are one line on stderr (the usage is in ``--help``), exit status 2."""
 
@@ -49,11 +64,11 @@ def guarded(command, args, bad_input: tuple, what_now=lambda: "") -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to flush at exit
         return EXIT_OK
     except bad_input as err:
-        print(f"error: {err}", file=sys.stderr)
+        print(f"error: {one_line(str(err))}", file=sys.stderr)
     except OSError as err:
         where = f"{err.filename}: " if err.filename else ""
-        print(f"error: {where}{err.strerror or err}; " + (what_now() or "choose a readable input and a writable "
-                                                          "output"), file=sys.stderr)
+        print(one_line(f"error: {where}{err.strerror or err}; ") + (what_now() or "choose a readable input and a "
+                                                                   "writable output"), file=sys.stderr)
     except KeyboardInterrupt:
         print(f"interrupted{'; ' + what_now() if what_now() else ''}", file=sys.stderr)
         return EXIT_INTERRUPTED

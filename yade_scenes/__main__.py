@@ -2,31 +2,24 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
 from reference.arguments import MAX_WORKERS, integer, output_path, seed_number
-from reference.commandline import interrupt_on_sigterm
+from reference.commandline import BadInput, OneLineParser, guarded, interrupt_on_sigterm
+from reference.ownership import OutputRefused
+from reference.scenes import SceneError
 
-EXIT_BAD_INPUT = 2
-EXIT_INTERRUPTED = 130
 NO_INTEGRATOR = ("There is no --integrator: YADE's NewtonIntegrator is leapfrog (the reference's 'leapfrog'); "
                  "the reference's gear5 has no YADE counterpart.")
-
-
-class Parser(argparse.ArgumentParser):
-    """argparse with bad usage reported in one line (exit 2), like every other bad input."""
-
-    def error(self, message):
-        self.exit(EXIT_BAD_INPUT, f"error: {message} (see {self.prog} --help)\n")
 
 
 def scene_options(cmd: argparse.ArgumentParser) -> None:
     """--law, --set, --packing, --seed: the options that choose a run."""
     cmd.add_argument("--law", choices=("hertz-mindlin", "lee1993"),
                      help="hertz-mindlin (default): YADE's native law with the documented mapping; lee1993: exact "
-                          "Eq. (1) through per-step Python overrides (about 30x slower)")
+                          "Eq. (1) by a NumPy hook after each interaction loop (several times slower than native: "
+                          "compare/BENCHMARKS.md)")
     cmd.add_argument("--seed", type=seed_number, help="packing seed when no --packing is given (default 1)")
     cmd.add_argument("--set", action="append", metavar="KEY=VALUE",
                      help="override a scene key, e.g. --set contact.side.mu=3.0 (repeatable)")
@@ -34,7 +27,7 @@ def scene_options(cmd: argparse.ArgumentParser) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = Parser(prog="python3 -m yade_scenes",
+    p = OneLineParser(prog="python3 -m yade_scenes",
                                 description="Lee (1993) heap-formation scenes in YADE 2023.02a (module mode: "
                                             "no launcher, no network servers).")
     sub = p.add_subparsers(dest="command", required=True)
@@ -95,18 +88,13 @@ def list_command(args) -> int:
 
 
 def table_command(args) -> int:
-    from reference.scenes import SceneError
     from reference.ownership import check_file_output, starts_with
     from .batch.tables import TABLE_HEADER, write_table
+    check_file_output(args.out, args.force, lambda path: starts_with(path, TABLE_HEADER.encode()))
     try:
-        check_file_output(args.out, args.force, lambda path: starts_with(path, TABLE_HEADER.encode()))
         n = write_table(args.sweep, args.out, args.law, args.steps, args.out_root, args.seeds, args.points)
-    except (SceneError, ValueError) as err:  # OutputRefused is a ValueError
-        sys.stderr.write(f"error: {err}\n")
-        return EXIT_BAD_INPUT
-    except OSError as err:
-        sys.stderr.write(f"error: --out {args.out}: {err.strerror}; choose a writable place\n")
-        return EXIT_BAD_INPUT
+    except ValueError as err:  # a seed or point the sweep lacks
+        raise BadInput(str(err)) from None
     print(f"{args.out}: {n} jobs")
     return 0
 
@@ -115,43 +103,39 @@ def batch_command(args) -> int:
     from .batch.launch import BatchUnavailable, REPO, run_batch
     table = Path(args.table)
     if not table.is_file():
-        sys.stderr.write(f"error: table {table} not found\n")
-        return EXIT_BAD_INPUT
+        raise BadInput(f"table {table} not found")
     log_dir = args.log_dir or REPO / "runs" / "yade" / "batch-logs" / table.stem
     try:
         return run_batch(table, args.jobs, log_dir, args.allow_network)
     except BatchUnavailable as err:
-        sys.stderr.write(f"error: {err}\n")
-        return EXIT_BAD_INPUT
+        raise BadInput(str(err)) from None
 
 
 def dispatch(args) -> int:
-    if args.command == "run":
-        from .runner import run_command
-        return run_command(args)
-    if args.command == "script":
-        from .script import script_command
-        return script_command(args)
-    if args.command == "list":
-        return list_command(args)
-    if args.command == "batch-table":
-        return table_command(args)
-    return batch_command(args)
+    """Run the chosen command; its exit status (stdout flushed here, so that a closed pipe is caught)."""
+    status = COMMANDS[args.command](args)
+    sys.stdout.flush()
+    return status
+
+
+def run(args) -> int:
+    from .runner import run_command
+    return run_command(args)
+
+
+def script(args) -> int:
+    from .script import script_command
+    return script_command(args)
+
+
+COMMANDS = {"run": run, "script": script, "list": list_command, "batch-table": table_command,
+            "batch": batch_command}
 
 
 def main(argv=None) -> int:
     interrupt_on_sigterm()  # SIGTERM is a Ctrl-C: the worker is stopped, the run stays resumable
     args = parser().parse_args(argv)
-    try:
-        status = dispatch(args)
-        sys.stdout.flush()
-        return status
-    except BrokenPipeError:         # e.g. 'list | head -n 1': the reader has all it wanted
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
-    except KeyboardInterrupt:       # before the worker started (e.g. settling the packing): nothing written
-        sys.stderr.write("interrupted\n")
-        return EXIT_INTERRUPTED
+    return guarded(dispatch, args, (BadInput, SceneError, OutputRefused))
 
 
 if __name__ == "__main__":

@@ -14,8 +14,9 @@ import json
 import sys
 import time
 
+from reference.commandline import EXIT_BAD_INPUT
+
 USAGE = "usage: python3 -m yade_scenes.bare SCENE PACKING STEPS"
-EXIT_BAD_INPUT = 2
 
 
 def bare_run(yade, scene: dict, packing: dict, steps: int) -> dict:

@@ -21,7 +21,7 @@ import zipfile
 from collections import deque
 from pathlib import Path
 
-from reference.commandline import child_dies_with_us
+from reference.commandline import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, BadInput, child_dies_with_us
 from reference.outputs import RunIncomplete, load_run, read_meta, write_json_atomic
 from reference.ownership import OutputRefused, writer_lock
 from reference.packing import (PackingError, explicit_packing, file_hash, load_packing, make_packing,
@@ -36,15 +36,8 @@ DEFAULT_LAW = "hertz-mindlin"
 from .worker import MARK
 
 REPO = Path(__file__).resolve().parents[1]
-EXIT_BAD_INPUT = 2
-EXIT_RUN_FAILED = 1
-EXIT_INTERRUPTED = 130          # 128 + SIGINT, as a shell reports a Ctrl-C
 LOG_TAIL_LINES = 25
 KILLS = (signal.SIGKILL, signal.SIGTERM, signal.SIGINT, signal.SIGHUP)   # a worker stopped from outside
-
-
-class BadInput(ValueError):
-    """Input that the CLI refuses (exit status 2, nothing written)."""
 
 
 class RunFailed(RuntimeError):
@@ -312,10 +305,10 @@ def run_locked(args) -> int:
         return unwritable(err, out)
     except RunKilled as err:
         sys.stderr.write(f"{err}: {out} stays resumable (python3 -m yade_scenes run --resume {out})\n")
-        return EXIT_INTERRUPTED if isinstance(err, Interrupted) else EXIT_RUN_FAILED
+        return EXIT_INTERRUPTED if isinstance(err, Interrupted) else EXIT_FAILED
     except RunFailed as err:
         sys.stderr.write(f"error: {err}\n")
-        return EXIT_RUN_FAILED
+        return EXIT_FAILED
     meta, _ = load_run(out)
     print(f"{label}: {meta['steps_done']} steps in {meta['wall_clock_s']:.1f} s ({meta['particle_steps_per_s']:.0f} "
           f"particle-steps/s) -> {out} (observables: python3 -m compare summary {out})")

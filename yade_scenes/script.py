@@ -32,6 +32,7 @@ import sys
 from pathlib import Path
 
 from reference import outputs
+from reference.commandline import EXIT_BAD_INPUT, BadInput, escape, one_line
 from reference.ownership import OutputRefused, check_file_output, starts_with
 from reference.engine import MAX_OVERLAP_RATIO
 from reference.particles import disc_masses
@@ -40,12 +41,11 @@ from reference.scenes import drive
 from . import build, lee_hook, sampler, yadeimport
 from .build import VERLET_FRACTION, harmonic_engines_params, materials_for, wall_start
 from .layout import FIRST_PARTICLE, WALL_AXIS, WALL_KIND, WALLS
-from .runner import DEFAULT_LAW, BadInput, check_law, obtain_packing, resolve_scene
+from .runner import DEFAULT_LAW, check_law, obtain_packing, resolve_scene
 from .simulate import scene_meta
 
 WRITTEN_BY = "Written by: "  # the header line that names the command: what --force recognises
 TEMPLATE = Path(__file__).with_name("script_template.txt")
-EXIT_BAD_INPUT = 2
 KINDS = ("particle", "side", "bottom")
 # The project's code that the script carries: (module, the names the script calls, methods left out); with them
 # comes what they use of their own module. The methods left out serve checkpoints and the CLI's registration of
@@ -206,11 +206,6 @@ def literal(value) -> str:
     if not same:
         raise BadInput(f"the scene holds a value that a Python literal cannot carry: {text[:80]}")
     return text
-
-
-def escape(c: str) -> str:
-    """The escape sequence of one character, as in a Python string literal (``\\n``, ``\\x00``, ``\\u2028``)."""
-    return c.encode("unicode_escape").decode("ascii")
 
 
 def docstring(text: str) -> str:
@@ -390,11 +385,6 @@ def write_atomic(path: Path, text: str) -> None:
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
-
-
-def one_line(text: str) -> str:
-    """``text`` with every line break and other unprintable character written as its escape sequence."""
-    return "".join(c if c.isprintable() else escape(c) for c in text)
 
 
 def head(path: Path, size: int = 65536) -> str:
