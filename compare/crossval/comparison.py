@@ -3,7 +3,7 @@
 Data flow: run directories → :func:`load_runs` (complete runs only, :class:`reference.outputs.RunIncomplete`
 otherwise) → :func:`observe_run` (per run: ⟨θ⟩ after the transient with its block error, mean coordination, mean
 wall forces, and for vibrated scenes c(φ), f_s(φ) and their cycle summaries; all from :mod:`compare.observables`)
-→ :func:`observe_set` (seed means, error from the seed spread) → :func:`compare_sets` (one :class:`Row` per
+→ :func:`observe_set` (seed means, :func:`compare.observables.stats.seed_mean`) → :func:`compare_sets` (one :class:`Row` per
 observable with the tolerance of :mod:`compare.crossval.tolerances`) → :func:`format_table`.
 
 Trajectories (tier 1): :func:`compare_trajectories` for two runs from the same packing.
@@ -14,6 +14,7 @@ cycles after the transient.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.crossval import tolerances as tol
-from compare.observables import bulk, phase, stats, summary, windows
+from compare.observables import bulk, stats, summary, windows
 from compare.errors import BadInput
 from reference.outputs import RunIncomplete, load_run
 from reference.particles import disc_masses
@@ -47,26 +48,26 @@ class Run:
         return run_label(self.meta)
 
 
-@dataclass
-class Value:
-    """An observable of a run or a set: mean ± se (n samples: blocks, cycles or seeds), its unit and window.
+@dataclass(frozen=True, kw_only=True)
+class Value(stats.Estimate):
+    """An observable of a run or a set: an :class:`~compare.observables.stats.Estimate` (mean ± se, n samples:
+    blocks, cycles or seeds, window, reliable, dof) with its unit and the window as text.
 
-    profile: for phase profiles, (centres (B,), mean (B,), se (B,)); mean/se are then those of the worst bin.
+    window_text: the window in steps, seconds and travel or cycles (", K seeds" appended for a set); profile: for
+    profiles, (centres (B,), mean (B,), se (B,)), mean then the mean over the bins and se NaN; per_run: the mean
+    of each run of a set.
     """
 
-    mean: float
-    se: float
-    n: int
     unit: str
-    window: str = ""
-    reliable: bool = True
+    window_text: str = ""
     profile: tuple | None = None
     per_run: list = field(default_factory=list)
-    dof: float | None = None  # degrees of freedom of se; None: n − 1 (blocks, cycles or seeds)
 
-    @property
-    def degrees(self) -> float:
-        return float(self.n - 1) if self.dof is None else float(self.dof)
+
+def value(e: stats.Estimate, unit: str, text: str, profile: tuple | None = None, per_run: list | None = None) -> Value:
+    """An Estimate as a :class:`Value` with its unit and window text (and profile, and the means of its runs)."""
+    return Value(e.mean, e.se, e.n, e.window, e.reliable, e.dof, unit=unit, window_text=text, profile=profile,
+                 per_run=per_run or [])
 
 
 @dataclass
@@ -163,15 +164,12 @@ def observe_run(run: Run, transient: int | None = None) -> dict[str, Value]:
         window = window_text(sc, first, last)
         sc = scene_with_window(sc, first, last)
         out = {}
-        theta = summary.heap_estimate(s, sc)
-        out["heap_angle"] = Value(theta.mean, theta.se, theta.n, "deg", window, theta.reliable)
+        out["heap_angle"] = value(summary.heap_estimate(s, sc), "deg", window)
         for key, series, unit in [("coordination", s["coordination"], "contacts/particle")] + [
                 (name, s["wall_force"][:, w, c], "dyn") for name, w, c in WALL_COMPONENTS]:
-            e = stats.time_average(s["step"], series, first, last)
-            out[key] = Value(e.mean, e.se, e.n, unit, window, e.reliable)
-        f = drive_frequency(sc)
-        if f is not None:
-            out.update(observe_cycles(s, f, windows.first_cycle(sc, first)))
+            out[key] = value(stats.time_average(s["step"], series, first, last), unit, window)
+        if drive_frequency(sc) is not None:
+            out.update(observe_cycles(s, sc))
     except ValueError as err:
         raise BadInput(f"{run.path}: {err}") from None
     return out
@@ -183,48 +181,42 @@ def scene_with_window(scene: dict, first: int, last: int) -> dict:
     return {**scene, "observables": obs}
 
 
-def observe_cycles(s: dict, f: float, first: int) -> dict[str, Value]:
-    """Cycle summaries and phase profiles c(φ), f_s(φ) over the complete cycles from cycle ``first`` on."""
-    summary_ = phase.vibration_summary(s, f, n_last=None, first=first)
-    profiles = {"c(phi)": phase.coordination_profile(s, f, None, first),
-                "f_s(phi)": phase.shear_force_profile(s, f, None, first)}
+def observe_cycles(series: dict, scene: dict) -> dict[str, Value]:
+    """Cycle summaries and phase profiles c(φ), f_s(φ) over the complete cycles of the scene's analysis window
+    (:func:`compare.observables.summary.vibration_cycles`)."""
+    cycles = summary.vibration_cycles(series, scene)
+    profiles = {"c(phi)": cycles["c_profile"], "f_s(phi)": cycles["fs_profile"]}
     cwin = f"cycles {int(profiles['c(phi)'].cycles[0])}-{int(profiles['c(phi)'].cycles[-1])}"
     out = {}
     for key, unit in (("c_down_minus_up", "contacts/particle"), ("fs_net", "dyn"), ("fs_cos", "dyn")):
-        e = summary_[key]
-        out[key] = Value(e.mean, e.se, e.n, unit, cwin, e.reliable)
+        out[key] = value(cycles[key], unit, cwin)
     for key, prof in profiles.items():
         unit = "contacts/particle" if key == "c(phi)" else "dyn"
-        out[key] = Value(float(np.mean(prof.mean)), math.nan, len(prof.cycles), unit, cwin,
-                         len(prof.cycles) > 1, (prof.centres, prof.mean, prof.se))
+        out[key] = value(stats.Estimate(float(np.mean(prof.mean)), math.nan, len(prof.cycles), prof.window,
+                                        len(prof.cycles) > 1), unit, cwin, (prof.centres, prof.mean, prof.se))
     return out
 
 
 def combine(values: list[Value]) -> Value:
-    """Seed mean of one observable over runs: mean over seeds, se from the seed spread (stats.seed_mean).
+    """Seed mean of one observable over runs (:func:`compare.observables.stats.seed_mean` with ``own_floor``).
 
-    With one run its own (block or cycle) error and dof are kept. With K >= 2 runs the error is the seed spread
-    s/√K but never less than the runs' own errors combined, sqrt(Σ se_i²)/K (with 2–3 seeds the spread alone can
-    come out accidentally small); its dof are K − 1 (the spread's, the smaller of the two), and it is reliable
-    whatever the runs' own errors are, because independent seeds give independent means.
+    With one run its own (block or cycle) error and dof are kept (``keep_single``). With K >= 2 runs the error is
+    the seed spread s/√K but never less than the runs' own errors combined, sqrt(Σ se_i²)/K (with 2–3 seeds the
+    spread alone can come out accidentally small); its dof are K − 1 (the spread's, the smaller of the two), and
+    it is reliable whatever the runs' own errors are, because independent seeds give independent means.
+    Profiles are combined bin by bin by the same rule.
     """
     first, k = values[0], len(values)
+    per_run = [v.mean for v in values]
     if k == 1:
-        return Value(first.mean, first.se, first.n, first.unit, first.window, first.reliable, first.profile,
-                     [first.mean], first.dof)
+        return dataclasses.replace(first, per_run=per_run)
+    text = first.window_text + f", {k} seeds"
     if first.profile is not None:
-        centres = first.profile[0]
-        means = np.array([v.profile[1] for v in values])
-        ses = np.array([v.profile[2] for v in values])
-        mean = means.mean(axis=0)
-        spread = means.std(axis=0, ddof=1) / math.sqrt(k)
-        own = np.sqrt(np.nansum(ses ** 2, axis=0)) / k
-        return Value(float(mean.mean()), math.nan, k, first.unit, first.window + f", {k} seeds", True,
-                     (centres, mean, np.fmax(spread, own)), [v.mean for v in values], k - 1)
-    est = stats.seed_mean([v.mean for v in values])
-    own = math.sqrt(sum(v.se ** 2 for v in values if math.isfinite(v.se))) / k
-    return Value(est.mean, max(est.se, own), est.n, first.unit, first.window + f", {k} seeds",
-                 est.reliable, None, [v.mean for v in values], k - 1)
+        bins = stats.seed_mean([stats.Estimate(v.profile[1], v.profile[2], v.n) for v in values], own_floor=True)
+        return value(stats.Estimate(float(bins.mean.mean()), math.nan, k, None, True, bins.dof), first.unit, text,
+                     (first.profile[0], bins.mean, bins.se), per_run)
+    est = stats.seed_mean(values, own_floor=True)
+    return value(est, first.unit, text, per_run=per_run)
 
 
 def observe_bulk(run: Run, transient: int | None = None) -> dict[str, Value]:
@@ -239,10 +231,9 @@ def observe_bulk(run: Run, transient: int | None = None) -> dict[str, Value]:
     ke = bulk.kinetic_energy_per_disc(run.series, start, end)
     com = bulk.com_height(run.series, masses, start, end)
     prof = bulk.packing_profile(run.series, sc, start, end)
-    return {"kinetic_energy": Value(ke.mean, ke.se, ke.n, "erg", text, ke.reliable),
-            "com_height": Value(com.mean, com.se, com.n, "cm", text, com.reliable),
-            "packing(y)": Value(float(prof.mean.mean()), math.nan, prof.n, "1", text + " (snapshots)", prof.reliable,
-                                (prof.centres, prof.mean, prof.se))}
+    return {"kinetic_energy": value(ke, "erg", text), "com_height": value(com, "cm", text),
+            "packing(y)": value(stats.Estimate(float(prof.mean.mean()), math.nan, prof.n, None, prof.reliable),
+                                "1", text + " (snapshots)", (prof.centres, prof.mean, prof.se))}
 
 
 def observe_all(run: Run, transient: int | None = None) -> dict[str, Value]:
@@ -367,9 +358,10 @@ def compare_sets(a: list[Run], b: list[Run], transient: int | None = None, only:
     weight = total_weight(a[0])
     names = [k for k in va if k in vb and (only is None or k in only) and k not in skip]
     rows = [compare_values(k, va[k], vb[k], weight) for k in names]
-    window = "; ".join(sorted({without_seeds(va["heap_angle"].window), without_seeds(vb["heap_angle"].window)}))
+    window = "; ".join(sorted({without_seeds(va["heap_angle"].window_text),
+                               without_seeds(vb["heap_angle"].window_text)}))
     if "c(phi)" in va:
-        window += f"; phase averages over {va['c(phi)'].window}"
+        window += f"; phase averages over {va['c(phi)'].window_text}"
     return Comparison(set_label(a), set_label(b), rows, window, differences(a[0].meta, b[0].meta), va, vb)
 
 

@@ -2,10 +2,11 @@
 
 Collection (:func:`collect`): per point, over its seeds: ⟨θ⟩ of each seed (over the scene's analysis window,
 :func:`compare.observables.summary.heap_estimate`), the mean over seeds and its standard error from the seed
-spread (:func:`~compare.observables.stats.seed_mean`; NaN with one seed, then ``theta_block_se``, the
-within-run blocked error, is the only error there is); for vibrated scenes c_down − c_up and the net
-right-wall shear f_s (:func:`compare.observables.phase.vibration_summary`, over the complete cycles of the
-analysis window), each a seed mean. :func:`write_results` writes one row per point as ``STEM.csv`` and
+spread (:func:`~compare.observables.stats.seed_mean` without its options; NaN with one seed, then
+``theta_block_se``, the within-run blocked errors combined, :func:`~compare.observables.stats.own_se`, is the
+only error there is); for vibrated scenes c_down − c_up and the net right-wall shear f_s
+(:func:`compare.observables.summary.vibration_cycles`, over the complete cycles of the analysis window), each a
+seed mean. :func:`write_results` writes one row per point as ``STEM.csv`` and
 ``STEM.npz``; :func:`plot_results` plots ⟨θ⟩ against the first parameter of the point labels, one line per
 value of the others, one panel per sweep. Parameters are read from labels ``name=value,...``.
 """
@@ -37,14 +38,12 @@ def label_params(label: str) -> dict:
 
 def seed_values(meta: dict, series: dict) -> dict:
     """One run's numbers: theta (Estimate of ⟨θ⟩ over the scene's window) and, vibrated, c_dmu and fs_net."""
-    from compare.observables import phase, summary, windows
+    from compare.observables import summary
     scene = meta["scene"]
     out = {"theta": summary.heap_estimate(series, scene)}
-    frequency = drive_frequency(scene)
-    if frequency is not None and np.all(np.isfinite(series["phase"])):
-        first = windows.first_cycle(scene, windows.analysis_window(scene, int(series["step"][-1]))[0])
+    if drive_frequency(scene) is not None and np.all(np.isfinite(series["phase"])):
         try:
-            vib = phase.vibration_summary(series, frequency, n_last=None, first=first)
+            vib = summary.vibration_cycles(series, scene)
             out["c_dmu"], out["fs_net"] = vib["c_down_minus_up"], vib["fs_net"]
         except (ValueError, IndexError) as err:
             say(f"vibration summary unavailable: {err}")
@@ -66,8 +65,8 @@ class PointResult:
     n_done: int
     theta: object            # stats.Estimate over seeds
     theta_seeds: list        # each complete seed's own ⟨θ⟩, deg
-    theta_block_se: float    # within-run blocked errors combined, sqrt(sum se_i^2) / n
-    window: tuple | None     # (first, last) step of the θ average
+    theta_block_se: float    # within-run blocked errors combined, sqrt(sum se_i^2) / n (stats.own_se)
+    window: tuple | None     # (first, last) step of the θ average (the seeds' common window, else None)
     c_dmu: object | None
     fs_net: object | None
     status: str
@@ -93,10 +92,8 @@ def collect(sweep: Sweep, root, report: Report | None = None) -> list[PointResul
                 continue
         n = len(values)
         theta = stats.seed_mean([v["theta"] for v in values])
-        block = math.sqrt(sum(v["theta"].se ** 2 for v in values)) / n if n else math.nan
-        windows = {v["theta"].window for v in values}
 
-        def over_seeds(key):
+        def mean_of(key):
             items = [v[key] for v in values if key in v]
             return stats.seed_mean(items) if items else None
 
@@ -108,9 +105,8 @@ def collect(sweep: Sweep, root, report: Report | None = None) -> list[PointResul
             status = f"incomplete ({n}/{len(point_jobs)})"
         results.append(PointResult(Path(name).stem, index, label, label_params(label), sweep.engine,
                                    point_jobs[0].law, len(point_jobs), n, theta,
-                                   [v["theta"].mean for v in values], block,
-                                   windows.pop() if len(windows) == 1 else None, over_seeds("c_dmu"),
-                                   over_seeds("fs_net"), status, dirs))
+                                   [v["theta"].mean for v in values], stats.own_se([v["theta"] for v in values]),
+                                   theta.window, mean_of("c_dmu"), mean_of("fs_net"), status, dirs))
     return results
 
 

@@ -196,13 +196,16 @@ def velocity_coupling(profile: PhaseProfile) -> tuple[Estimate, float]:
 
 def vibration_summary(series: dict, frequency: float, n_last: int | None = 20,
                       first: int | None = None) -> dict:
-    """The numbers behind the paper's vibration claims, each an :class:`Estimate` or a float.
+    """The numbers behind the paper's vibration claims, each an :class:`Estimate` or a float, and the profiles
+    they rest on.
 
     c_down, c_up, c_down_minus_up (contacts per particle; paper: c_down < c_up); fs_net (dyn; paper: < 0,
-    net downward shear); fs_cos (dyn; paper: < 0, f_s opposite to the plate velocity) and fs_corr (−1..1).
+    net downward shear); fs_cos (dyn; paper: < 0, f_s opposite to the plate velocity) and fs_corr (−1..1);
+    c_profile, fs_profile: c(φ) and f_s(φ) (:class:`PhaseProfile`) over the same cycles.
     """
-    c = half_contrast(coordination_profile(series, frequency, n_last, first))
+    c_profile = coordination_profile(series, frequency, n_last, first)
+    c = half_contrast(c_profile)
     fs = shear_force_profile(series, frequency, n_last, first)
     fs_cos, fs_corr = velocity_coupling(fs)
     return {"c_down": c.down, "c_up": c.up, "c_down_minus_up": c.difference,
-            "fs_net": cycle_mean(fs), "fs_cos": fs_cos, "fs_corr": fs_corr}
+            "fs_net": cycle_mean(fs), "fs_cos": fs_cos, "fs_corr": fs_corr, "c_profile": c_profile, "fs_profile": fs}

@@ -19,9 +19,11 @@ instead of 0.27 % (tests/test_xval_power.py); 10 τ_int leaves it ~5 % low. An e
 fewer than ``min_blocks`` blocks left, or from a series shorter than 50 τ_int is marked ``reliable = False``
 (the test alone has little power on short series).
 
-Seeds. Independent runs are independent samples: :func:`seed_mean` takes the mean over seeds and the
-standard error from the seed-to-seed spread, s/√n with s the (n − 1) standard deviation. Error
-bars of ⟨θ⟩ come from seeds, not from the samples of one run, because θ is not stationary at small v_s.
+Seeds. Independent runs are independent samples: :func:`seed_mean` (the one seed mean of the project: the
+comparisons, the studies and the sweeps call it, each with its stated options) takes the mean over seeds and
+the standard error from the seed-to-seed spread, s/√K with s the (K − 1) standard deviation, on K − 1 degrees
+of freedom; optionally floored by the seeds' own errors combined (:func:`own_se`). Error bars of ⟨θ⟩ come from
+seeds, not from the samples of one run, because θ is not stationary at small v_s.
 """
 from __future__ import annotations
 
@@ -40,9 +42,11 @@ TAU_SPAN = 50.0   # a reliable error needs a series at least this many τ_int lo
 class Estimate:
     """A mean with its standard error.
 
-    mean, se: in the units of the averaged quantity; n: number of independent samples behind ``se``
-    (blocks or seeds); window: (first, last) value of the time axis used, in its units (None for seeds
-    whose windows differ); reliable: False when the error rests on too few independent samples.
+    mean, se: in the units of the averaged quantity (floats; arrays (B,) for the bins of a profile, which
+    :func:`seed_mean` combines bin by bin); n: number of independent samples behind ``se`` (blocks, cycles or
+    seeds); window: (first, last) value of the time axis used, in its units (None for seeds whose windows
+    differ); reliable: False when the error rests on too few independent samples; dof: the degrees of freedom
+    of ``se`` where they are not n − 1 (None: n − 1, see :attr:`degrees`).
     """
 
     mean: float
@@ -50,6 +54,12 @@ class Estimate:
     n: int
     window: tuple[float, float] | None = None
     reliable: bool = True
+    dof: float | None = None
+
+    @property
+    def degrees(self) -> float:
+        """Degrees of freedom of ``se``: ``dof``, else n − 1 (blocks, cycles or seeds as independent samples)."""
+        return float(self.n - 1) if self.dof is None else float(self.dof)
 
 
 def chi2_quantile_99(dof: int) -> float:
@@ -162,21 +172,75 @@ def integrated_autocorr_time(x: np.ndarray, c: float = 5.0) -> float:
     return float(tau[np.argmax(ok)] if ok.any() else tau[-1])
 
 
-def seed_mean(values: Iterable[float | Estimate]) -> Estimate:
-    """Mean over seeds with the standard error from the seed-to-seed spread, s/√n with s the (n−1) SD.
+def mean_of(value: float | Estimate) -> float:
+    """The mean of an :class:`Estimate`, or the number itself."""
+    return value.mean if isinstance(value, Estimate) else value
 
-    values: one number or :class:`Estimate` per seed (their own errors are not used; the spread is the
-    error). window: the common window of the Estimates, None if they differ or for plain numbers.
+
+def own_se(values: Sequence[Estimate], skip_unknown: bool = False):
+    """The seeds' own (block or cycle) errors combined into an error of their mean: √(Σ se_i²)/K, K = len(values).
+
+    se: floats, or arrays (B,) combined bin by bin. skip_unknown: a seed whose se is not finite adds nothing
+    (what a floor needs: an unknown error floors nothing); otherwise it makes the result NaN (an error that is
+    not known). NaN for K = 0.
+    """
+    k = len(values)
+    if k == 0:
+        return math.nan
+    squares = [v.se ** 2 for v in values]
+    if skip_unknown:
+        squares = [np.where(np.isfinite(v.se), sq, 0.0) for v, sq in zip(values, squares)]
+    total = np.sqrt(sum(squares)) / k
+    return float(total) if np.ndim(total) == 0 else total
+
+
+def seed_mean(values: Iterable[float | Estimate | None], own_floor: bool = False, keep_single: bool = False,
+              skip_missing: bool = False) -> Estimate:
+    """Mean over seeds (independent runs) with the standard error from the seed-to-seed spread: s/√K with s the
+    (K − 1) standard deviation of the K seeds' values, on K − 1 degrees of freedom.
+
+    values: one number or :class:`Estimate` per seed, in any unit (the result's); an Estimate's mean and se may
+    be arrays (B,), the bins of a profile, each bin then combined on its own. The options, each a rule one
+    caller needs:
+
+    * ``skip_missing`` (the studies): None and non-finite means are left out first (a seed in which the
+      observable could not be measured); scalars only.
+    * ``keep_single`` (the studies, the comparisons): one seed keeps its own (block or cycle) error, n and dof:
+      the Estimate itself (a plain number: ``Estimate(x, nan, 1)``). Otherwise one seed has no error (se NaN,
+      unreliable): the sweeps' tables, which give the within-run error in a column of its own.
+    * ``own_floor`` (the comparisons): with K >= 2 the error is never less than the seeds' own errors combined,
+      :func:`own_se` (not finite ones left out), since with 2–3 seeds the spread alone can come out
+      accidentally small; where the spread is not finite (a seed's value is not) the error stays NaN.
+
+    Result: n = K, dof = K − 1 (K >= 2), window: the common window of the Estimates (None where they differ or
+    for plain numbers), reliable when K >= 2 whatever the seeds' own errors (independent seeds give
+    independent means). K = 0: ``Estimate(nan, nan, 0, None, False)``.
     """
     items = list(values)
-    means = np.array([v.mean if isinstance(v, Estimate) else float(v) for v in items], float)
-    n = len(means)
+    if skip_missing:
+        items = [v for v in items if v is not None and math.isfinite(mean_of(v))]
+    if keep_single and len(items) == 1:
+        one = items[0]
+        return one if isinstance(one, Estimate) else Estimate(float(one), math.nan, 1)
+    means = np.array([mean_of(v) for v in items], float)
+    k = len(means)
     windows = {v.window if isinstance(v, Estimate) else None for v in items}
     window = windows.pop() if len(windows) == 1 else None
-    if n == 0:
+    if k == 0:
         return Estimate(math.nan, math.nan, 0, window, False)
-    se = float(np.std(means, ddof=1) / math.sqrt(n)) if n > 1 else math.nan
-    return Estimate(float(means.mean()), se, n, window, n > 1)
+    mean = means.mean(axis=0)
+    if k == 1:
+        return Estimate(scalar(mean), scalar(np.full_like(mean, math.nan)), 1, window, False)
+    se = np.std(means, axis=0, ddof=1) / math.sqrt(k)
+    if own_floor:
+        floor = own_se([v if isinstance(v, Estimate) else Estimate(v, math.nan, 1) for v in items], True)
+        se = np.where(floor > se, floor, se)
+    return Estimate(scalar(mean), scalar(se), k, window, True, k - 1)
+
+
+def scalar(x):
+    """A 0-d result as a float, an array (a profile's bins) as it is."""
+    return float(x) if np.ndim(x) == 0 else x
 
 
 def combined_se(a_se, b_se):

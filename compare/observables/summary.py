@@ -8,9 +8,11 @@ of this module is over that window and reports it in steps, seconds and cm of wa
 :func:`heap_estimate` is *the* ⟨θ⟩ of a run (the one used by comparisons, sweeps and studies): for a scene with
 ``observables.stroboscopic`` the mean over the cycles of the window of θ at the strobe phase, otherwise the
 time average of θ over the snapshots of the window, both with the scene's surface estimator and a blocked
-standard error. :func:`summarize` adds the other estimator, the drift of θ, the wall columns' carried and jam
-fractions, the stroboscopic surface, the mean coordination, kinetic energy and wall forces, and for vibrated
-scenes the cycle summaries of c(φ) and f_s(φ). Everything is JSON-ready (floats, lists, dicts).
+standard error. :func:`vibration_cycles` is *the* cycle summary of a vibrated run (likewise): c(φ), f_s(φ) and
+the numbers behind the paper's vibration claims over the complete cycles of the window. :func:`summarize` adds
+the other estimator, the drift of θ, the wall columns' carried and jam fractions, the stroboscopic surface, the
+mean coordination, kinetic energy and wall forces, and for vibrated scenes the cycle summaries of c(φ) and
+f_s(φ). Everything :func:`summarize` returns is JSON-ready (floats, lists, dicts).
 """
 from __future__ import annotations
 
@@ -102,11 +104,24 @@ def series_means(series: dict, scene: dict, weight: float) -> dict:
     return result
 
 
-def vibration_cycle_summary(series: dict, scene: dict) -> dict:
-    """c_down − c_up, the net f_s and its cosine coefficient over the complete cycles of the window."""
-    f = drive_frequency(scene)
+def analysis_cycles(series: dict, scene: dict) -> tuple[float, int]:
+    """(drive frequency f in Hz, index floor(f t) of the first complete cycle of the analysis window): every phase
+    average of a vibrated run is over the complete cycles from that one on to the end of the run."""
     first, _ = analysis_window(scene, int(series["step"][-1]))
-    summary = phase.vibration_summary(series, f, n_last=None, first=first_cycle(scene, first))
+    return drive_frequency(scene), first_cycle(scene, first)
+
+
+def vibration_cycles(series: dict, scene: dict) -> dict:
+    """*The* cycle summaries of one vibrated run: :func:`compare.observables.phase.vibration_summary` over the
+    cycles of :func:`analysis_cycles` (c_down − c_up, fs_net, fs_cos, ... as Estimates over cycles, and the
+    profiles c_profile, fs_profile they rest on). Raises ValueError when no complete cycle is left."""
+    f, first = analysis_cycles(series, scene)
+    return phase.vibration_summary(series, f, n_last=None, first=first)
+
+
+def vibration_cycle_summary(series: dict, scene: dict) -> dict:
+    """c_down − c_up, the net f_s and its cosine coefficient over the complete cycles of the window, as JSON."""
+    summary = vibration_cycles(series, scene)
     return {k: {"mean": summary[k].mean, "se": summary[k].se, "n": summary[k].n}
             for k in ("c_down_minus_up", "fs_net", "fs_cos")}
 

@@ -94,10 +94,6 @@ def ramp_loops(ctx: Context) -> dict:
     return grouped(ctx, ramp_points(ctx.quick), lambda r: r["label"], loop_of)
 
 
-def mean_of(values) -> stats.Estimate | None:
-    return over_seeds([v for v in values if v is not None and math.isfinite(v)])
-
-
 def sweep_table(fine: dict) -> tuple[str, dict]:
     """The per-point table (⟨θ⟩, bimodality, carried fractions, wall velocities, build-up and τ) and the
     per-point θ estimates."""
@@ -110,10 +106,10 @@ def sweep_table(fine: dict) -> tuple[str, dict]:
                      " ".join(f"{v:.0f}" for v in sorted(values)),
                      "—" if bi is None else f"p = {bi.p_value:.3f}, sep {bi.separation:.1f}σ, share "
                                             f"{min(bi.weight, 1 - bi.weight):.2f}{' **bimodal**' if bi.bimodal else ''}",
-                     fmt(mean_of(r["carried_left"] for r in runs), 2), fmt(mean_of(r["carried_right"] for r in runs), 2),
-                     fmt(mean_of(r["v_left"] for r in runs), 2), fmt(mean_of(r["v_right"] for r in runs), 2),
-                     fmt(mean_of(r["build_up_cm"] for r in runs), 2),
-                     fmt(mean_of(r["tau_cm"] for r in runs), 2)])
+                     fmt(over_seeds(r["carried_left"] for r in runs), 2), fmt(over_seeds(r["carried_right"] for r in runs), 2),
+                     fmt(over_seeds(r["v_left"] for r in runs), 2), fmt(over_seeds(r["v_right"] for r in runs), 2),
+                     fmt(over_seeds(r["build_up_cm"] for r in runs), 2),
+                     fmt(over_seeds(r["tau_cm"] for r in runs), 2)])
     header = ["μ_pw", "seeds", "⟨θ⟩", "per-seed ⟨θ⟩ (°)", "bimodality (mixture LRT)", "carried, left (down)",
               "carried, right (up)", "v_y/v_s at left wall", "v_y/v_s at right wall", "build-up (cm)", "τ_θ (cm)"]
     return table(header, rows), theta
@@ -138,7 +134,7 @@ def figure_sweep(ctx: Context, fine: dict, wide: dict, path) -> None:
                                ("carried_right", "carried fraction, right (up) wall", COLOURS[3]),
                                ("v_left", "v_y / v_s at the left wall", COLOURS[4]),
                                ("v_right", "v_y / v_s at the right wall", "tab:brown")):
-        est = {mu: mean_of(r[key] for r in runs) for mu, runs in fine.items()}
+        est = {mu: over_seeds(r[key] for r in runs) for mu, runs in fine.items()}
         est = {mu: e for mu, e in est.items() if e is not None}
         bx.errorbar(list(est), [e.mean for e in est.values()],
                     yerr=[e.se if math.isfinite(e.se) else 0 for e in est.values()], marker="o", ms=3, capsize=2,

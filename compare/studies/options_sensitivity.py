@@ -1,10 +1,8 @@
 """Sensitivity of Fig. 1b's plateau and of Fig. 2's f_s(φ) to the recorded options."""
 from __future__ import annotations
 
-from compare.observables import phase
-from compare.observables.windows import analysis_window, first_cycle
+from compare.observables import summary
 from reference.scenes import SceneError
-from reference.scenes.drive import drive_frequency
 
 from .shared.common import Context, fmt, job, load, over_seeds, table, theta_windows
 from .shared.plots import phase_panels
@@ -59,12 +57,9 @@ def analyse(ctx: Context) -> str:
         fs_net = fs_cos = None
         if vib_run:
             meta, series = vib_run
-            f = drive_frequency(meta["scene"])
-            cycle0 = first_cycle(meta["scene"], analysis_window(meta["scene"], int(series["step"][-1]))[0])
-            summary = phase.vibration_summary(series, f, n_last=None, first=cycle0)
-            fs_net, fs_cos = summary["fs_net"], summary["fs_cos"]
-            curves[name] = {"c": phase.coordination_profile(series, f, None, cycle0),
-                            "fs": phase.shear_force_profile(series, f, None, cycle0)}
+            cycles = summary.vibration_cycles(series, meta["scene"])
+            fs_net, fs_cos = cycles["fs_net"], cycles["fs_cos"]
+            curves[name] = {"c": cycles["c_profile"], "fs": cycles["fs_profile"]}
         rows.append([name, fmt(theta, unit="°"), fmt(fs_net, 1), fmt(fs_cos, 1)])
     path = ctx.figure("options_phase.png")
     if curves:

@@ -65,10 +65,10 @@ def weight(series: dict, scene: dict) -> float:
 
 def analyse_run(series: dict, scene: dict) -> dict:
     flows = convection(series, scene)
-    cycle = summary.vibration_cycle_summary(series, scene)
+    cycles = summary.vibration_cycles(series, scene)
     return {"theta": summary.heap_estimate(series, scene).mean,
             "v_wall": 0.5 * (flows.v_left + flows.v_right), "v_centre": flows.v_centre,
-            "fs_net_w": cycle["fs_net"]["mean"] / weight(series, scene)}
+            "fs_net_w": cycles["fs_net"].mean / weight(series, scene)}
 
 
 def parse(label: str) -> tuple[float, float]:

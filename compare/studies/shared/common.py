@@ -107,14 +107,11 @@ def theta_windows(series: dict, scene: dict) -> dict:
 
 
 def over_seeds(values: list) -> Estimate | None:
-    """Mean over seeds with the seed-to-seed standard error (None without values; one seed keeps its own error)."""
-    values = [v for v in values if v is not None and math.isfinite(v.mean if isinstance(v, Estimate) else v)]
-    if not values:
-        return None
-    if len(values) == 1:  # one seed: its own (block or cycle) error, if it has one
-        v = values[0]
-        return v if isinstance(v, Estimate) else Estimate(float(v), math.nan, 1)
-    return seed_mean([float(v.mean if isinstance(v, Estimate) else v) for v in values])
+    """The studies' seed mean (:func:`compare.observables.stats.seed_mean`): seeds without a finite value left
+    out, one seed keeps its own (block or cycle) error, the error of K >= 2 seeds is their spread alone; None
+    when no seed has a value."""
+    est = seed_mean(values, keep_single=True, skip_missing=True)
+    return None if math.isnan(est.mean) else est  # NaN: no seed left
 
 
 def fmt(est: Estimate | None, digits: int = 1, unit: str = "") -> str:

@@ -6,8 +6,8 @@ import numpy as np
 from compare.observables import heap, phase, summary
 from compare.observables.flow import snapshot_flow
 from compare.observables.stats import Estimate, blocked_se
-from compare.observables.windows import analysis_window, first_cycle
-from reference.scenes.drive import drive_frequency, window_text
+from compare.observables.windows import analysis_window
+from reference.scenes.drive import window_text
 
 from .common import (ZERO_FLOOR_DEG, Context, fmt, label_of, over_seeds, runs_by_engine, single_scene_jobs, table, truncated,
                      verdict)
@@ -38,11 +38,10 @@ def per_run(meta: dict, series: dict) -> dict:
     stroboscopic material heap, the highest-disc heap on every snapshot, flow up to the configuration,
     phase summaries and profiles."""
     scene, dt = meta["scene"], meta["dt"]
-    f = drive_frequency(scene)
     first, last = analysis_window(scene, int(series["step"][-1]))
-    cycle0 = first_cycle(scene, first)
+    f, cycle0 = summary.analysis_cycles(series, scene)
     cycles = int(series["step"][-1] * dt * f + 1e-9)
-    summary_ = phase.vibration_summary(series, f, n_last=None, first=cycle0)
+    summary_ = summary.vibration_cycles(series, scene)
     abs_fs = phase.phase_profile(series["t"], series["phase"], np.abs(phase.shear_force(series)), f, None, cycle0)
     k, per_cycle = min(FLOW_CYCLES, cycles - 1), round(1 / (f * dt))
     end = int(np.searchsorted(series["snap_step"], min(CONFIG_CYCLES, cycles) * per_cycle))
@@ -53,8 +52,7 @@ def per_run(meta: dict, series: dict) -> dict:
             "height": strobe_height(strobe), "strobe": strobe, "summary": summary_,
             "abs_fs": phase.half_contrast(abs_fs), "flow": flow, "cycles": cycles, "steps_per_cycle": per_cycle,
             "window": window_text(scene, first, last),
-            "profiles": {"c": phase.coordination_profile(series, f, None, cycle0),
-                         "fs": phase.shear_force_profile(series, f, None, cycle0)}}
+            "profiles": {"c": summary_["c_profile"], "fs": summary_["fs_profile"]}}
 
 
 def strobe_height(strobe) -> Estimate:
