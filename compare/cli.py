@@ -18,6 +18,7 @@ import importlib.util
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from compare import commands
 from compare.errors import BadInput
@@ -26,6 +27,9 @@ from reference.commandline import OneLineParser, guarded, interrupt_on_sigterm, 
 from reference.outputs import RunIncomplete, set_differences
 from reference.ownership import OutputRefused, writer_lock
 from reference.scenes import SceneError, load_scene, parse_override
+
+if TYPE_CHECKING:  # the commands import the cross-validation only when they run
+    from compare.crossval.result import XvalResult
 
 
 def imported_on_first_use(name: str):
@@ -116,20 +120,20 @@ def command_runs(args) -> int:
     return EXIT_OF[c.verdict]
 
 
-def print_xval(result: dict) -> None:
+def print_xval(result: XvalResult) -> None:
     print("== engine (code-to-code) ==")
-    print(comparison.format_table(result["engine"]))
+    print(comparison.format_table(result.engine))
     print("\n== tier 2 (reference lee1993+gear5 vs YADE) ==")
-    print(comparison.format_table(result["tier2"]))
-    if result.get("trajectory") is not None:
+    print(comparison.format_table(result.tier2))
+    if result.trajectory is not None:
         print("\n== trajectories of the first seed (reported, not checked) ==")
-        print(comparison.format_table(result["trajectory"]))
-    print(f"\nreport: {result['report']}")
+        print(comparison.format_table(result.trajectory))
+    print(f"\nreport: {result.report}")
 
 
-def xval_exit(result: dict) -> int:
-    """Exit status of a cross-validation: the worse verdict of its engine and tier-2 tables."""
-    verdicts = {result["engine"].verdict, result["tier2"].verdict}
+def xval_exit(results: list[XvalResult]) -> int:
+    """Exit status of cross-validations: the worst verdict of their engine and tier-2 tables."""
+    verdicts = {c.verdict for r in results for c in r.tables()}
     return EXIT_OF[next((v for v in ("disagree", "inconclusive") if v in verdicts), "agree")]
 
 
@@ -146,7 +150,7 @@ def command_xval(args) -> int:
         result = xval.cross_validate(args.scene, out, args.law, args.seeds, args.quick, args.steps, overrides,
                                      power=power)
     print_xval(result)
-    return xval_exit(result)
+    return xval_exit([result])
 
 
 def command_demo(args) -> int:
@@ -157,7 +161,7 @@ def command_demo(args) -> int:
     with writer_lock(out):
         result = xval.cross_validate("asym-shear", out, args.law, quick=True)
     print_xval(result)
-    return xval_exit(result)
+    return xval_exit([result])
 
 
 def command_xval_all(args) -> int:
@@ -169,8 +173,7 @@ def command_xval_all(args) -> int:
         results = xval.cross_validate_all(args.out, only=args.only,
                                           done=lambda rs: report.write_xval_table(rs, args.report_dir, command))
     print(f"table: {report.write_xval_table(results, args.report_dir, command)}")
-    verdicts = {r[k].verdict for r in results for k in ("engine", "tier2") if r[k] is not None}
-    return EXIT_OF[next((v for v in ("disagree", "inconclusive") if v in verdicts), "agree")]
+    return xval_exit(results)
 
 
 COMMANDS = {"runs": command_runs, "xval": command_xval, "xval-all": command_xval_all, "demo": command_demo}

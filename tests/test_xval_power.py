@@ -53,9 +53,9 @@ def run_value(rng, n=1024, phi=0.9, sigma=4.0, mean=20.0, naive=False) -> Value:
     """One run's ⟨x⟩ with its blocking error (or the white-noise error σ̂/√n when ``naive``)."""
     x = ar1_fast(rng, n, phi, sigma, mean)
     if naive:
-        return Value(float(x.mean()), float(x.std(ddof=1) / math.sqrt(n)), n, "deg")
+        return Value(float(x.mean()), float(x.std(ddof=1) / math.sqrt(n)), n, unit="deg")
     e = stats.time_average(np.arange(n), x)
-    return Value(e.mean, e.se, e.n, "deg", reliable=e.reliable)
+    return Value(e.mean, e.se, e.n, reliable=e.reliable, unit="deg")
 
 
 NO_FLOOR = tol.Tolerance("k-sigma rule alone", "deg", tol.K_SIGMA, 0.0)  # a floor only lowers the alarm rate
@@ -109,7 +109,7 @@ def test_seed_set_aa_false_alarms_within_the_k3_rate():
     v = verdicts(pairs)
     assert v.count("disagree") <= bound, (v.count("disagree"), bound)
     # the check can fail: the seed spread alone (no floor from the runs' own errors) with the normal k
-    spread_only = [tuple(Value(v.mean, stats.seed_mean(v.per_run).se, 3, "deg") for v in pair) for pair in pairs]
+    spread_only = [tuple(Value(v.mean, stats.seed_mean(v.per_run).se, 3, unit="deg") for v in pair) for pair in pairs]
     assert verdicts(spread_only, dof=math.inf).count("disagree") > bound
 
 
@@ -231,7 +231,7 @@ def fake_runs(decided_at):
     def run_and_compare(scene, law, seeds, over, root, skip, parallel, engine_table=True):
         calls.append(list(seeds))
         c = table("agree" if len(seeds) >= decided_at else "inconclusive")
-        return {}, {"ref-c2c": [None], "yade": [None]}, c, c
+        return {}, {"ref-c2c": [None], "yade": [None]}, c, c, 0.0
     return run_and_compare, calls
 
 
@@ -246,5 +246,5 @@ def test_power_adds_batches_until_decided_or_budget(monkeypatch, tmp_path, decid
     r = xval.cross_validate("asym-shear", tmp_path / "x", "lee1993", seeds=3, quick=True,
                             power={"max_seeds": max_seeds, "minutes": 60.0})
     assert [len(c) for c in calls] == seeds_run and calls[-1] == list(range(1, seeds_run[-1] + 1))
-    assert r["settings"]["seeds"] == calls[-1] and [h["seeds"] for h in r["power"]] == seeds_run
-    assert r["power"][-1]["undecided"] == ([] if decided_at <= seeds_run[-1] else ["heap_angle"])
+    assert r.settings.seeds == calls[-1] and [h.seeds for h in r.power] == seeds_run
+    assert r.power[-1].undecided == ([] if decided_at <= seeds_run[-1] else ["heap_angle"])

@@ -27,10 +27,10 @@ Conventions: YADE's normal n points from body 1 to body 2 (id1 < id2) and the fo
 F_n n + F_s s, body 1 gets the opposite; so Lee's i is body 2, j body 1. A wall is always body 1 (ids 0, 1, 2);
 its m_e is the disc's mass. CGS units.
 
-Cost, measured interleaved with the earlier per-contact overrides of the law's parameters (CPU time of O.run,
-medians of 3, load 4-5): asym-shear N = 150 0.32 ms per step (was 1.57; native law 0.067), vibrated-bottom N = 800
-1.21 ms (was 3.24; native 0.20). Of the hook's time at N = 150: positions and velocities 38 %, the bincounts and the
-addF calls 30 %, geometry 23 %, Eq. (1) 9 %; the per-body Python (one State.vel, one addF) is what remains.
+Cost: several times the native law's per step; the measured ratio (the benchmark's yade-lee/yade-native) is in
+compare/bench/measured.json, and compare/BENCHMARKS.md reports it. Of the hook's time at N = 150: positions and
+velocities 38 %, the bincounts and the addF calls 30 %, geometry 23 %, Eq. (1) 9 %; the per-body Python (one
+State.vel, one addF) is what remains.
 """
 from __future__ import annotations
 

@@ -3,6 +3,10 @@
 ``/usr/bin/python3 -m compare.bench.suite [--quick] --out DIR`` (or ``python3 -m compare bench`` once registered:
 :func:`add_arguments`, :func:`main`) writes ``DIR/bench.json`` (one entry per case: scene, engine, law, N, B,
 steps, wall_clock_s, particle_steps_per_s) and ``DIR/bench.md`` (tables, ratios, targets, scaling, profile).
+When it measures both ``yade-native`` and ``yade-lee`` on a scene it also writes their speeds and ratio, the hook's
+cost that the rest of compare/ reads (:mod:`compare.measured`): into the committed ``compare/bench/measured.json``
+from a run of the full size (no ``--quick``, ``--scale`` 1, 3 repeats or more, settled packings), else into
+``DIR/measured.json``.
 
 Cases:
 
@@ -47,6 +51,7 @@ from compare.commands import bench as add_arguments
 from compare.bench.cases import (group_batch, group_lammps, group_profile, group_reference, group_scaling,
                                  group_sweep, group_yade, group_yade_lee)
 from compare.bench.report import SCENES, SWEEP, machine_info, markdown, ratios, targets
+from compare import measured
 from reference.ownership import writer_lock
 
 # Each group: a function of the Bench that adds its cases; run in this order by run_all.
@@ -100,6 +105,10 @@ def config_from(args) -> dict:
         raise SystemExit(f"unknown group(s) {sorted(unknown)}; choose from {','.join(GROUPS)}")
     cfg["scenes"] = args.scenes.split(",") if args.scenes else list(SCENES)
     cfg["quick"] = bool(args.quick)
+    # the committed hook cost (compare.measured) only from a run of the full size, else a copy beside bench.json
+    full_size = (not args.quick and scale == 1.0 and cfg["repeat"] >= FULL["repeat"]
+                 and cfg["packing_mode"] == "settled")
+    cfg["measured_file"] = str(measured.MEASURED if full_size else Path(args.out) / "measured.json")
     return cfg
 
 
@@ -210,6 +219,9 @@ def bench_into(cfg: dict, out: Path, packings: Path) -> int:
               "extra": bench.extra, "errors": bench.errors, "elapsed_s": time.perf_counter() - bench.t0}
     (out / "bench.json").write_text(json.dumps(result, indent=1))
     (out / "bench.md").write_text(markdown(result))
+    scenes = measured.record(bench.cases, info, Path(cfg.get("measured_file") or out / "measured.json"))
+    if scenes:
+        bench.log(f"hook cost of {', '.join(scenes)} written to {cfg['measured_file']}")
     shutil.rmtree(bench.work, ignore_errors=True)
     print(markdown(result))
     return 1 if bench.errors else 0

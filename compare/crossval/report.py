@@ -2,10 +2,12 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 from compare.crossval import figures
 from compare.crossval.comparison import Comparison, VERDICT_TEXT, fmt, overall_text
+from compare.crossval.result import XvalResult
 from compare.crossval.tolerances import TRAJECTORY_HORIZON
 from reference.outputs import read_meta
 
@@ -58,45 +60,55 @@ def engine_verdict(c: Comparison | None) -> str:
     return "not run (tier 1 stands for it)" if c is None else f"{verdict_counts(c)}: **{overall_text(c)}**"
 
 
-def write_report(result: dict, out: Path) -> Path:
+def packing_text(packings: list[Path], seeds: list[int], out: Path) -> str:
+    """The packing files, relative to the report's directory ``out``: one pattern ``DIR/DIGEST-s<seed>.npz`` when
+    the seeds' files differ only in their seed, else every file."""
+    rel = [os.path.relpath(p, out) for p in packings]
+    ends = [f"-s{s}.npz" for s in seeds]
+    if len(rel) == len(ends) and all(r.endswith(e) for r, e in zip(rel, ends)):
+        stems = {r[: -len(e)] for r, e in zip(rel, ends)}
+        if len(stems) == 1:
+            return f"`{stems.pop()}-s<seed>.npz`"
+    return ", ".join(f"`{r}`" for r in rel)
+
+
+def write_report(result: XvalResult, out: Path) -> Path:
     """Write OUT/report.md and OUT/figures/*.png; returns the report's path."""
     out = Path(out)
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
-    runs, cfg, law = result["runs"], result["settings"], result["law"]
+    runs, cfg, law = result.runs, result.settings, result.law
     labels = {"ref-tier2": "reference lee1993+gear5", "ref-c2c": f"reference {law}+leapfrog", "yade": f"YADE {law}"}
     labels = {k: v for k, v in labels.items() if k in runs}
     figs = [figures.configurations([runs[k][0] for k in labels], [labels[k] + f" (seed {runs[k][0].meta.get('seed')})"
                                                                    for k in labels], fig_dir / "configurations.png"),
             figures.heap_angle_series({labels[k]: runs[k] for k in labels}, fig_dir / "heap_angle.png")]
-    if "c(phi)" in result["tier2"].values_a:
-        values = {labels["ref-tier2"]: result["tier2"].values_a, labels["yade"]: result["tier2"].values_b}
-        if result["engine"] is not None:
-            values[labels["ref-c2c"]] = result["engine"].values_a
+    if "c(phi)" in result.tier2.values_a:
+        values = {labels["ref-tier2"]: result.tier2.values_a, labels["yade"]: result.tier2.values_b}
+        if result.engine is not None:
+            values[labels["ref-c2c"]] = result.engine.values_a
         figs.append(figures.phase_profiles(values, fig_dir / "phase_profiles.png"))
-    t = result.get("timing", {})
-    lines = [f"# Cross-validation: {result['scene']} ({law})", "",
-             f"- discs: {cfg['n']}; steps: {cfg['steps']}; seeds: {', '.join(map(str, cfg['seeds']))}; "
-             f"transient excluded: {cfg['transient']} steps; quick: {result['quick']}",
-             f"- scene overrides (both engines): `{cfg['overrides']}`",
-             f"- packings: `packings/seed*.npz` (one per seed, shared by all engines)",
-             f"- wall-clock: packings {t.get('packings_s', 0):.0f} s, runs {t.get('runs_s', 0):.0f} s", "",
+    lines = [f"# Cross-validation: {result.scene} ({law})", "",
+             f"- discs: {cfg.n}; steps: {cfg.steps}; seeds: {', '.join(map(str, cfg.seeds))}; "
+             f"transient excluded: {cfg.transient} steps; quick: {result.quick}",
+             f"- scene overrides (both engines): `{cfg.overrides}`",
+             f"- packings: {packing_text(result.packings, cfg.seeds, out)} (one per seed, shared by all engines)",
+             f"- wall-clock: packings {result.packings_s:.0f} s, runs {result.runs_s:.0f} s", "",
              "Error bars: seed means with the standard error from the seed spread (never less than the runs' own "
              "block/cycle errors combined); tolerances and their derivations: `compare/crossval/tolerances.py`.", "",
-             "## Engine comparison (code-to-code: same law, both leapfrog)", "", engine_section(result["engine"]), "",
-             "## Tier 2: reference Eq. (1) + Gear vs YADE", "", markdown_table(result["tier2"]), "",
-             classification(result["tier2"]), ""]
-    if result.get("power"):
+             "## Engine comparison (code-to-code: same law, both leapfrog)", "", engine_section(result.engine), "",
+             "## Tier 2: reference Eq. (1) + Gear vs YADE", "", markdown_table(result.tier2), "",
+             classification(result.tier2), ""]
+    if result.power:
         lines += ["## Seeds chosen by power", "", "| seeds per engine | minutes | rows still inconclusive |", "|---|---|---|"]
-        lines += [f"| {h['seeds']} | {h['minutes']:.1f} | {', '.join(h['undecided']) or 'none'} |"
-                  for h in result["power"]]
+        lines += [f"| {h.seeds} | {h.minutes:.1f} | {', '.join(h.undecided) or 'none'} |" for h in result.power]
         lines += ["", f"Every engine (reference lee1993+gear5, reference {law}+leapfrog, YADE {law}) ran the same "
-                  f"{len(cfg['seeds'])} seeds from the same packings.", ""]
+                  f"{len(cfg.seeds)} seeds from the same packings.", ""]
     if law == "hertz-mindlin":
         lines += ["The native Hertz-Mindlin law is a different model from Eq. (1) (radius-dependent kno, damping ∝ "
                   "δ^¼, kso·sqrt(δ), truncated incremental shear, F_n ≥ 0): differences in the tier-2 table beyond "
                   "those of the engine table are model differences.", ""]
-    traj = result.get("trajectory")
+    traj = result.trajectory
     if traj is not None:
         lines += [f"## Trajectories of the first seed (engine pair, first {TRAJECTORY_HORIZON} steps; "
                   "reported, not part of the verdict)", "",
@@ -161,19 +173,19 @@ def short(x: float) -> str:
     return fmt(x, 0).strip()
 
 
-def native_distance(results: list[dict]) -> list[str]:
+def native_distance(results: list[XvalResult]) -> list[str]:
     """Where YADE's native law agrees with / differs from the reference Eq. (1), per preset (tier-2 rows)."""
     lines = []
     for r in results:
-        if r["law"] != "hertz-mindlin":
+        if r.law != "hertz-mindlin":
             continue
-        c = r["tier2"]
+        c = r.tier2
         bad = [row for row in c.rows if row.verdict == "disagree"]
         text = "; ".join(f"{row.name} by {short(row.difference)} {row.unit} (± {short(row.se_combined)})"
                          for row in bad) or "nothing"
         open_ = ", ".join(f"{row.name} (detectable {short(row.detectable)} against {short(row.threshold)})"
                           for row in c.rows if row.verdict == "inconclusive")
-        lines.append(f"- **{r['label']}**: disagrees in {text}; agrees in {', '.join(c.names('agree')) or 'nothing'}; "
+        lines.append(f"- **{r.label}**: disagrees in {text}; agrees in {', '.join(c.names('agree')) or 'nothing'}; "
                      f"undecided: {open_ or 'nothing'}.")
     return lines
 
@@ -193,14 +205,14 @@ def run_core_minutes(run_dirs) -> float:
     return total / 60.0
 
 
-def write_xval_table(results: list[dict], report_dir: Path, command: str) -> Path:
+def write_xval_table(results: list[XvalResult], report_dir: Path, command: str) -> Path:
     """Write REPORT_DIR/XVAL.md: per preset and YADE law the tier-2 rows, the engine verdict, seeds, wall-clock
     and CPU minutes."""
     report_dir = Path(report_dir)
     report_dir.mkdir(parents=True, exist_ok=True)
-    total = sum(r["minutes"] for r in results)
-    cpu = sum(r["cpu_minutes"] for r in results)
-    dirs = {r["label"]: {d for ds in r["dirs"].values() for d in ds} for r in results}
+    total = sum(r.minutes for r in results)
+    cpu = sum(r.cpu_minutes for r in results)
+    dirs = {r.label: {d for ds in r.dirs.values() for d in ds} for r in results}
     by_preset = {label: run_core_minutes(ds) for label, ds in dirs.items()}
     lines = ["# Tier 2 on every preset: reference Eq. (1) + Gear against YADE (both laws)", "",
              f"Generated by `{command}` ({total:.0f} min wall-clock on this 2-core machine, shared with other work"
@@ -214,14 +226,14 @@ def write_xval_table(results: list[dict], report_dir: Path, command: str) -> Pat
              "*disagree* when |A − B| exceeds both k_ν·se_c and the floor. Errors from the seed spread (t with "
              "seeds − 1 dof).", "", PROTOCOL, ""]
     for r in results:
-        cfg = r["settings"]
-        lines += [f"## {r['label']} — YADE {r['law']}", "",
-                  f"{len(cfg['seeds'])} seeds, {cfg['n']} discs, {cfg['steps']} steps; {r['note']}; "
-                  f"window: {r['tier2'].window}; {r['minutes']:.1f} min, {r['cpu_minutes']:.1f} CPU-min. "
-                  f"Engine table (same law, both leapfrog): {engine_verdict(r['engine'])}.", "",
+        cfg = r.settings
+        lines += [f"## {r.label} — YADE {r.law}", "",
+                  f"{len(cfg.seeds)} seeds, {cfg.n} discs, {cfg.steps} steps; {r.note}; "
+                  f"window: {r.tier2.window}; {r.minutes:.1f} min, {r.cpu_minutes:.1f} CPU-min. "
+                  f"Engine table (same law, both leapfrog): {engine_verdict(r.engine)}.", "",
                   "| observable | A | B | A − B | se_c | detectable | floor | verdict |",
-                  "|---|---|---|---|---|---|---|---|"] + xval_rows(r["tier2"]) + [
-                  "", f"Tier 2 ({verdict_counts(r['tier2'])}): **{overall_text(r['tier2'])}**.", ""]
+                  "|---|---|---|---|---|---|---|---|"] + xval_rows(r.tier2) + [
+                  "", f"Tier 2 ({verdict_counts(r.tier2)}): **{overall_text(r.tier2)}**.", ""]
     lines += ["## The native law's distance from Eq. (1)", "",
               "From the tier-2 tables of YADE hertz-mindlin above (the engine tables separate the engines' own "
               "differences from the model's):", ""] + native_distance(results) + [

@@ -1,8 +1,9 @@
 """Run one scene in both engines from the same packings and compare them (tiers 1–2).
 
-Steps of :func:`cross_validate`:
-1. one packing per seed, in ``OUT/packings/``; 2. from each packing, three runs: the reference with ``lee1993``
-   + ``gear5`` (the paper's model and integrator: the tier-2 target), the reference with the chosen law +
+Steps of :func:`cross_validate` (it returns a :class:`compare.crossval.result.XvalResult`):
+1. one packing per seed, ``RUNS_ROOT/packings/<digest>-s<seed>.npz`` (the digest of the scene parts that shape
+   the packing: :meth:`compare.execution.jobs.Job.packing_file`); 2. from each packing, three runs: the reference
+   with ``lee1993`` + ``gear5`` (the paper's model and integrator: the tier-2 target), the reference with the chosen law +
    ``leapfrog`` (YADE's scheme: code-to-code), and YADE with the chosen law — all through :mod:`compare.execution.jobs`
    (deterministic run directories under ``OUT/runs/``, reference seeds batched, two tasks at a time);
 3. two comparisons with :func:`compare.crossval.comparison.compare_sets`: *engine* (reference law+leapfrog vs YADE law:
@@ -33,8 +34,10 @@ import time
 from pathlib import Path
 
 from compare.crossval import comparison
+from compare.crossval.result import SeedBatch, XvalResult, XvalSettings
 from compare.errors import BadInput
 from compare.execution.jobs import Job, execute
+from compare.measured import hook_cost
 from reference.scenes import load_scene
 
 TIER2_LAW, TIER2_INTEGRATOR = "lee1993", "gear5"
@@ -64,7 +67,7 @@ def log(msg: str) -> None:
 
 
 def settings(scene_name: str, quick: bool, seeds: int | list[int] | None, steps: int | None,
-             overrides: dict) -> dict:
+             overrides: dict) -> XvalSettings:
     """Resolved overrides, steps, seeds and transient of a cross-validation; ``seeds``: how many (1, 2, …) or
     which."""
     base = QUICK.get(scene_name, {"overrides": {}, "steps": 6000, "seeds": 2}) if quick else {"overrides": {}}
@@ -81,8 +84,7 @@ def settings(scene_name: str, quick: bool, seeds: int | list[int] | None, steps:
     load_scene(scene_name, {**over, "run.steps": n_steps})
     chosen = list(seeds) if isinstance(seeds, (list, tuple)) else \
         list(range(1, (seeds or base.get("seeds") or DEFAULT_SEEDS) + 1))
-    return {"overrides": over, "steps": n_steps, "seeds": chosen,
-            "transient": transient, "n": scene["box"]["n"]}
+    return XvalSettings(over, n_steps, chosen, transient, scene["box"]["n"])
 
 
 def run_sets(law: str, engine_table: bool = True) -> dict:
@@ -93,11 +95,11 @@ def run_sets(law: str, engine_table: bool = True) -> dict:
     return sets if engine_table else {k: v for k, v in sets.items() if k != "ref-c2c"}
 
 
-def short_vibration(scene_name: str, cfg: dict) -> bool:
+def short_vibration(scene_name: str, cfg: XvalSettings) -> bool:
     """True for a vibrated scene run for fewer than HEAP_CYCLES cycles: its θ is not yet a heap angle."""
-    scene = load_scene(scene_name, {**cfg["overrides"], "run.steps": cfg["steps"]})
+    scene = load_scene(scene_name, {**cfg.overrides, "run.steps": cfg.steps})
     f = max(scene["walls"][w]["frequency"] for w in ("bottom", "left", "right"))
-    return f > 0 and cfg["steps"] * scene["run"]["dt"] * f < HEAP_CYCLES
+    return f > 0 and cfg.steps * scene["run"]["dt"] * f < HEAP_CYCLES
 
 
 def seed_jobs(scene_name: str, law: str, seeds: list[int], over: dict, engine_table: bool = True) -> dict:
@@ -106,12 +108,31 @@ def seed_jobs(scene_name: str, law: str, seeds: list[int], over: dict, engine_ta
             for key, (engine, run_law, integ) in run_sets(law, engine_table).items()}
 
 
+PACKING_READY = "packing ready"  # how compare.execution.jobs.execute tells its progress of each packing
+
+
+class PackingClock:
+    """The progress callback of :func:`compare.execution.jobs.execute`: logs each message and times the packings.
+    execute settles every missing packing, telling of each once it is ready, before it starts any run, so the
+    packings took from the call until the last of those messages (``seconds``; 0 when every job was complete)."""
+
+    def __init__(self):
+        self.start, self.seconds = time.perf_counter(), 0.0
+
+    def __call__(self, text: str) -> None:
+        log(text)
+        if text.startswith(PACKING_READY):
+            self.seconds = time.perf_counter() - self.start
+
+
 def run_and_compare(scene_name: str, law: str, seeds: list[int], over: dict, root: Path, skip: tuple,
                     parallel: int, engine_table: bool = True) -> tuple[dict, dict, comparison.Comparison | None,
-                                                                     comparison.Comparison]:
-    """Run (or find complete) every set for these seeds under ``root``; (dirs, runs, engine or None, tier 2)."""
+                                                                     comparison.Comparison, float]:
+    """Run (or find complete) every set for these seeds under ``root``; (dirs, runs, engine or None, tier 2,
+    seconds spent on packings)."""
     sets = seed_jobs(scene_name, law, seeds, over, engine_table)
-    outcome = execute([j for js in sets.values() for j in js], root, parallel, log)
+    clock = PackingClock()
+    outcome = execute([j for js in sets.values() for j in js], root, parallel, clock)
     if outcome.failed:
         first = outcome.failed[0]
         raise JobFailed(f"{len(outcome.failed)} run(s) failed; first: {first.job.engine} {first.job.law} seed "
@@ -119,7 +140,13 @@ def run_and_compare(scene_name: str, law: str, seeds: list[int], over: dict, roo
     dirs = {key: [j.run_dir(root) for j in js] for key, js in sets.items()}
     loaded = {k: comparison.load_runs(v) for k, v in dirs.items()}
     engine = comparison.compare_sets(loaded["ref-c2c"], loaded["yade"], skip=skip) if engine_table else None
-    return dirs, loaded, engine, comparison.compare_sets(loaded["ref-tier2"], loaded["yade"], skip=skip)
+    tier2 = comparison.compare_sets(loaded["ref-tier2"], loaded["yade"], skip=skip)
+    return dirs, loaded, engine, tier2, clock.seconds
+
+
+def packing_files(scene_name: str, law: str, seeds: list[int], over: dict, root: Path) -> list[Path]:
+    """The packing file of each seed under ``root`` (every run set of a seed starts from the same one)."""
+    return [j.packing_file(root) for j in seed_jobs(scene_name, law, seeds, over, engine_table=False)["yade"]]
 
 
 def undecided(*tables: comparison.Comparison) -> list[str]:
@@ -130,14 +157,14 @@ def undecided(*tables: comparison.Comparison) -> list[str]:
 def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int | list[int] | None = None,
                    quick: bool = False, steps: int | None = None, overrides: dict | None = None,
                    parallel: int = 2, power: dict | None = None, runs_root: Path | None = None,
-                   engine_table: bool = True) -> dict:
-    """Run everything and return {'settings', 'dirs', 'engine': Comparison, 'tier2': Comparison, 'trajectory'}.
+                   engine_table: bool = True) -> XvalResult:
+    """Run everything, write OUT/report.md and return the :class:`XvalResult`.
 
     power: None (the given seeds), or {'max_seeds': K, 'minutes': M}: after the first batch, add batches of as
     many seeds again until no row of either table is inconclusive, K seeds are reached, or M minutes have
-    passed; ``result['power']`` records each batch (seeds, undecided rows). runs_root: where packings and runs
+    passed; ``result.power`` records each batch (seeds, undecided rows). runs_root: where packings and runs
     go (default ``out``; several cross-validations can share one root, and so the reference's tier-2 runs).
-    engine_table: False skips the reference law+leapfrog set (``result['engine']`` and the trajectories are
+    engine_table: False skips the reference law+leapfrog set (``result.engine`` and the trajectories are
     then None), for scenes where tier 1 already shows the engines identical and the set is the costliest.
     """
     cfg = settings(scene_name, quick, seeds, steps, overrides or {})
@@ -145,26 +172,26 @@ def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int 
     root = Path(runs_root) if runs_root is not None else out
     if (out / "report.md").exists():
         raise FileExistsError(f"{out} already holds a cross-validation; choose another --out")
-    log(f"{scene_name}: {cfg['n']} discs, {cfg['steps']} steps, seeds {cfg['seeds']}, transient {cfg['transient']}"
+    log(f"{scene_name}: {cfg.n} discs, {cfg.steps} steps, seeds {cfg.seeds}, transient {cfg.transient}"
         f", law {law}; output {out}")
     t_start = time.perf_counter()
-    over = {**cfg["overrides"], "run.steps": cfg["steps"]}
+    over = {**cfg.overrides, "run.steps": cfg.steps}
     skip = ("heap_angle",) if short_vibration(scene_name, cfg) else ()
-    seeds_now, batch, history = list(cfg["seeds"]), len(cfg["seeds"]), []
+    seeds_now, batch, history, packings_s = list(cfg.seeds), len(cfg.seeds), [], 0.0
     while True:
-        dirs, loaded, engine_cmp, tier2_cmp = run_and_compare(scene_name, law, seeds_now, over, root, skip, parallel,
-                                                              engine_table)
+        dirs, loaded, engine_cmp, tier2_cmp, batch_packings_s = run_and_compare(scene_name, law, seeds_now, over, root,
+                                                                                skip, parallel, engine_table)
+        packings_s += batch_packings_s
         open_rows = undecided(engine_cmp, tier2_cmp)
-        history.append({"seeds": len(seeds_now), "undecided": open_rows,
-                        "minutes": (time.perf_counter() - t_start) / 60})
+        history.append(SeedBatch(len(seeds_now), open_rows, (time.perf_counter() - t_start) / 60))
         if power is None or not open_rows:
             break
-        if len(seeds_now) + batch > power["max_seeds"] or history[-1]["minutes"] >= power["minutes"]:
+        if len(seeds_now) + batch > power["max_seeds"] or history[-1].minutes >= power["minutes"]:
             log(f"power budget spent at {len(seeds_now)} seeds; undecided: {', '.join(open_rows)}")
             break
         seeds_now += list(range(seeds_now[-1] + 1, seeds_now[-1] + 1 + batch))
         log(f"undecided: {', '.join(open_rows)}; adding seeds up to {seeds_now[-1]}")
-    cfg["seeds"] = seeds_now
+    cfg.seeds = seeds_now
     t_runs = time.perf_counter() - t_start
     traj = None
     try:
@@ -172,13 +199,13 @@ def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int 
             traj = comparison.compare_trajectories(loaded["ref-c2c"][0], loaded["yade"][0])
     except BadInput as err:
         log(f"trajectory comparison skipped: {err}")
-    result = {"scene": scene_name, "law": law, "settings": cfg, "dirs": dirs, "runs": loaded, "engine": engine_cmp,
-              "tier2": tier2_cmp, "trajectory": traj, "quick": quick, "power": history if power else None,
-              "timing": {"runs_s": t_runs}}
+    result = XvalResult(scene_name, law, cfg, dirs, loaded, engine_cmp, tier2_cmp, traj, quick,
+                        packing_files(scene_name, law, seeds_now, over, root), history if power else None,
+                        packings_s=packings_s, runs_s=t_runs - packings_s)
     from compare.crossval import report  # late import: matplotlib only when a report is written
-    result["report"] = report.write_report(result, out)
-    result["timing"]["total_s"] = time.perf_counter() - t_start
-    log(f"report {result['report']} (total {result['timing']['total_s']:.0f} s)")
+    result.report = report.write_report(result, out)
+    result.total_s = time.perf_counter() - t_start
+    log(f"report {result.report} (total {result.total_s:.0f} s)")
     return result
 
 
@@ -187,35 +214,32 @@ SHEAR_FAST = {"walls.left.velocity": [0.0, -10.0], "walls.right.velocity": [0.0,
 SYM_FAST = {"walls.left.velocity": [0.0, -10.0], "walls.right.velocity": [0.0, -10.0]}
 BOTH_LAWS = ("lee1993", "hertz-mindlin")
 NATIVE = ("hertz-mindlin",)
-HOOK_SPEED = 3.0e5  # particle-steps/s of YADE's Eq. (1) hook here (asym-shear, 150 discs: 0.50 ms per step, loaded)
 
 
-def hook_cut(seeds: int, steps: int, n: int) -> str:
-    """Why YADE lee1993 is not run on a preset: its cost at HOOK_SPEED, and what stands in for it."""
-    minutes = seeds * steps * n / HOOK_SPEED / 60
-    return (f"YADE lee1993 not run: its hook runs ~{HOOK_SPEED:.1e} particle-steps/s (native ~1.4e6), so "
-            f"{seeds} seeds x {steps} steps x {n} discs would take ~{minutes:.0f} CPU-min; tier 1 "
+def hook_cut(scene_name: str, seeds: int, steps: int, n: int) -> str:
+    """Why YADE lee1993 is not run on a preset: its cost at the hook's measured speed
+    (:func:`compare.measured.hook_cost`), and what stands in for it."""
+    cost = hook_cost(scene_name)
+    minutes = seeds * steps * n / cost.hook / 60
+    return (f"YADE lee1993 not run: its hook runs ~{cost.hook:.1e} particle-steps/s (native ~{cost.native:.1e}, "
+            f"compare/BENCHMARKS.md), so {seeds} seeds x {steps} steps x {n} discs would take ~{minutes:.0f} "
+            "CPU-min; tier 1 "
             "(compare/reproduction/TIER1.md) shows the hook replicates Eq. (1) per contact on every preset, and "
             "asym-shear at v_s = 10 decides its tier-2 rows")
 
 
 # (label, preset, overrides, {YADE law: seeds}, engine table, what was cut and why). Windows are the scenes' own
-# (3 cm of travel after a 3 cm transient), and power comes from seeds: the seed
-# spread of every time mean is a property of the packing, not noise of the window. Measured at asym-shear, v_s = 10
-# (YADE hertz-mindlin against reference Eq. (1)): over a 21 cm window with 10 seeds se_c(⟨θ⟩) = 1.02°, over 3 cm
-# with 4 seeds 1.57°, i.e. 2.3° per seed either way (F_left_y: 546 and 537 dyn per seed); a 7x longer window
-# bought nothing. Deciding ⟨θ⟩ at its 2° floor needs detectable = (k_ν + t_0.8) · 2.3°·sqrt(2/K) <= 2°: K ≈ 48.
-# The reference side is batched and YADE native runs ~1.4e6 particle-steps/s, so 48 seeds of 12 000 steps cost
-# ~8 CPU-min, but the budget (~40 CPU-minutes in all, ~20 of them for asym-shear at v_s = 0.2) held 32
-# (of which YADE native blew up on seed 19);
-# the hook (~1e5 particle-steps/s) runs 8 of them. sym-shear and the vibrated presets kept their earlier protocols.
+# (3 cm of travel after a 3 cm transient), and power comes from seeds: the seed spread of a time mean is a property
+# of the packing, not noise of the window (⟨θ⟩: 2.3° per seed at asym-shear, v_s = 10, over 3 or 21 cm alike), so
+# deciding ⟨θ⟩ at its 2° floor needs detectable = (k_ν + t_0.8) · 2.3°·sqrt(2/K) <= 2°, K ≈ 48; the seed counts
+# below are what the CPU budget held. How these protocols were measured and chosen: compare/crossval/HISTORY.md.
 SMALL_VIBRATED = {"box.width": 4.0, "box.n": 240}  # Fig. 2's layer depth in a 4 cm box; the preset's 40 cycles
 SURVIVORS = [1, 2, 3, 4, 6, 7, 10]  # vibrated-bottom seeds of 1-10 whose reference Eq. (1) + Gear run does not blow up
 ALL_PRESETS = (
     ("asym-shear, v_s = 0.2", "asym-shear", {}, {"hertz-mindlin": 4}, False,
      "the scene's own 6 cm of travel (600 000 steps), window the last 3 cm; no engine table (the reference "
      "hertz-mindlin+leapfrog set is the costliest, ~11 CPU-min, and tier 1 and the v_s = 10 engine table show "
-     "the engines equal); " + hook_cut(4, 600000, 150)),
+     "the engines equal); " + hook_cut("asym-shear", 4, 600000, 150)),
     ("asym-shear, v_s = 10", "asym-shear", SHEAR_FAST, {"hertz-mindlin": 18, "lee1993": 8}, True,
      "v_s = 10 cm/s: the scene's 6 cm of travel in 12 000 steps, window the last 3 cm; 18 seeds: of 32 run, YADE "
      "hertz-mindlin seed 19 blew up (overlap 1.03 radii at step 8800, bound 0.9), so the table stops at seed 18; "
@@ -242,7 +266,7 @@ def cpu_seconds() -> float:
     return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
-def cross_validate_all(out: Path, parallel: int = 2, only: list[str] | None = None, done=None) -> list[dict]:
+def cross_validate_all(out: Path, parallel: int = 2, only: list[str] | None = None, done=None) -> list[XvalResult]:
     """Tier 2 (and the engine table) of every preset in :data:`ALL_PRESETS`, each with its YADE laws; one run root per
     preset so that the reference's lee1993+gear5 runs serve both laws. ``only``: preset labels to run;
     ``done(results)`` is called after each (preset, law), so that a table of what is finished can be written."""
@@ -255,8 +279,8 @@ def cross_validate_all(out: Path, parallel: int = 2, only: list[str] | None = No
             t0, cpu0 = time.perf_counter(), cpu_seconds()
             r = cross_validate(preset, root / law, law, seeds, overrides=over, parallel=parallel, runs_root=root,
                                engine_table=engine_table)
-            r.update(label=label, note=note, minutes=(time.perf_counter() - t0) / 60,
-                     cpu_minutes=(cpu_seconds() - cpu0) / 60)
+            r.label, r.note = label, note
+            r.minutes, r.cpu_minutes = (time.perf_counter() - t0) / 60, (cpu_seconds() - cpu0) / 60
             results.append(r)
             if done is not None:
                 done(results)

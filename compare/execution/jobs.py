@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
+from compare.measured import hook_cost
 from reference.commandline import child_dies_with_us
 from reference.outputs import RunIncomplete, read_meta
 from reference.scenes import load_scene
@@ -356,10 +357,11 @@ def task_outcomes(future, batch: list[Job], root: Path) -> list[Outcome]:
 
 
 def task_cost(jobs: list[Job]) -> float:
-    """Rough relative cost of a task, for scheduling (YADE's exact-Eq. 1 hook is ~30x slower than native)."""
-    scene = jobs[0].resolved()
-    slow = 30.0 if jobs[0].engine == "yade" and jobs[0].law == "lee1993" else 1.0
-    return slow * scene["run"]["steps"] * sum(j.resolved()["box"]["n"] for j in jobs) ** 0.5
+    """Rough relative cost of a task, for scheduling: a YADE lee1993 run weighs the exact-Eq. (1) hook's measured
+    slowdown against the native law (:func:`compare.measured.hook_cost`, compare/BENCHMARKS.md)."""
+    first = jobs[0]
+    slow = hook_cost(first.scene).slowdown if first.engine == "yade" and first.law == "lee1993" else 1.0
+    return slow * first.resolved()["run"]["steps"] * sum(j.resolved()["box"]["n"] for j in jobs) ** 0.5
 
 
 def pack_in_subprocess(job: Job, root: Path, log_dir: Path) -> Path:
