@@ -16,7 +16,8 @@ Modules, in pipeline order:
 
 Laws: ``hertz-mindlin`` is YADE's native ``Law2_ScGeom_MindlinPhys_Mindlin`` with E, ν, β_n, β_s, μ from
 :func:`reference.mapping.mindlin_materials`; ``lee1993`` is exact Eq. (1) with the scene's ``normal`` and
-``shear_history`` options (about 5x slower than native: one vectorised pass over the contacts per step).
+``shear_history`` options (several times slower than native, as measured in compare/BENCHMARKS.md: one
+vectorised pass over the contacts per step).
 
 Network: the ``yade`` launcher (and so every yade-batch job) always opens a TCP Python prompt and an
 unauthenticated XMLRPC server on 0.0.0.0 (ports 9000 and 21000, or the next free ones), and yade-batch serves
