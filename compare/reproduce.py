@@ -1,8 +1,9 @@
 """Reproduce the paper: every study's runs in both engines, then one report with its figures.
 
 ``python3 -m compare reproduce --out DIR [--quick] [--report-dir DIR] [--workers 2]`` runs the jobs of every
-study in :mod:`compare.studies` (finished runs in DIR are reused, so an interrupted reproduction restarts where
-it stopped), then writes ``REPRODUCTION.md`` and ``figures/`` into the report directory (default: DIR).
+study's plan in :mod:`compare.studies` (finished runs in DIR are reused, so an interrupted reproduction restarts
+where it stopped), then hands each study's analysis the runs of that same plan and writes ``REPRODUCTION.md``
+and ``figures/`` into the report directory (default: DIR).
 ``--report beyond`` does the same for the studies beyond the paper and writes ``BEYOND.md``.
 Runs that fail (e.g. a blow-up of a variant beyond the integrator's stability) are listed in the report; the
 exit status is 0 once the report is written, 2 on bad input.
@@ -20,8 +21,10 @@ from pathlib import Path
 from compare.commands import reproduce as add_arguments
 from compare.errors import BadInput
 from compare.execution.jobs import execute
+from compare.measured import hook_cost
 from compare.studies import BEYOND, STUDIES
 from compare.studies.shared.common import Context
+from compare.studies.shared.plan import Runs
 from reference.outputs import RunIncomplete, read_meta
 from reference.ownership import check_replaceable, remove_output, write_manifest, writer_lock
 
@@ -53,7 +56,7 @@ def main(args) -> int:
 
 
 def reproduce(args) -> int:
-    """Run the selected studies' jobs, then analyse them into the report (the body of :func:`main`)."""
+    """Run the selected studies' plans, then analyse each plan's runs into the report (the body of :func:`main`)."""
     studies = selected(args.only, args.report)
     report_name, title = REPORTS[args.report][1:]
     for flag, path in (("--out", args.out), ("--report-dir", args.report_dir)):
@@ -63,7 +66,8 @@ def reproduce(args) -> int:
     figures = report_dir / "figures"
     check_replaceable(figures, "--report-dir figures")  # before the runs, not after them
     started = time.perf_counter()
-    jobs = [j for study in studies for j in study.jobs(args.quick)]
+    plans = [study.plan(args.quick) for study in studies]  # each study's runs, declared once
+    jobs = [j for plan in plans for j in plan.jobs]
     log(f"{len(studies)} studies, {len(set(jobs))} runs ({'quick' if args.quick else 'full'}) in {args.out}")
     report = execute(jobs, args.out, args.workers, log)
     run_seconds = accumulated_run_seconds(Path(args.out), time.perf_counter() - started)
@@ -75,11 +79,11 @@ def reproduce(args) -> int:
             "runs only those again")
     if figures.exists():
         remove_output(figures)  # only what an earlier report wrote (checked above)
-    ctx = Context(Path(args.out), report_dir, figures, args.quick)
+    ctx = Context(report_dir, figures, args.quick)
     sections = []
-    for study in studies:
+    for study, plan in zip(studies, plans):
         log(f"analysing {study.TITLE}")
-        sections.append(f"## {study.TITLE}\n\n{study.analyse(ctx)}")
+        sections.append(f"## {study.TITLE}\n\n{study.analyse(ctx, Runs(plan, Path(args.out)))}")
     text = header(args, jobs, run_seconds, time.perf_counter() - started, report.failed, title) + \
         "\n\n".join(sections)
     report_dir.mkdir(parents=True, exist_ok=True)
@@ -152,7 +156,8 @@ PAPER_PROTOCOL = [
         "Engines: the reference solver of Eq. (1) with the paper's Gear predictor–corrector; YADE 2023.02a with "
         "its native Hertz–Mindlin law (parameters mapped from Eq. (1), a different model: radius-dependent "
         "stiffness, δ^1/4 damping, truncated incremental shear spring, F_n ≥ 0); YADE with the exact Eq. (1) "
-        "through a per-step hook (5–30× slower than native: one seed, the paper's run lengths, "
+        f"through a per-step hook (up to {hook_cost().slowdown:.0f}× slower than native, compare/BENCHMARKS.md: "
+        "one seed, the paper's run lengths, "
         "single-configuration figures only; the engines' agreement is measured in TIER1.md and XVAL.md). "
         "Options are the defaults unless a "
         "section says otherwise: disc mass, literal F_n, total ds.",

@@ -3,8 +3,8 @@
 Data flow: run directories → :func:`load_runs` (complete runs only, :class:`reference.outputs.RunIncomplete`
 otherwise) → :func:`observe_run` (per run: ⟨θ⟩ after the transient with its block error, mean coordination, mean
 wall forces, and for vibrated scenes c(φ), f_s(φ) and their cycle summaries; all from :mod:`compare.observables`)
-→ :func:`observe_set` (seed means, :func:`compare.observables.stats.seed_mean`) → :func:`compare_sets` (one :class:`Row` per
-observable with the tolerance of :mod:`compare.crossval.tolerances`) → :func:`format_table`.
+→ :func:`observe_set` (seed means, :func:`compare.observables.stats.seed_mean`) → :func:`compare_sets` (one
+:class:`Row` per observable with the tolerance of :mod:`compare.crossval.tolerances`) → :func:`format_table`.
 
 Trajectories (tier 1): :func:`compare_trajectories` for two runs from the same packing.
 

@@ -1,10 +1,14 @@
 """Fig. 1a: asymmetric shear (v_s = 0.2): the paper shows the configuration after 80 000 steps, with ⟨θ⟩ > 0."""
 from __future__ import annotations
 
-from .shared.common import Context, single_scene_jobs
+from .shared.common import Context, single_scene_plan
+from .shared.plan import Plan, Runs
 from .shared.shear_heap import heap_section
 
 TITLE = "Fig. 1a — asymmetric shear (v_s = 0.2)"
+CLAIM = ("Paper: after 80 000 steps (0.8 cm of wall travel) the surface slope has grown and fluctuates around a "
+         "non-zero value (θ > 0, rising towards the upward-moving right wall). We read the runs at that step and over "
+         "the analysis window after the build-up (from 3 cm of travel).")
 SCENE = "asym-shear"
 ENGINES = ("reference", "yade-hm", "yade-lee")
 PAPER_STEP = 80000
@@ -21,13 +25,9 @@ def settings(quick: bool) -> tuple[tuple[int, ...], dict, dict]:
     return (1, 2, 3, 4), {}, SLOW
 
 
-def jobs(quick: bool) -> list:
-    return single_scene_jobs(SCENE, ENGINES, *settings(quick))
+def plan(quick: bool) -> Plan:
+    return single_scene_plan(SCENE, ENGINES, *settings(quick))
 
 
-def analyse(ctx: Context) -> str:
-    return heap_section(ctx, "fig1a", SCENE, ENGINES, settings(ctx.quick),
-                        "Paper: after 80 000 steps (0.8 cm of wall travel) the surface slope has grown and fluctuates "
-                        "around a non-zero value (θ > 0, rising towards the upward-moving right wall). We read the "
-                        "runs at that step and over the analysis window after the build-up (from 3 cm of travel).",
-                        PAPER_STEP, jam_wall="left", build_up_movie=True)
+def analyse(ctx: Context, runs: Runs) -> str:
+    return heap_section(ctx, runs, "fig1a", CLAIM, PAPER_STEP, jam_wall="left", build_up_movie=True)

@@ -1,10 +1,14 @@
 """Fig. 1c: both sidewalls move down at 1.0 cm/s; after 50 000 steps a heap peaked in the middle."""
 from __future__ import annotations
 
-from .shared.common import Context, single_scene_jobs
+from .shared.common import Context, single_scene_plan
+from .shared.plan import Plan, Runs
 from .shared.shear_heap import heap_section
 
 TITLE = "Fig. 1c — symmetric shear"
+CLAIM = ("Paper: the downward flow along both walls merges in the centre and rises to the top: a heap peaked in the "
+         "middle, shown after 50 000 steps (2.5 cm of travel). θ here is the peaked-pile angle (atan s_left − atan "
+         "s_right)/2, > 0 for a heap.")
 SCENE, ENGINES = "sym-shear", ("reference", "yade-hm", "yade-lee")
 PAPER_STEP = 50000
 
@@ -16,12 +20,9 @@ def settings(quick: bool):
     return (1, 2, 3, 4), {}, {"run.steps": PAPER_STEP, "observables.transient_steps": PAPER_STEP // 2}
 
 
-def jobs(quick: bool) -> list:
-    return single_scene_jobs(SCENE, ENGINES, *settings(quick))
+def plan(quick: bool) -> Plan:
+    return single_scene_plan(SCENE, ENGINES, *settings(quick))
 
 
-def analyse(ctx: Context) -> str:
-    return heap_section(ctx, "fig1c", SCENE, ENGINES, settings(ctx.quick),
-                        "Paper: the downward flow along both walls merges in the centre and rises to the top: a heap "
-                        "peaked in the middle, shown after 50 000 steps (2.5 cm of travel). θ here is the peaked-pile "
-                        "angle (atan s_left − atan s_right)/2, > 0 for a heap.", PAPER_STEP)
+def analyse(ctx: Context, runs: Runs) -> str:
+    return heap_section(ctx, runs, "fig1c", CLAIM, PAPER_STEP)

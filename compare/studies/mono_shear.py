@@ -18,7 +18,8 @@ from compare.observables import diagnostics
 from compare.observables.order import bond_order_per_disc
 from compare.observables.windows import analysis_window
 
-from .shared.common import Context, fmt, job, load, over_seeds, table, verdict
+from .shared.common import Context, fmt, job, over_seeds, table, verdict
+from .shared.plan import Plan, Runs
 from .shared.plots import plt
 
 TITLE = "Monodisperse shear — hexagonal to square packing"
@@ -49,8 +50,10 @@ def cases(quick: bool):
             for s in seeds]
 
 
-def jobs(quick: bool) -> list:
-    return [job(ENGINE, SCENE, s, over, label(start, v, w)) for start, v, w, s, over in cases(quick)]
+def plan(quick: bool) -> Plan:
+    """The runs keyed by (start, v_s, W), the seeds of a case in order."""
+    return Plan.of(((start, v, w), job(ENGINE, SCENE, s, over, label(start, v, w)))
+                   for start, v, w, s, over in cases(quick))
 
 
 def regional_order(pos: np.ndarray, radius: np.ndarray, width: float) -> dict:
@@ -82,13 +85,9 @@ def per_run(meta: dict, series: dict) -> dict:
             "carried": {w: c.carried_fraction for w, c in columns.items()}}
 
 
-def analyse(ctx: Context) -> str:
+def analyse(ctx: Context, runs: Runs) -> str:
     seeds, speeds, widths, length = settings(ctx.quick)
-    results: dict = {}
-    for start, v, w, s, over in cases(ctx.quick):
-        loaded = load(ctx, job(ENGINE, SCENE, s, over, label(start, v, w)))
-        if loaded:
-            results.setdefault((start, v, w), []).append(per_run(*loaded))
+    results = {key: [per_run(*r) for r in done] for key in runs.keys() if (done := runs.of(key))}
     rows = []
     for (start, v, w), runs in results.items():
         start4 = over_seeds([r["start"]["psi4_bulk"] for r in runs])

@@ -8,16 +8,17 @@ import numpy as np
 from compare.observables.stats import Estimate
 
 from .shared.common import Context, fmt, label_of, table, verdict
-from .shared.plots import estimates_against
-from .shared.sweeps import estimates, sweep_jobs
+from .shared.plan import Plan, Runs
+from .shared.plots import estimates_figure
+from .shared.sweeps import estimates, sweep_plan, theta_cells
 
 TITLE = "⟨θ⟩ against the particle friction μ_pp (both readings of μ_pw)"
 SWEEP, ENGINES = "sweep-mu-pp", ("reference", "yade-hm")
 QUICK_POINTS = ("mu_pw=5.0,mu_pp=0.1", "mu_pw=5.0,mu_pp=0.5")
 
 
-def jobs(quick: bool) -> list:
-    return sweep_jobs(SWEEP, ENGINES, quick, QUICK_POINTS)
+def plan(quick: bool) -> Plan:
+    return sweep_plan(SWEEP, ENGINES, quick, QUICK_POINTS)
 
 
 def slope(xs, ests) -> Estimate | None:
@@ -34,24 +35,20 @@ def slope(xs, ests) -> Estimate | None:
     return Estimate(float(b), float(math.sqrt(1 / np.sum(w * (x - xm) ** 2))), len(pts))
 
 
-def analyse(ctx: Context) -> str:
-    est = estimates(ctx, SWEEP, ENGINES, QUICK_POINTS)
+def analyse(ctx: Context, runs: Runs) -> str:
     rows, lines, trend = [], {}, []
-    for e in ENGINES:
+    for e, points in estimates(runs).items():
         for mu_pw in (0.2, 5.0):
-            items = sorted(((v["overrides"]["contact.particle.mu"], v) for v in est[e].values()
+            items = sorted(((v["overrides"]["contact.particle.mu"], v) for v in points.values()
                             if v["overrides"]["contact.side.mu"] == mu_pw), key=lambda t: t[0])
             if not items:
                 continue
             xs, ests = [x for x, _ in items], [v["long"] for _, v in items]
             lines[f"{label_of(e)}, μ_pw = {mu_pw:g}"] = (xs, ests)
-            rows += [[label_of(e), f"{mu_pw:g}", f"{x:g}", str(v["seeds"]), fmt(v["paper"], unit="°"),
-                      fmt(v["long"], unit="°"), fmt(v["second"], unit="°"), f"{v['drifting']} of {v['seeds']}"]
-                     for x, v in items]
+            rows += [[label_of(e), f"{mu_pw:g}", f"{x:g}", str(v["seeds"]), *theta_cells(v)] for x, v in items]
             b = slope(xs, ests)
             trend.append([label_of(e), f"{mu_pw:g}", fmt(b, 1, "°"), verdict(b, ">0")])
-    path = ctx.figure("theta_vs_mu_pp.png")
-    estimates_against("particle friction μ_pp", lines, path)
+    figure = estimates_figure(ctx, "theta_vs_mu_pp.png", "theta vs mu_pp", "particle friction μ_pp", lines)
     return "\n\n".join([
         "Paper: with μ_pw = 0.2 (printed) and v_s = 1.0, ⟨θ⟩ grows with μ_pp (averages over ≈1000 points). "
         "μ_pw = 0.2 is below the Fig. 1b threshold, so we also run the likely intended μ_pw = 5.0. Every point: "
@@ -61,4 +58,4 @@ def analyse(ctx: Context) -> str:
                "drifting"], rows),
         "Trend (slope of ⟨θ⟩ in the long window against μ_pp):",
         table(["engine", "μ_pw", "d⟨θ⟩/dμ_pp", "verdict: grows"], trend),
-        f"![theta vs mu_pp]({ctx.link(path)})"])
+        figure])

@@ -24,8 +24,9 @@ from compare.observables.windows import analysis_window  # noqa: E402
 from reference.scenes.drive import steps_per_cm  # noqa: E402
 
 from .shared.common import Context, fmt, grouped, job, over_seeds, table  # noqa: E402
+from .shared.plan import Plan, Runs  # noqa: E402
 from .shared.plots import finish  # noqa: E402
-from .shared.sweeps import points, sweep_jobs  # noqa: E402
+from .shared.sweeps import points  # noqa: E402
 
 TITLE = "Order of the μ_pw transition: width of the rise, bimodality, hysteresis, build-up time"
 FINE, RAMPS, WIDE = "sweep-mu-pw-fine", "hysteresis-mu-pw", "sweep-mu-pw-wide"
@@ -43,10 +44,18 @@ def ramp_points(quick: bool) -> list[dict]:
     return runs
 
 
-def jobs(quick: bool) -> list:
-    ramps = [job("reference", r["scene"], r["seed"], r["overrides"], r["label"]) for r in ramp_points(quick)]
-    wide = [] if quick else sweep_jobs(WIDE, ("reference",), False, ())
-    return sweep_jobs(FINE, ("reference",), quick, QUICK_POINTS) + ramps + wide
+def plan(quick: bool) -> Plan:
+    """Keys (FINE, μ_pw) and (WIDE, μ_pw) for the seeds of a sweep point (no wide box when quick), (RAMPS, label)
+    for the seeds of a ramp rate."""
+    wide = [] if quick else points(WIDE, "reference", False, ())
+    keyed = ([((FINE, mu_pw(r)), r) for r in points(FINE, "reference", quick, QUICK_POINTS)]
+             + [((RAMPS, r["label"]), r) for r in ramp_points(quick)] + [((WIDE, mu_pw(r)), r) for r in wide])
+    return Plan.of((key, job("reference", r["scene"], r["seed"], r["overrides"], r["label"])) for key, r in keyed)
+
+
+def mu_pw(run: dict) -> float:
+    """The sidewall friction of a sweep point's run (a dict of :func:`compare.studies.shared.sweeps.points`)."""
+    return run["overrides"]["contact.side.mu"]
 
 
 def run_observables(series: dict, scene: dict) -> dict:
@@ -73,10 +82,10 @@ def run_observables(series: dict, scene: dict) -> dict:
     return out
 
 
-def per_point(ctx: Context, sweep: str, quick_labels=()) -> dict:
-    """{μ_pw: [run observables per seed]} of a sweep's finished runs."""
-    runs = points(sweep, "reference", ctx.quick, quick_labels)
-    return dict(sorted(grouped(ctx, runs, lambda r: r["overrides"]["contact.side.mu"], run_observables).items()))
+def per_point(runs: Runs, sweep: str) -> dict:
+    """{μ_pw: [run observables per seed]} of a sweep's finished runs, by μ_pw."""
+    keys = [k for k in runs.keys() if k[0] == sweep]
+    return dict(sorted((mu, found) for (_, mu), found in grouped(runs, run_observables, keys).items()))
 
 
 def loop_of(series: dict, scene: dict) -> transition.Loop:
@@ -89,9 +98,10 @@ def loop_of(series: dict, scene: dict) -> transition.Loop:
     return transition.hysteresis_loop(mu[keep], theta[keep], turn, LOOP_EDGES)
 
 
-def ramp_loops(ctx: Context) -> dict:
+def ramp_loops(runs: Runs) -> dict:
     """{ramp label: [Loop per seed]}."""
-    return grouped(ctx, ramp_points(ctx.quick), lambda r: r["label"], loop_of)
+    keys = [k for k in runs.keys() if k[0] == RAMPS]
+    return {label: loops for (_, label), loops in grouped(runs, loop_of, keys).items()}
 
 
 def sweep_table(fine: dict) -> tuple[str, dict]:
@@ -106,10 +116,8 @@ def sweep_table(fine: dict) -> tuple[str, dict]:
                      " ".join(f"{v:.0f}" for v in sorted(values)),
                      "—" if bi is None else f"p = {bi.p_value:.3f}, sep {bi.separation:.1f}σ, share "
                                             f"{min(bi.weight, 1 - bi.weight):.2f}{' **bimodal**' if bi.bimodal else ''}",
-                     fmt(over_seeds(r["carried_left"] for r in runs), 2), fmt(over_seeds(r["carried_right"] for r in runs), 2),
-                     fmt(over_seeds(r["v_left"] for r in runs), 2), fmt(over_seeds(r["v_right"] for r in runs), 2),
-                     fmt(over_seeds(r["build_up_cm"] for r in runs), 2),
-                     fmt(over_seeds(r["tau_cm"] for r in runs), 2)])
+                     *(fmt(over_seeds([r[key] for r in runs]), 2)
+                       for key in ("carried_left", "carried_right", "v_left", "v_right", "build_up_cm", "tau_cm"))])
     header = ["μ_pw", "seeds", "⟨θ⟩", "per-seed ⟨θ⟩ (°)", "bimodality (mixture LRT)", "carried, left (down)",
               "carried, right (up)", "v_y/v_s at left wall", "v_y/v_s at right wall", "build-up (cm)", "τ_θ (cm)"]
     return table(header, rows), theta
@@ -204,10 +212,8 @@ def answer(rise: transition.Rise | None, bimodal_points: list, loop: str) -> str
     return "**undecided**: the tests disagree (see above)"
 
 
-def analyse(ctx: Context) -> str:
-    fine = per_point(ctx, FINE, QUICK_POINTS)
-    wide = {} if ctx.quick else per_point(ctx, WIDE)
-    loops = ramp_loops(ctx)
+def analyse(ctx: Context, runs: Runs) -> str:
+    fine, wide, loops = per_point(runs, FINE), per_point(runs, WIDE), ramp_loops(runs)
     if not fine:
         return "No runs of the fine sweep are complete."
     text, theta = sweep_table(fine)

@@ -2,9 +2,9 @@
 from __future__ import annotations
 
 from compare.observables import summary
-from reference.scenes import SceneError
 
-from .shared.common import Context, fmt, job, load, over_seeds, table, theta_windows
+from .shared.common import Context, fmt, job, over_seeds, table, theta_windows
+from .shared.plan import Plan, Runs
 from .shared.plots import phase_panels
 
 TITLE = "Sensitivity to the open points of the paper (mass, normal, shear_history)"
@@ -22,41 +22,27 @@ def settings(quick: bool):
     return (1, 2), PLATEAU, {}
 
 
-def all_jobs(quick: bool) -> list:
+def plan(quick: bool) -> Plan:
+    """Keys ("plateau", variant) for the seeds of the plateau and ("fs", variant) for the vibrated run; a variant
+    the time-step check refuses is declared refused, with the reason."""
     seeds, plateau, vib = settings(quick)
-    out = [job("reference", "asym-shear", s, {**plateau, **v}, f"plateau {name}")
-           for name, v in VARIANTS.items() for s in seeds]
-    return out + [job("reference", "vibrated-bottom", seeds[0], {**vib, **v}, f"fs {name}") for name, v in VARIANTS.items()]
+    return Plan.of([(("plateau", name), job("reference", "asym-shear", s, {**plateau, **v}, f"plateau {name}"))
+                    for name, v in VARIANTS.items() for s in seeds]
+                   + [(("fs", name), job("reference", "vibrated-bottom", seeds[0], {**vib, **v}, f"fs {name}"))
+                      for name, v in VARIANTS.items()], check=True)
 
 
-def refused(j) -> str | None:
-    """Why a variant cannot run (e.g. a time step beyond the stability bound), or None."""
-    try:
-        j.resolved()
-    except SceneError as err:
-        return str(err)
-    return None
-
-
-def jobs(quick: bool) -> list:
-    return [j for j in all_jobs(quick) if refused(j) is None]
-
-
-def analyse(ctx: Context) -> str:
-    seeds, plateau, vib = settings(ctx.quick)
+def analyse(ctx: Context, runs: Runs) -> str:
     rows, curves, notes = [], {}, []
-    for name, v in VARIANTS.items():
-        runs = [r for r in (load(ctx, job("reference", "asym-shear", s, {**plateau, **v}, f"plateau {name}"))
-                            for s in seeds) if r]
-        theta = over_seeds([theta_windows(s, m["scene"])["long"] for m, s in runs])
-        vib_job = job("reference", "vibrated-bottom", seeds[0], {**vib, **v}, f"fs {name}")
-        why = refused(vib_job)
+    for name in VARIANTS:
+        theta = over_seeds([theta_windows(s, m["scene"])["long"] for m, s in runs.of(("plateau", name))])
+        why = runs.refused(("fs", name))
         if why:
             notes.append(f"*{name}* on the vibrated bottom is refused by the time-step check: {why}.")
-        vib_run = None if why else load(ctx, vib_job)
+        vib_runs = runs.of(("fs", name))
         fs_net = fs_cos = None
-        if vib_run:
-            meta, series = vib_run
+        if vib_runs:
+            meta, series = vib_runs[0]
             cycles = summary.vibration_cycles(series, meta["scene"])
             fs_net, fs_cos = cycles["fs_net"], cycles["fs_cos"]
             curves[name] = {"c": cycles["c_profile"], "fs": cycles["fs_profile"]}

@@ -21,6 +21,7 @@ from compare.observables.stats import Estimate  # noqa: E402
 from reference.scenes.drive import steps_per_cm  # noqa: E402
 
 from .shared.common import Context, fmt, grouped, job, over_seeds, table  # noqa: E402
+from .shared.plan import Plan, Runs  # noqa: E402
 from .shared.plots import finish  # noqa: E402
 from .shared.sweeps import points  # noqa: E402
 
@@ -42,8 +43,10 @@ def run_points(quick: bool) -> list[dict]:
     return runs
 
 
-def jobs(quick: bool) -> list:
-    return [job("reference", r["scene"], r["seed"], r["overrides"], r["label"]) for r in run_points(quick)]
+def plan(quick: bool) -> Plan:
+    """The runs keyed by their options label, the seeds of a label in order."""
+    return Plan.of((r["label"], job("reference", r["scene"], r["seed"], r["overrides"], r["label"]))
+                   for r in run_points(quick))
 
 
 def episodes(jammed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -107,10 +110,6 @@ def correlation(runs: list[dict], wall: str) -> tuple[float, int]:
     return (float(np.sum(x * y)) / denom if denom > 0 else math.nan), len(x)
 
 
-def by_label(ctx: Context) -> dict:
-    return grouped(ctx, run_points(ctx.quick), lambda r: r["label"], analyse_run)
-
-
 def drift_estimate(runs: list[dict], key: str, prefix: str = "") -> Estimate | None:
     """Seed mean of the drift slopes (deg per cm of travel) in a window; prefix "material_" for the material
     surface."""
@@ -157,8 +156,8 @@ def figure_episodes(runs: list[dict], path) -> None:
     finish(fig, path, (ax,))
 
 
-def analyse(ctx: Context) -> str:
-    groups = by_label(ctx)
+def analyse(ctx: Context, runs: Runs) -> str:
+    groups = grouped(runs, analyse_run)
     if not groups:
         return "No run of the drift study is complete."
     rows = []

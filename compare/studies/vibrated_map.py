@@ -16,10 +16,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from compare.observables import flow, summary  # noqa: E402
-from reference.outputs import read_meta, RunIncomplete  # noqa: E402
 from reference.scenes import load_sweep  # noqa: E402
 
-from .shared.common import Context, fmt, job, load, over_seeds, table  # noqa: E402
+from .shared.common import Context, fmt, job, over_seeds, table  # noqa: E402
+from .shared.plan import Plan, Runs  # noqa: E402
 from .shared.sweeps import points  # noqa: E402
 
 TITLE = "Heaping map of the vibrated bottom over Γ and f"
@@ -38,8 +38,10 @@ def run_points(quick: bool) -> list[dict]:
     return runs
 
 
-def jobs(quick: bool) -> list:
-    return [job("reference", r["scene"], r["seed"], r["overrides"], r["label"]) for r in run_points(quick)]
+def plan(quick: bool) -> Plan:
+    """The runs keyed by (Γ, f), the seeds of a point in order."""
+    return Plan.of((parse(r["label"]), job("reference", r["scene"], r["seed"], r["overrides"], r["label"]))
+                   for r in run_points(quick))
 
 
 def convection(series: dict, scene: dict) -> flow.BandFlow:
@@ -76,24 +78,11 @@ def parse(label: str) -> tuple[float, float]:
     return float(fields["Gamma"]), float(fields["f"])
 
 
-def collect(ctx: Context) -> dict:
+def collect(runs: Runs) -> dict:
     """{(Γ, f): {"runs": [per-run dict], "failed": [reason], "amplitude": A (cm)}}."""
-    out: dict = {}
-    for r in run_points(ctx.quick):
-        j = job("reference", r["scene"], r["seed"], r["overrides"], r["label"])
-        entry = out.setdefault(parse(r["label"]), {"runs": [], "failed": [],
-                                                   "amplitude": r["overrides"]["walls.bottom.amplitude"][1]})
-        try:
-            meta = read_meta(j.run_dir(ctx.root))
-        except RunIncomplete:
-            meta = {}
-        if meta.get("status") == "failed":
-            entry["failed"].append(meta.get("error", "failed"))
-            continue
-        loaded = load(ctx, j)
-        if loaded:
-            entry["runs"].append(analyse_run(loaded[1], loaded[0]["scene"]))
-    return out
+    return {key: {"runs": [analyse_run(series, meta["scene"]) for meta, series in runs.of(key)],
+                  "failed": runs.failures(key),
+                  "amplitude": runs.jobs(key)[0].override_dict["walls.bottom.amplitude"][1]} for key in runs.keys()}
 
 
 def figure(grid: dict, path) -> None:
@@ -162,8 +151,8 @@ def failure_summary(grid: dict, first_steps: int = 300) -> str:
             "not traced run by run here)")
 
 
-def analyse(ctx: Context) -> str:
-    grid = collect(ctx)
+def analyse(ctx: Context, runs: Runs) -> str:
+    grid = collect(runs)
     rows = []
     for (g, f), e in sorted(grid.items(), key=lambda kv: (kv[0][1], kv[0][0])):
         runs = e["runs"]

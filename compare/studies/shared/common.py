@@ -1,13 +1,15 @@
 """What every study of the reproduction shares: engines, jobs, windows of ⟨θ⟩, formatting and verdicts.
 
-A study module defines ``TITLE``, ``jobs(quick) -> list[Job]`` and ``analyse(ctx) -> str`` (a markdown
-section, figures written into ``ctx.figures``). Adding a study is one module and one line in
-``compare/studies/__init__.py``.
+A study module defines ``TITLE``, ``plan(quick) -> Plan`` (its runs, declared once: jobs under keys,
+:mod:`compare.studies.shared.plan`) and ``analyse(ctx, runs) -> str`` (a markdown section, figures written into
+``ctx.figures``). The reproduction runs the plan's jobs and hands ``analyse`` the :class:`~.plan.Runs` of that
+same plan: the analysis reads runs by the plan's keys only, and a key the plan does not declare raises
+:class:`~.plan.UndeclaredRun`. Adding a study is one module and one line in ``compare/studies/__init__.py``.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +17,8 @@ import numpy as np
 from compare.execution.jobs import Job
 from compare.observables import diagnostics, heap, summary
 from compare.observables.stats import Estimate, seed_mean, time_average
-from reference.outputs import RunIncomplete, load_run
+
+from .plan import Plan, Runs
 
 # engine key -> (engine, law, integrator, label used in tables and figures)
 ENGINES = {
@@ -28,13 +31,12 @@ PAPER_WINDOW_STEPS = 5000  # "each angle is averaged over approximately 5000 poi
 
 @dataclass
 class Context:
-    """Where a study finds its runs (``root``) and writes figures (``figures``, linked relative to ``out``)."""
+    """Where a study writes figures (``figures``, linked relative to ``out``), and whether the runs are quick.
+    Its runs come separately, as the :class:`~.plan.Runs` of its plan."""
 
-    root: Path
     out: Path
     figures: Path
     quick: bool
-    missing: list = field(default_factory=list)
 
     def figure(self, name: str) -> Path:
         self.figures.mkdir(parents=True, exist_ok=True)
@@ -53,41 +55,21 @@ def label_of(engine_key: str) -> str:
     return ENGINES[engine_key][3]
 
 
-def load(ctx: Context, j: Job):
-    """(meta, series) of a finished job, or None (recorded in ``ctx.missing``)."""
-    try:
-        return load_run(j.run_dir(ctx.root))
-    except (RunIncomplete, OSError):
-        ctx.missing.append(j)
-        return None
-
-
-def grouped(ctx: Context, runs: list[dict], key, analyse) -> dict:
-    """{key(run): [analyse(series, scene) of each finished run]} over ``runs`` (dicts with scene, seed,
-    overrides and label, as :func:`compare.studies.shared.sweeps.points` gives; reference engine)."""
+def grouped(runs: Runs, analyse, keys=None) -> dict:
+    """{key: [analyse(series, scene) of each finished run declared under key]} over ``keys`` (default: every
+    declared key, in order); keys without a finished run are left out."""
     out: dict = {}
-    for r in runs:
-        loaded = load(ctx, job("reference", r["scene"], r["seed"], r["overrides"], r["label"]))
-        if loaded:
-            meta, series = loaded
-            out.setdefault(key(r), []).append(analyse(series, meta["scene"]))
+    for key in runs.keys() if keys is None else keys:
+        for meta, series in runs.of(key):
+            out.setdefault(key, []).append(analyse(series, meta["scene"]))
     return out
 
 
-def runs_by_engine(ctx: Context, scene: str, engines, seeds, common: dict, slow: dict) -> dict:
-    """{engine: [(meta, series), ...]} of a single-scene study; the slow exact-Eq. (1) YADE hook ran only the
-    first seed, with the ``slow`` overrides."""
-    out = {}
-    for e in engines:
-        wanted = [(seeds[0], slow)] if e == "yade-lee" else [(s, common) for s in seeds]
-        out[e] = [r for r in (load(ctx, job(e, scene, s, o)) for s, o in wanted) if r]
-    return out
-
-
-def single_scene_jobs(scene: str, engines, seeds, common: dict, slow: dict) -> list:
-    """The jobs that :func:`runs_by_engine` reads."""
-    return [job(e, scene, s, slow if e == "yade-lee" else common)
-            for e in engines for s in (seeds[:1] if e == "yade-lee" else seeds)]
+def single_scene_plan(scene: str, engines, seeds, common: dict, slow: dict) -> Plan:
+    """The runs of a single-scene study, keyed by engine: every seed with the ``common`` overrides; the slow
+    exact-Eq. (1) YADE hook only the first seed, with the ``slow`` overrides."""
+    return Plan.of((e, job(e, scene, s, slow if e == "yade-lee" else common))
+                   for e in engines for s in (seeds[:1] if e == "yade-lee" else seeds))
 
 
 def theta_windows(series: dict, scene: dict) -> dict:

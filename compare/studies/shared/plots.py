@@ -65,6 +65,14 @@ def estimates_against(x_label: str, lines: dict[str, tuple[list, list]], path, p
     plt.close(fig)
 
 
+def estimates_figure(ctx, name: str, alt: str, x_label: str, lines: dict[str, tuple[list, list]],
+                     paper: dict | None = None, log_x: bool = False) -> str:
+    """:func:`estimates_against` written to ``ctx.figure(name)``; returns its markdown image line (``alt`` text)."""
+    path = ctx.figure(name)
+    estimates_against(x_label, lines, path, paper, log_x)
+    return f"![{alt}]({ctx.link(path)})"
+
+
 def phase_panels(curves: dict[str, dict], path) -> None:
     """c(φ) and f_s(φ) with error bars; curves maps a label to {"c": PhaseProfile, "fs": PhaseProfile}."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))

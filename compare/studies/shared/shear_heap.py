@@ -14,8 +14,8 @@ from compare.observables import diagnostics
 from compare.observables.windows import analysis_window
 from reference.scenes.drive import window_text
 
-from .common import (Context, fmt, label_of, over_seeds, runs_by_engine, table, theta_at, theta_windows, truncated,
-                     verdict)
+from .common import Context, fmt, label_of, over_seeds, table, theta_at, theta_windows, truncated, verdict
+from .plan import Runs
 from .plots import configurations, movie
 
 
@@ -26,11 +26,13 @@ def jam_of(series: dict, scene: dict, wall: str) -> float:
     return column.jam_fraction if column else float("nan")
 
 
-def heap_section(ctx: Context, name: str, scene: str, engines, settings, claim: str, paper_step: int,
-                 jam_wall: str | None = None, build_up_movie: bool = False) -> str:
-    """The paper's claim and a table per engine: θ at the paper's step, ⟨θ⟩ over the analysis window with its
-    window, drift, second estimator and verdict (θ > 0); configurations at the paper's step and θ(t)."""
-    runs = runs_by_engine(ctx, scene, engines, *settings)
+def heap_section(ctx: Context, plan_runs: Runs, name: str, claim: str, paper_step: int, jam_wall: str | None = None,
+                 build_up_movie: bool = False) -> str:
+    """The paper's claim and a table per engine (the keys of a :func:`~.common.single_scene_plan`): θ at the
+    paper's step, ⟨θ⟩ over the analysis window with its window, drift, second estimator and verdict (θ > 0);
+    configurations at the paper's step and θ(t)."""
+    engines = plan_runs.keys()
+    runs = {e: plan_runs.of(e) for e in engines}
     rows = []
     for e in engines:
         if not runs[e]:

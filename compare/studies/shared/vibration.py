@@ -9,8 +9,8 @@ from compare.observables.stats import Estimate, blocked_se
 from compare.observables.windows import analysis_window
 from reference.scenes.drive import window_text
 
-from .common import (ZERO_FLOOR_DEG, Context, fmt, label_of, over_seeds, runs_by_engine, single_scene_jobs, table, truncated,
-                     verdict)
+from .common import ZERO_FLOOR_DEG, Context, fmt, label_of, over_seeds, single_scene_plan, table, truncated, verdict
+from .plan import Plan, Runs
 from .plots import configurations, movie, per_cycle_panels, phase_panels
 
 CONFIG_CYCLES, FLOW_CYCLES = 16, 15  # the paper's configuration after 16 cycles, displacements over 15
@@ -29,8 +29,8 @@ def settings(quick: bool) -> tuple[tuple[int, ...], dict, dict]:
     return (1, 2, 3, 4), {}, {"run.cycles": 20, "observables.transient_cycles": 10}
 
 
-def vibration_jobs(scene: str, engines: tuple[str, ...], quick: bool) -> list:
-    return single_scene_jobs(scene, engines, *settings(quick))
+def vibration_plan(scene: str, engines: tuple[str, ...], quick: bool) -> Plan:
+    return single_scene_plan(scene, engines, *settings(quick))
 
 
 def per_run(meta: dict, series: dict) -> dict:
@@ -66,8 +66,10 @@ def flow_estimate(flows) -> Estimate | None:
     return over_seeds([0.5 * (f.v_left + f.v_right) - f.v_centre for f in flows if f])
 
 
-def analyse_vibration(ctx: Context, scene: str, engines: tuple[str, ...], expect_heap: bool, name: str) -> str:
-    runs = runs_by_engine(ctx, scene, engines, *settings(ctx.quick))
+def analyse_vibration(ctx: Context, plan_runs: Runs, expect_heap: bool, name: str) -> str:
+    """The claims of a vibrated scene per engine (the keys of :func:`vibration_plan`), figures and a movie."""
+    engines = plan_runs.keys()
+    runs = {e: plan_runs.of(e) for e in engines}
     results, panels, arrows, curves = {}, [], [], {}
     for e in engines:
         loaded = runs[e]
