@@ -50,7 +50,7 @@ def test_identical_vibrated_runs_agree_and_hold_profiles(tmp_path):
     assert len(centres) == 20 and np.all(np.isfinite(se))
     assert values["fs_net"].mean == pytest.approx(-20.0, abs=2.0)
     assert values["fs_cos"].mean == pytest.approx(-30.0, abs=3.0)
-    assert "cycles 1-7" in values["c(phi)"].window  # transient of 1000 steps = the first cycle excluded
+    assert "cycles 1-7" in values["c(phi)"].window_text  # transient of 1000 steps = the first cycle excluded
 
 
 def test_shifted_downward_contacts_disagree(tmp_path, capsys):
