@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from compare import commands
-from compare.errors import BadInput
+from reference.commandline import BadInput
 from reference.arguments import integer, number, output_path
 from reference.commandline import OneLineParser, guarded, interrupt_on_sigterm, writable
 from reference.outputs import RunIncomplete, set_differences

@@ -19,7 +19,7 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from compare.commands import reproduce as add_arguments
-from compare.errors import BadInput
+from reference.commandline import BadInput
 from compare.execution.jobs import execute
 from compare.measured import hook_cost
 from compare.studies import BEYOND, STUDIES

@@ -1,7 +1,7 @@
 """Comparison of runs and sets of runs: observables per run, seed means, tables with tolerances and verdicts.
 
-Data flow: run directories → :func:`load_runs` (complete runs only, :class:`reference.outputs.RunIncomplete`
-otherwise) → :func:`observe_run` (per run: ⟨θ⟩ after the transient with its block error, mean coordination, mean
+Data flow: run directories → :func:`compare.observables.runs.load_runs` (complete runs only,
+:class:`reference.outputs.RunIncomplete` otherwise) → :func:`observe_run` (per run: ⟨θ⟩ after the transient with its block error, mean coordination, mean
 wall forces, and for vibrated scenes c(φ), f_s(φ) and their cycle summaries; all from :mod:`compare.observables`)
 → :func:`observe_set` (seed means, :func:`compare.observables.stats.seed_mean`) → :func:`compare_sets` (one
 :class:`Row` per observable with the tolerance of :mod:`compare.crossval.tolerances`) → :func:`format_table`.
@@ -17,35 +17,17 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from compare.crossval import tolerances as tol
 from compare.observables import bulk, stats, summary, windows
-from compare.errors import BadInput
-from reference.outputs import RunIncomplete, load_run
+from compare.observables.runs import Run, load_runs, total_weight
+from reference.commandline import BadInput
 from reference.particles import disc_masses
 from reference.scenes.drive import drive_frequency, window_text
 
 WALL_COMPONENTS = summary.WALL_COMPONENTS
-
-
-@dataclass
-class Run:
-    """One complete run: its directory, meta.json and series arrays."""
-
-    path: Path
-    meta: dict
-    series: dict
-
-    @property
-    def scene(self) -> dict:
-        return self.meta["scene"]
-
-    @property
-    def label(self) -> str:
-        return run_label(self.meta)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -124,33 +106,6 @@ class Comparison:
 
     def names(self, verdict: str) -> list[str]:
         return [r.name for r in self.rows if r.verdict == verdict]
-
-
-def run_label(meta: dict) -> str:
-    integ = meta.get("integrator", {})
-    name = integ.get("name", "?") if isinstance(integ, dict) else str(integ)
-    return f"{meta.get('engine', '?')}/{meta.get('law', '?')}+{name.split()[0]}"
-
-
-def load_runs(paths) -> list[Run]:
-    """Load complete runs; raises RunIncomplete (with the directory named) for any that is not."""
-    runs = []
-    for p in paths:
-        p = Path(p)
-        if not p.is_dir():
-            raise RunIncomplete(f"{p}: not a run directory")
-        meta, series = load_run(p)
-        runs.append(Run(p, meta, series))
-    if not runs:
-        raise BadInput("no runs given")
-    return runs
-
-
-def total_weight(run: Run) -> float:
-    """Σ m g of the discs in dyn (masses per the run's ``options.mass``)."""
-    sc = run.scene
-    m = disc_masses(np.asarray(run.series["radius"], float), sc["particles"]["density"], sc["options"]["mass"])
-    return float(m.sum() * sc["gravity"])
 
 
 def observe_run(run: Run, transient: int | None = None) -> dict[str, Value]:

@@ -39,7 +39,7 @@ def draw_configuration(ax, pos: np.ndarray, radius: np.ndarray, wall_pos: np.nda
 
 
 def as_meta_series(run) -> tuple[dict, dict]:
-    """(meta, series) of a :class:`compare.crossval.comparison.Run` or of a (meta, series) pair."""
+    """(meta, series) of a :class:`compare.observables.runs.Run` or of a (meta, series) pair."""
     return (run.meta, run.series) if hasattr(run, "series") else run
 
 
@@ -73,7 +73,7 @@ def heap_angle_series(sets: dict, path: Path) -> Path:
     """θ(t) of every run: one panel per set (engine) with shared axes, one colour per seed, time in seconds
     (wall travel or cycles on the top axis), the transient and the averaging window shaded and named.
 
-    sets: label -> list of runs (:class:`compare.crossval.comparison.Run` or (meta, series) pairs).
+    sets: label -> list of runs (:class:`compare.observables.runs.Run` or (meta, series) pairs).
     """
     fig, axes = plt.subplots(1, len(sets), figsize=(3.6 * len(sets) + 0.6, 3.4), sharex=True, sharey=True,
                              squeeze=False)

@@ -35,7 +35,7 @@ from pathlib import Path
 
 from compare.crossval import comparison
 from compare.crossval.result import SeedBatch, XvalResult, XvalSettings
-from compare.errors import BadInput
+from reference.commandline import BadInput
 from compare.execution.jobs import Job, execute
 from compare.measured import hook_cost
 from reference.scenes import load_scene

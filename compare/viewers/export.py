@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.commands import export as add_arguments
-from compare.errors import BadInput
+from reference.commandline import BadInput
 from compare.observables.heap import snapshot_walls
 from compare.observables.order import close_pairs, neighbour_counts
 from reference.commandline import writer_failure

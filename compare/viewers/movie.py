@@ -27,7 +27,7 @@ import numpy as np
 
 from compare.commands import PANEL_INCHES
 from compare.commands import movie as add_arguments
-from compare.errors import BadInput
+from reference.commandline import BadInput
 from compare.viewers.export import snapshot_times, wall_segments, wall_top
 from compare.observables.heap import snapshot_walls
 from reference.commandline import writer_failure

@@ -12,8 +12,8 @@ import json
 import math
 
 from compare.commands import summary as add_arguments
-from compare.crossval.comparison import load_runs, total_weight
-from compare.errors import BadInput
+from compare.observables.runs import load_runs, total_weight
+from reference.commandline import BadInput
 from compare.observables.summary import summarize
 
 
