@@ -29,7 +29,8 @@ ROOM_BOUNDARIES = {
                           "compare.reproduce", "compare.cli"),
     "compare.crossval": ("compare.bench", "compare.viewers", "compare.studies", "compare.reproduce", "compare.cli"),
     "compare.bench": ("compare.crossval", "compare.viewers", "compare.studies", "compare.reproduce", "compare.cli"),
-    "compare.viewers": ("compare.execution", "compare.bench", "compare.studies", "compare.reproduce", "compare.cli"),
+    "compare.viewers": ("compare.crossval", "compare.execution", "compare.bench", "compare.studies", "compare.reproduce",
+                        "compare.cli"),
     "compare.studies": ("compare.bench", "compare.reproduce", "compare.cli"),
 }
 
