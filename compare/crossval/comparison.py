@@ -120,9 +120,10 @@ def observe_run(run: Run, transient: int | None = None) -> dict[str, Value]:
         sc = scene_with_window(sc, first, last)
         out = {}
         out["heap_angle"] = value(summary.heap_estimate(s, sc), "deg", window)
-        for key, series, unit in [("coordination", s["coordination"], "contacts/particle")] + [
-                (name, s["wall_force"][:, w, c], "dyn") for name, w, c in WALL_COMPONENTS]:
-            out[key] = value(stats.time_average(s["step"], series, first, last), unit, window)
+        means = summary.time_means(s, sc)
+        out["coordination"] = value(means["coordination"], "contacts/particle", window)
+        for name, _, _ in WALL_COMPONENTS:
+            out[name] = value(means[name], "dyn", window)
         if drive_frequency(sc) is not None:
             out.update(observe_cycles(s, sc))
     except ValueError as err:

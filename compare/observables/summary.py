@@ -91,15 +91,21 @@ def strobe_summary(series: dict, scene: dict) -> dict:
             "height_per_cycle_cm": [float(v) for v in s.height]}
 
 
-def series_means(series: dict, scene: dict, weight: float) -> dict:
-    """Time averages over the window of coordination, kinetic energy per disc (erg) and the wall forces (dyn)."""
+def time_means(series: dict, scene: dict) -> dict[str, stats.Estimate]:
+    """Time averages over the scene's analysis window: ``coordination`` (contacts/particle),
+    ``kinetic_energy_per_disc`` (erg) and each wall force component of :data:`WALL_COMPONENTS` (dyn)."""
     first, last = analysis_window(scene, int(series["step"][-1]))
     steps, n = series["step"], len(series["radius"])
     out = {"coordination": stats.time_average(steps, series["coordination"], first, last),
            "kinetic_energy_per_disc": stats.time_average(steps, series["kinetic_energy"] / n, first, last)}
     for name, w, c in WALL_COMPONENTS:
         out[name] = stats.time_average(steps, series["wall_force"][:, w, c], first, last)
-    result = {k: estimate_dict(e, scene) for k, e in out.items()}
+    return out
+
+
+def series_means(series: dict, scene: dict, weight: float) -> dict:
+    """:func:`time_means` as plain dicts with their windows in every unit, and the total weight (dyn)."""
+    result = {k: estimate_dict(e, scene) for k, e in time_means(series, scene).items()}
     result["weight_dyn"] = weight
     return result
 
