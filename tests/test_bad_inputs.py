@@ -10,12 +10,11 @@ always stops after validating the scene, never settling).
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -26,24 +25,17 @@ from reference import cli as reference_cli
 from reference import packing
 from reference.scenes import load_scene
 from reference.scenes.schema import SCHEMA, Field
+from tests.support.cli import PYTHON, environment, run_module
+from tests.support.files import paths_under
+from tests.support.processes import default_sigint
 
-ROOT = Path(__file__).resolve().parents[1]
-PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable
 SMALL = {"box.n": 30, "box.width": 1.5, "run.sample_every": 20, "run.snapshot_every": 100,
          "observables.transient_steps": 0}
 SETS = [word for key, value in SMALL.items() for word in ("--set", f"{key}={value}")]
 RUN_STEPS = 200
 # Unreachable scheduler: nothing listens on port 1 of loopback; the connect timeout keeps the refusal short.
-ENV = dict(os.environ, PYTHONPATH=str(ROOT), DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT="2s")
-
-
-def command(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([PYTHON, "-m", *args], cwd=cwd, env=ENV, capture_output=True, text=True,
-                          timeout=timeout)
-
-
-def tree(root: Path) -> set[str]:
-    return {str(p.relative_to(root)) for p in root.rglob("*")}
+ENV = environment({"DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"})
+command = partial(run_module, env=ENV, timeout=120)
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +116,7 @@ COMPARE_CASES = [
 @pytest.mark.parametrize("argv, word", [c[1:] for c in REFERENCE_CASES + COMPARE_CASES],
                          ids=[f"{c[1].split()[0]}-{c[0]}" for c in REFERENCE_CASES + COMPARE_CASES])
 def test_bad_input_is_one_line_exit_2_and_leaves_nothing(inputs, tmp_path, argv, word):
-    before_inputs, before_here = tree(inputs), tree(tmp_path)
+    before_inputs, before_here = paths_under(inputs), paths_under(tmp_path)
     args = argv.format(d=inputs, sets=" ".join(SETS)).split()
     result = command(*args, cwd=tmp_path)
     lines = result.stderr.strip().splitlines()
@@ -133,7 +125,7 @@ def test_bad_input_is_one_line_exit_2_and_leaves_nothing(inputs, tmp_path, argv,
     # one error line, the last (progress lines before it are allowed: a sweep says what it found first)
     assert "Traceback" not in result.stderr and errors == lines[-1:], result.stderr
     assert word in errors[0], errors[0]
-    assert tree(tmp_path) == before_here and tree(inputs) == before_inputs
+    assert paths_under(tmp_path) == before_here and paths_under(inputs) == before_inputs
 
 
 def test_mixed_sets_are_compared_only_when_allowed_and_the_differences_are_printed(inputs):
@@ -197,16 +189,10 @@ def test_pack_replaces_a_packing_only_with_force(inputs, tmp_path):
     result = command("reference", "pack", "asym-shear", *SETS, "--seed", "3", "--out", str(target), "--force",
                      cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    assert packing.load_packing(target)["seed"] == 3 and tree(tmp_path) == {"p.npz"}
+    assert packing.load_packing(target)["seed"] == 3 and paths_under(tmp_path) == {"p.npz"}
     shutil.copyfile(inputs / "truncated.npz", target)
     result = command("reference", "pack", "asym-shear", *SETS, "--out", str(target), "--force", cwd=tmp_path)
     assert result.returncode == 2 and target.read_bytes() == (inputs / "truncated.npz").read_bytes()
-
-
-def default_sigint() -> None:
-    """In the child before exec: SIGINT back to its default, so that Python turns it into KeyboardInterrupt even
-    when the tests run from a background job (which starts with SIGINT ignored, and Python keeps it so)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def interrupted_run(inputs: Path, tmp_path: Path) -> Path:

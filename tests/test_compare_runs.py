@@ -1,4 +1,5 @@
-"""Comparison logic on synthetic run directories written with reference.outputs.Recorder (no YADE needed)."""
+"""Comparison logic on synthetic run directories written with reference.outputs.Recorder (no YADE needed;
+:func:`tests.support.runs.write_run`)."""
 import math
 
 import numpy as np
@@ -9,34 +10,7 @@ from compare.crossval import comparison
 from compare.crossval import tolerances as tol
 from reference.outputs import Recorder
 from reference.scenes import load_scene
-
-N = 30
-RADIUS = np.full(N, 0.05)
-X = 0.05 + 0.1 * np.arange(N)  # one layer across the 3 cm box
-
-
-def tilted_layer(theta_deg):
-    """Positions (N, 2) of one layer of discs whose surface has slope tan θ (rising to the right)."""
-    return np.column_stack((X, 1.0 + math.tan(math.radians(theta_deg)) * (X - 1.5)))
-
-
-def write_run(path, theta=20.0, noise=0.5, seed=0, steps=20000, every=100, fx=300.0, contacts=50, meta=None):
-    """A complete synthetic asym-shear run: θ(t) = theta + white noise; constant wall forces plus noise."""
-    scene = load_scene("asym-shear", {"box.n": N, "run.steps": steps, "observables.transient_steps": 0})
-    rng = np.random.default_rng(seed)
-    rec = Recorder(path, {"engine": "synthetic", "engine_version": "0", "law": "lee1993",
-                          "options": scene["options"], "integrator": {"name": "leapfrog"}, "scene": scene,
-                          "seed": seed, "steps": steps, "dt": 5e-5, **(meta or {})}, RADIUS)
-    rec.start()
-    for step in range(0, steps + 1, every):
-        pos = tilted_layer(theta + noise * rng.normal())
-        wall_pos = np.array([[0.0, -0.2 * step * 5e-5], [3.0, 0.2 * step * 5e-5], [0.0, 0.0]])
-        wall_force = np.array([[fx, -50.0], [-fx, 80.0], [0.0, 200.0]]) + rng.normal(0, 3.0, (3, 2))
-        rec.sample(step, step * 5e-5, math.nan, wall_pos, wall_force, contacts + int(rng.integers(-2, 3)), 1e-3)
-        rec.snapshot(step, pos, np.zeros((N, 2)))  # θ is read from the snapshots
-    rec.finish(steps)
-    return path
-
+from tests.support.runs import SHEAR_N, SHEAR_RADIUS, tilted_layer, write_run
 
 @pytest.fixture
 def runs(tmp_path):
@@ -74,9 +48,9 @@ def test_theta_shifted_within_the_floor_agrees(runs):
 
 def test_incomplete_run_exits_2_with_message(runs, tmp_path, capsys):
     a = runs("a")
-    scene = load_scene("asym-shear", {"box.n": N})
+    scene = load_scene("asym-shear", {"box.n": SHEAR_N})
     rec = Recorder(tmp_path / "killed", {"engine": "synthetic", "law": "lee1993", "options": {}, "integrator": {},
-                                         "scene": scene, "seed": 1, "steps": 10, "dt": 5e-5}, RADIUS)
+                                         "scene": scene, "seed": 1, "steps": 10, "dt": 5e-5}, SHEAR_RADIUS)
     rec.start()  # never finished: status 'running'
     assert cli.main(["runs", a, str(tmp_path / "killed")]) == 2
     err = capsys.readouterr().err
@@ -84,9 +58,9 @@ def test_incomplete_run_exits_2_with_message(runs, tmp_path, capsys):
 
 
 def test_failed_and_missing_runs_exit_2(runs, tmp_path, capsys):
-    scene = load_scene("asym-shear", {"box.n": N})
+    scene = load_scene("asym-shear", {"box.n": SHEAR_N})
     rec = Recorder(tmp_path / "failed", {"engine": "synthetic", "law": "lee1993", "options": {}, "integrator": {},
-                                         "scene": scene, "seed": 1, "steps": 10, "dt": 5e-5}, RADIUS)
+                                         "scene": scene, "seed": 1, "steps": 10, "dt": 5e-5}, SHEAR_RADIUS)
     rec.start()
     rec.fail("BlowUp: test")
     assert cli.main(["runs", runs("a"), str(tmp_path / "failed")]) == 2

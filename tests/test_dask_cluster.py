@@ -4,8 +4,8 @@ starts them, all bound to 127.0.0.1; ``python3 -m compare sweep --executor dask=
 One worker (its nanny and worker process, and the task it runs) is killed while it runs a task, after another
 point has finished: the sweep still completes every point on the remaining worker, and the runs finished
 before the kill are not run again. Every process of the cluster is killed at the end, whatever the outcome.
-The scene and sweep are those of tests/test_sweep.py (40 discs sheared by the sidewalls), with six points
-long enough (1500–2000 steps) that a task is still running when the first one finishes.
+The scene and sweep are those of tests/test_sweep.py (tests/support/sweeps.py: 40 discs sheared by the
+sidewalls), with six points long enough (1500–2000 steps) that a task is still running when the first one finishes.
 """
 import json
 import os
@@ -19,13 +19,14 @@ from pathlib import Path
 import pytest
 
 from compare.execution import sweep as sw
-from test_sweep import SCENE, loopback_only, sweep_text
+from tests.support.cli import environment, python_m
+from tests.support.processes import loopback_only
+from tests.support.sweeps import SWEEP_SCENE, sweep_text
 
 pytestmark = pytest.mark.slow
 psutil = pytest.importorskip("psutil")
 
 ROOT = Path(__file__).resolve().parents[1]
-PY = "/usr/bin/python3"
 DASK = "/usr/bin/dask"  # Debian 12's python3-distributed: `dask scheduler`, `dask worker` (and dask-scheduler)
 START_TIMEOUT_S = 60      # a cold start of python3 + distributed on a loaded 2-core machine takes a few seconds
 SWEEP_TIMEOUT_S = 180     # generous bound for a sweep of about 30 s, so a hung cluster fails instead of blocking
@@ -52,7 +53,7 @@ def kill_group(proc: subprocess.Popen) -> None:
     proc.wait()
 
 
-def tree(proc: subprocess.Popen) -> list:
+def process_tree(proc: subprocess.Popen) -> list:
     """psutil processes of ``proc`` and all its descendants (empty when it is gone)."""
     try:
         parent = psutil.Process(proc.pid)
@@ -77,7 +78,7 @@ def cluster(tmp: Path, n_workers: int = 2):
             time.sleep(0.1)
         assert info.exists(), (tmp / "scheduler.log").read_text()
         address = json.loads(info.read_text())["address"]
-        env = {**os.environ, "PYTHONPATH": str(ROOT)}
+        env = environment()
         for k in range(n_workers):
             procs.append(spawn([DASK, "worker", address, "--host", "127.0.0.1", "--nworkers", "1", "--nthreads",
                                 "1", "--dashboard-address", "127.0.0.1:0", "--name", f"w{k}", "--local-directory",
@@ -95,7 +96,7 @@ def cluster(tmp: Path, n_workers: int = 2):
 
 def running_task(worker: subprocess.Popen) -> bool:
     """Whether a worker runs a sweep task now: a ``reference batch`` child in its process tree."""
-    for p in tree(worker):
+    for p in process_tree(worker):
         try:
             command = p.cmdline()
         except psutil.NoSuchProcess:
@@ -108,7 +109,7 @@ def running_task(worker: subprocess.Popen) -> bool:
 @pytest.fixture
 def sweep_file(tmp_path):
     scene = tmp_path / "scene.toml"
-    scene.write_text(SCENE)
+    scene.write_text(SWEEP_SCENE)
     path = tmp_path / "sweep-test.toml"
     path.write_text(sweep_text(scene, [(v, 1500 + round(500 * v)) for v in (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)]))
     return path
@@ -120,9 +121,8 @@ def test_sweep_survives_a_killed_worker(sweep_file, tmp_path):
     jobs = sweep_spec.jobs
     with cluster(tmp_path) as (address, scheduler, workers):
         assert address.startswith("tcp://127.0.0.1:")
-        command = [PY, "-m", "compare", "sweep", str(sweep_file), "--engine", "reference",
-                   "--executor", f"dask={address}", "--out", str(root)]
-        sweep = spawn(command, tmp_path / "sweep.log", cwd=ROOT)
+        sweep = spawn(python_m("compare", "sweep", sweep_file, "--engine", "reference", "--executor",
+                               f"dask={address}", "--out", root), tmp_path / "sweep.log", cwd=ROOT)
         procs = [scheduler, *workers, sweep]
         try:
             killed, finished_before, listening = None, {}, []
@@ -131,7 +131,7 @@ def test_sweep_survives_a_killed_worker(sweep_file, tmp_path):
                 busy = [w for w in workers if running_task(w)]
                 done = [j for j in jobs if j.done(root)]
                 if killed is None and busy and done:
-                    listening = loopback_only([p.pid for proc in procs for p in tree(proc)])
+                    listening = loopback_only([p.pid for proc in procs for p in process_tree(proc)])
                     finished_before = {j: (j.run_dir(root) / "meta.json").stat().st_mtime_ns for j in done}
                     killed = busy[0]
                     kill_group(killed)
@@ -142,7 +142,7 @@ def test_sweep_survives_a_killed_worker(sweep_file, tmp_path):
         log = (tmp_path / "sweep.log").read_text()
         assert killed is not None, "no worker was killed (the sweep finished too fast?)\n" + log
         assert listening == [], listening  # every server of the cluster and of the sweep on loopback
-        assert tree(killed) == []  # the killed worker's nanny, worker process and task are gone
+        assert process_tree(killed) == []  # the killed worker's nanny, worker process and task are gone
         assert rc == 0, log
         assert all(j.done(root) for j in jobs)
         assert 0 < len(finished_before) < len(jobs)
@@ -151,4 +151,4 @@ def test_sweep_survives_a_killed_worker(sweep_file, tmp_path):
         results = sw.collect(sweep_spec, root)
         assert [r.status for r in results] == ["complete"] * len(jobs)
         assert (root / "sweep-reference-lee1993.csv").read_text().count(",complete,") == len(jobs)
-    assert all(tree(p) == [] for p in procs)  # the whole cluster is gone
+    assert all(process_tree(p) == [] for p in procs)  # the whole cluster is gone

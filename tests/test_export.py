@@ -7,6 +7,7 @@ with the exporter's neighbour search); times and walls come from the run's sampl
 """
 import json
 import subprocess
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -14,22 +15,20 @@ import pytest
 
 from compare.viewers import export
 from reference.outputs import load_run
+from tests.support.cli import ROOT, python_m, run_module
 
-ROOT = Path(__file__).resolve().parents[1]
-PY = "/usr/bin/python3"
 vtk_io = pytest.importorskip("vtkmodules.vtkIOXML", reason="python3-vtk9 is not installed")
 
 
 def small_run(out: Path) -> Path:
     """A complete reference run: 40 discs sheared for 2000 steps, a snapshot every 500 steps."""
-    subprocess.run([PY, "-m", "reference", "run", "asym-shear", "--steps", "2000", "--seed", "2",
-                    "--set", "observables.transient_steps=1000", "--set", "box.n=40",
-                    "--set", "run.snapshot_every=500", "--out", str(out), "--quiet"], cwd=ROOT, check=True)
+    subprocess.run(python_m("reference", "run", "asym-shear", "--steps", "2000", "--seed", "2",
+                            "--set", "observables.transient_steps=1000", "--set", "box.n=40",
+                            "--set", "run.snapshot_every=500", "--out", out, "--quiet"), cwd=ROOT, check=True)
     return out
 
 
-def cli(*argv) -> subprocess.CompletedProcess:
-    return subprocess.run([PY, "-m", "compare", *map(str, argv)], cwd=ROOT, capture_output=True, text=True)
+cli = partial(run_module, "compare")
 
 
 @pytest.fixture(scope="module")

@@ -24,20 +24,16 @@ from hypothesis import HealthCheck, assume, given, settings, strategies as st
 from reference import packing
 from reference.outputs import RunIncomplete, load_run, read_meta
 from reference.scenes import SceneError, load_scene, load_sweep
+from tests.support.cli import PYTHON, environment
+from tests.support.files import paths_under
 
-ROOT = Path(__file__).resolve().parents[1]
-PYTHON = "/usr/bin/python3"
 SMALL = {"box.n": 30, "box.width": 1.5, "run.sample_every": 20, "run.snapshot_every": 100,
          "observables.transient_steps": 0}
 SETS = " ".join(f"--set {key}={value}" for key, value in SMALL.items())
-ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+ENV = environment()
 NO_BATCH_ENV = dict(ENV, PATH="/nonexistent")  # neither yade-batch nor unshare on it
 PROPERTY = settings(max_examples=60, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
-
-
-def tree(root: Path) -> set[str]:
-    return {str(p.relative_to(root)) for p in root.rglob("*")}
 
 
 @pytest.fixture(scope="module")
@@ -162,7 +158,7 @@ def write_meta(name):
     return setup
 
 
-def series_of(inputs: Path) -> dict:
+def read_series(inputs: Path) -> dict:
     with np.load(inputs / "run" / "series.npz") as data:
         return {k: data[k] for k in data.files}
 
@@ -188,11 +184,11 @@ def write_series(name):
     def setup(inputs: Path, d: Path) -> None:
         shutil.copytree(inputs / "run", d / "run")
         (d / "run" / "series.npz").unlink()
-        np.savez_compressed(d / "run" / "series.npz", **SERIES[name](series_of(inputs)))
+        np.savez_compressed(d / "run" / "series.npz", **SERIES[name](read_series(inputs)))
     return setup
 
 
-def explicit_scene(nan_at: int | None = None, below_floor_at: int | None = None) -> bytes:
+def explicit_scene_bytes(nan_at: int | None = None, below_floor_at: int | None = None) -> bytes:
     """An explicit start of the small box used as given (30 discs of radius 0.08 cm on a 0.2 cm grid) with a
     NaN coordinate, or a disc below the floor."""
     pos = [[0.1 + 0.2 * (k % 7), 0.1 + 0.2 * (k // 7)] for k in range(30)]
@@ -210,8 +206,8 @@ SCENES = {  # name -> the bytes of a malformed scene file
     "not-utf8": b'name = "caf\xe9"\n',
     "velocity-nan": b'[walls.left]\nmotion = "velocity"\nvelocity = [nan, 0.0]\n',
     "velocity-three": b'[walls.left]\nmotion = "velocity"\nvelocity = [0.0, 1.0, 2.0]\n',
-    "explicit-nan": explicit_scene(nan_at=3),
-    "explicit-below-floor": explicit_scene(below_floor_at=3),
+    "explicit-nan": explicit_scene_bytes(nan_at=3),
+    "explicit-below-floor": explicit_scene_bytes(below_floor_at=3),
 }
 SCENE_WORDS = {"box-scalar": "'box'", "box-array-of-tables": "'box'", "not-utf8": "offset 11",
                "velocity-nan": "walls.left.velocity", "velocity-three": "walls.left.velocity",
@@ -243,7 +239,7 @@ SWEEP_WORDS = {"seeds-text": "'seeds'", "seeds-negative": "'seeds'", "seeds-floa
                "set-number": "'set'", "base-number": "'base'", "labels-repeat": "label"}
 
 
-def sweep_text(name: str) -> bytes:
+def sweep_bytes(name: str) -> bytes:
     top, points = SWEEPS[name]
     keys = {**SWEEP, **top}
     return ("".join(f"{k} = {v}\n" for k, v in keys.items()) + points).encode()
@@ -341,7 +337,7 @@ CASES += [(f"scene-{name}-{cmd.split()[0]}", None, cmd + " " + sets, ("asym-shea
           for name, sets, word in (("velocity-nan-set", "--set walls.left.velocity=[nan,0]", "walls.left.velocity"),
                                    ("disc-count-huge", "--set box.n=1000000000", "GiB"))
           for cmd in ("reference pack asym-shear --out p.npz", "yade_scenes run asym-shear --out r")]
-CASES += [(f"sweep-{n}-{cmd.split()[1]}", write_bytes("bad.toml", sweep_text(n)), cmd, ("bad.toml", SWEEP_WORDS[n]))
+CASES += [(f"sweep-{n}-{cmd.split()[1]}", write_bytes("bad.toml", sweep_bytes(n)), cmd, ("bad.toml", SWEEP_WORDS[n]))
           for n in SWEEPS
           for cmd in ("yade_scenes batch-table {d}/bad.toml --out t.table",
                       "compare sweep {d}/bad.toml --engine reference --steps 20 --out sw")]
@@ -361,7 +357,7 @@ def test_malformed_input_is_one_line_exit_2_and_leaves_nothing(inputs, tmp_path,
     cwd.mkdir()
     if setup is not None:
         setup(inputs, d)
-    before = tree(tmp_path)
+    before = paths_under(tmp_path)
     env = NO_BATCH_ENV if argv.startswith("yade_scenes batch ") else ENV
     result = subprocess.run([PYTHON, "-m", *argv.format(d=d).split()], cwd=cwd, env=env, capture_output=True,
                             text=True, timeout=300)
@@ -370,7 +366,7 @@ def test_malformed_input_is_one_line_exit_2_and_leaves_nothing(inputs, tmp_path,
     assert result.returncode == 2, result.stderr
     assert "Traceback" not in result.stderr and errors == lines[-1:], result.stderr
     assert all(word in errors[0] for word in words), errors[0]
-    assert tree(tmp_path) == before
+    assert paths_under(tmp_path) == before
 
 
 # -- (b) properties -----------------------------------------------------------------------------------------
@@ -452,7 +448,7 @@ def test_random_meta_json_is_refused_as_bad_input(inputs, tmp_path, data, status
        shape=SHAPES, dtype=DTYPES)
 def test_random_series_are_refused_as_bad_input(inputs, tmp_path, key, shape, dtype):
     """series.npz (valid CRC) with one array of a random shape or dtype: load_run raises RunIncomplete."""
-    series = series_of(inputs)
+    series = read_series(inputs)
     good = series[key]
     array = np.zeros(shape, dtype)
     assume(array.shape != good.shape or array.dtype.kind not in "iuf")
@@ -603,4 +599,4 @@ def test_random_batch_specs_are_refused_before_any_file_is_written(tmp_path, cap
     code = reference_cli.main(["batch", str(tmp_path / "spec.json"), "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and err[0].startswith("error: ") and "spec.json" in err[0], err
-    assert tree(work) == set()
+    assert paths_under(work) == set()

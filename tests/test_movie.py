@@ -9,6 +9,7 @@ import shutil
 import signal
 import subprocess
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -16,9 +17,8 @@ import pytest
 from PIL import Image
 
 from compare.viewers import movie
+from tests.support.cli import ROOT, python_m, run_module
 
-ROOT = Path(__file__).resolve().parents[1]
-PY = "/usr/bin/python3"
 DPI = 40  # small frames: 160 px per panel
 
 
@@ -27,9 +27,9 @@ def runs(tmp_path_factory):
     """(run with 41 snapshots, a copy keeping every other snapshot)."""
     d = tmp_path_factory.mktemp("movie")
     a = d / "a"
-    subprocess.run([PY, "-m", "reference", "run", "asym-shear", "--steps", "4000", "--seed", "2",
-                    "--set", "observables.transient_steps=1000", "--set", "box.n=40",
-                    "--set", "run.snapshot_every=100", "--out", str(a), "--quiet"], cwd=ROOT, check=True)
+    subprocess.run(python_m("reference", "run", "asym-shear", "--steps", "4000", "--seed", "2",
+                            "--set", "observables.transient_steps=1000", "--set", "box.n=40",
+                            "--set", "run.snapshot_every=100", "--out", a, "--quiet"), cwd=ROOT, check=True)
     b = d / "b"
     b.mkdir()
     (b / "meta.json").write_text((a / "meta.json").read_text())
@@ -39,9 +39,7 @@ def runs(tmp_path_factory):
     return a, b
 
 
-def cli(*argv, **kwargs):
-    return subprocess.run([PY, "-m", "compare", "movie", *map(str, argv)], cwd=ROOT, capture_output=True,
-                          text=True, **kwargs)
+cli = partial(run_module, "compare", "movie")
 
 
 def gif_frames(path: Path) -> list[np.ndarray]:
@@ -192,7 +190,7 @@ def test_sigterm_mid_movie_leaves_nothing(runs, tmp_path):
     if shutil.which("ffmpeg") is None:
         pytest.skip("ffmpeg is not installed")
     out = tmp_path / "a.mp4"
-    proc = subprocess.Popen([PY, "-m", "compare", "movie", str(runs[0]), "--out", str(out), "--trails", "5"],
+    proc = subprocess.Popen(python_m("compare", "movie", runs[0], "--out", out, "--trails", "5"),
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         while proc.poll() is None and not list(tmp_path.glob(".a.partial-*")):

@@ -12,25 +12,21 @@ bytes) before and after.
 """
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
-import sys
+from functools import partial
 from pathlib import Path
 
 import pytest
 
 from reference import ownership
+from tests.support.cli import PYTHON, ROOT, environment, run_module
 
-ROOT = Path(__file__).resolve().parents[1]
-PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable
 SMALL = ["--set", "box.n=30", "--set", "box.width=1.5", "--set", "run.sample_every=20",
          "--set", "run.snapshot_every=100", "--set", "observables.transient_steps=0"]
 
 
-def command(*args, cwd: Path, env: dict | None = None, timeout: float = 180) -> subprocess.CompletedProcess:
-    return subprocess.run([PYTHON, "-m", *map(str, args)], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout, env={**os.environ, "PYTHONPATH": str(ROOT), **(env or {})})
+command = partial(run_module, timeout=180)
 
 
 def snapshot(root: Path) -> dict[str, bytes]:
@@ -182,7 +178,7 @@ with writer_lock(Path(sys.argv[1])):
 def holder(path: Path) -> subprocess.Popen:
     """A process that holds the writer lock of ``path`` (for up to a minute), once it has printed 'held'."""
     proc = subprocess.Popen([PYTHON, "-c", HOLD, str(path)], stdout=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+                            env=environment())
     assert proc.stdout.readline().strip() == "held"
     return proc
 
@@ -225,7 +221,7 @@ def test_two_runs_into_one_directory_give_one_run_and_one_refusal(tmp_path):
     """Started together (before, both exited 0 and one run was lost): one completes, the other is refused
     (busy, or the directory already holds a run), and the run left is complete and whole."""
     argv = [PYTHON, "-m", "reference", "run", "asym-shear", *SMALL, "--steps", "3000", "--out", "D", "--quiet"]
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = environment()
     procs = [subprocess.Popen(argv, cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True) for _ in range(2)]
     results = sorted((p.wait(timeout=300), p.stderr.read()) for p in procs)
     assert [rc for rc, _ in results] == [0, 2], results

@@ -9,6 +9,7 @@ from reference.impact import impact, lee_force, mindlin_force
 from reference.laws import hertz_mindlin
 from reference.mapping import NU, mindlin_contact_parameters, mindlin_materials
 from reference.scenes import load_scene
+from tests.support.impact import explicit_impact_scene, hertz_expectation, impact_dt, undamped
 
 
 @pytest.mark.parametrize("preset", ["asym-shear", "vibrated-bottom"])
@@ -155,32 +156,6 @@ def test_cap_bounds_the_length_of_the_shear_vector():
 
 
 # -- the mapping at the scene's actual radii: with damping and friction off the native law is exact Hertz --------
-HERTZ_CONTACT_TIME = 2.9432752  # t_c = C δ_max / v0 for F = k δ^1.5 (shared/notes/verification.md)
-
-
-def hertz_expectation(m_e, k, v0):
-    """δ_max (cm), F_max (dyn) and contact time (s) of an undamped Hertz impact at relative speed v0."""
-    d = (5 * m_e * v0 ** 2 / (4 * k)) ** 0.4
-    return d, k * d ** 1.5, HERTZ_CONTACT_TIME * d / v0
-
-
-def impact_scene(pos, radius, vel, width, dt, steps, contact):
-    """An explicit scene given as such (no settling), without gravity; ``particles.mean`` left at the schema's
-    default, as in any scene file that lists its discs."""
-    from reference.scenes import resolve
-    raw = {"name": "impact", "box": {"width": width, "n": len(radius)}, "gravity": 0.0,
-           "particles": {"radii": "explicit", "pos": pos, "radius": radius, "vel": vel, "min": min(radius),
-                         "max": max(radius)},
-           "packing": {"as_given": "an impact starts from the given velocities"},
-           "run": {"dt": dt, "steps": steps, "sample_every": 1, "snapshot_every": 1}, "contact": contact}
-    return resolve(raw)
-
-
-def undamped(kind, kn=2e6):
-    """Every pair kind without damping or friction (the mapping matches β for each kind), ``kind`` with k_n."""
-    return {k: {"kn": kn if k == kind else 2e6, "gn": 0.0, "gs": 0.0, "mu": 0.0} for k in ("particle", "side", "bottom")}
-
-
 def track_impact(scene, law="hertz-mindlin"):
     """Step the reference one step at a time; returns (max overlap, contact steps, final velocities (N, 2))."""
     from reference.packing import explicit_packing
@@ -196,10 +171,6 @@ def track_impact(scene, law="hertz-mindlin"):
     return overlaps.max(), int((overlaps > 0).sum()), np.array(sim.integrator.vel)
 
 
-def impact_dt(m_e, kn, v0, per_contact=2000):
-    return hertz_expectation(m_e, kn, v0)[2] / per_contact
-
-
 @pytest.mark.parametrize("a", [0.05, 0.12, 1.0])
 def test_native_wall_impact_is_exact_hertz_at_any_radius(a):
     """One disc onto the bottom wall: kno = Lee's kn at the scene's own radius, so δ_max, t_c and e = 1 are
@@ -208,8 +179,8 @@ def test_native_wall_impact_is_exact_hertz_at_any_radius(a):
     m = math.pi * 0.5 * a * a
     dt = impact_dt(m, kn, v0)
     d_max, _, t_c = hertz_expectation(m, kn, v0)
-    scene = impact_scene([[0.5 * 3 * a, a + 20 * v0 * dt]], [a], [[0.0, -v0]], 3 * a, dt, int(1.6 * t_c / dt) + 40,
-                         undamped("bottom", kn))
+    scene = explicit_impact_scene([[0.5 * 3 * a, a + 20 * v0 * dt]], [a], [[0.0, -v0]], 3 * a, dt,
+                                  int(1.6 * t_c / dt) + 40, undamped("bottom", kn))
     p = mindlin_contact_parameters(scene, "bottom", np.array([a]))
     assert p["kno"][0] == pytest.approx(kn, rel=1e-9) and p["betan"] == 0.0
     d, contact_steps, vel = track_impact(scene)
@@ -227,8 +198,8 @@ def test_native_pair_impact_is_exact_hertz_at_any_radius(a):
     d_max, _, t_c = hertz_expectation(m_e, kn, v0)
     gap = 20 * v0 * dt
     pos = [[2 * a, 3 * a], [4 * a + gap, 3 * a]]
-    scene = impact_scene(pos, [a, a], [[v0 / 2, 0.0], [-v0 / 2, 0.0]], 7 * a, dt, int(1.6 * t_c / dt) + 40,
-                         undamped("particle", kn))
+    scene = explicit_impact_scene(pos, [a, a], [[v0 / 2, 0.0], [-v0 / 2, 0.0]], 7 * a, dt,
+                                  int(1.6 * t_c / dt) + 40, undamped("particle", kn))
     p = mindlin_contact_parameters(scene, "particle", np.array([a]), np.array([a]))
     assert p["kno"][0] == pytest.approx(kn, rel=1e-9)
     d, contact_steps, vel = track_impact(scene)
@@ -239,7 +210,7 @@ def test_native_pair_impact_is_exact_hertz_at_any_radius(a):
 
 def test_mapping_takes_the_mean_of_explicit_radii():
     from reference.mapping import reference_radius
-    scene = impact_scene([[0.3, 0.3], [0.7, 0.3]], [0.1, 0.2], [], 1.0, 1e-6, 10, {})
+    scene = explicit_impact_scene([[0.3, 0.3], [0.7, 0.3]], [0.1, 0.2], [], 1.0, 1e-6, 10, {})
     assert scene["particles"]["mean"] != pytest.approx(0.15)  # the schema's default, not the discs' mean
     assert reference_radius(scene) == pytest.approx(0.15)
     assert reference_radius(load_scene("asym-shear")) == load_scene("asym-shear")["particles"]["mean"]

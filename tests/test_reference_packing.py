@@ -1,7 +1,5 @@
 """Packing starts: lattices of monodisperse discs, explicit positions settled or used as given."""
-import subprocess
-import sys
-from pathlib import Path
+from functools import partial
 
 import numpy as np
 import pytest
@@ -9,16 +7,13 @@ import pytest
 from compare.observables.order import order_parameters
 from reference import packing
 from reference.scenes import SceneError, load_scene
+from tests.support.cli import run_module
 
-ROOT = Path(__file__).resolve().parents[1]
 # A settled crystal keeps bond order ψ > 0.95 (perfect lattice: 1; gravity compression and the walls leave it
 # above 0.99); the random start of the same discs is polycrystalline, ψ6 ≈ 0.8 (the check can fail, see below).
 CRYSTAL = 0.95
 
-
-def cli(*args):
-    return subprocess.run([sys.executable, "-m", "reference", *args], cwd=ROOT, capture_output=True, text=True,
-                          timeout=300)
+cli = partial(run_module, "reference")
 
 
 @pytest.mark.parametrize("start, order, other", [("hexagonal", "psi6", "psi4"), ("square", "psi4", "psi6")])

@@ -1,8 +1,6 @@
 """Scene files, packings, neighbour lists, run outputs and the reference CLI."""
 import json
-import subprocess
-import sys
-from pathlib import Path
+from functools import partial
 
 import numpy as np
 import pytest
@@ -12,8 +10,8 @@ from reference.contacts import NeighbourList
 from reference.engine import run
 from reference.outputs import RunIncomplete, load_run
 from reference.scenes import SceneError, list_presets, load_scene, load_sweep, parse_override, sweep_runs
+from tests.support.cli import run_module
 
-ROOT = Path(__file__).resolve().parents[1]
 PAPER_PRESETS = {"asym-shear", "sym-shear", "vibrated-bottom", "vibrated-box", "mono-shear"}
 SMALL = {"box.n": 30, "box.width": 1.5, "run.steps": 200, "run.sample_every": 20, "run.snapshot_every": 100,
          "observables.transient_steps": 0}
@@ -137,9 +135,7 @@ def test_run_directory_schema_and_incomplete_runs(tmp_path):
         load_run(tmp_path / "r")
 
 
-def cli(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "reference", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=300)
+cli = partial(run_module, "reference")
 
 
 def test_cli_list_and_bad_input_exit_2_write_nothing(tmp_path):

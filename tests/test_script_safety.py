@@ -8,19 +8,17 @@ comment tokens, and by evaluating its literals. Generating a script needs no YAD
 import ast
 import io
 import subprocess
-import sys
 import tokenize
-from pathlib import Path
+from functools import partial
 
 import pytest
 from hypothesis import given, settings, strategies as st
 
 from reference.packing import make_packing, save_packing
 from reference.scenes import load_scene
+from tests.support.cli import ROOT, python_m, run_module
 from yade_scenes.script import generate
 
-REPO = Path(__file__).resolve().parents[1]
-PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable
 SMALL = {"box.n": 5, "box.width": 1.0}            # a packing of 5 discs settles in seconds
 LAWS = ("lee1993", "hertz-mindlin")
 HOSTILE = [
@@ -117,9 +115,7 @@ def packing_file(packing, tmp_path_factory):
     return path
 
 
-def cli(*args):
-    return subprocess.run([PYTHON, "-m", "yade_scenes", "script", *map(str, args)], cwd=REPO, capture_output=True,
-                          text=True, timeout=120)
+cli = partial(run_module, "yade_scenes", "script", timeout=120)
 
 
 def test_scene_file_with_hostile_text_gives_a_safe_script(tmp_path, packing_file):
@@ -158,8 +154,8 @@ def test_an_explicit_start_gives_a_script(tmp_path):
                      'radii = "explicit"\npos = [[1.0, 0.1], [2.0, 0.1]]\nradius = [0.1, 0.1]\nmin = 0.1\n'
                      'max = 0.1\nmean = 0.1\n[packing]\nas_given = "two discs at rest"\n[run]\nsteps = 100\n')
     out = tmp_path / "two.py"
-    done = subprocess.run([PYTHON, "-m", "yade_scenes", "script", str(scene), "--out", str(out)], cwd=tmp_path,
-                          capture_output=True, text=True, env={"PYTHONPATH": str(REPO)})
+    done = subprocess.run(python_m("yade_scenes", "script", scene, "--out", out), cwd=tmp_path,
+                          capture_output=True, text=True, env={"PYTHONPATH": str(ROOT)})
     assert done.returncode == 0, done.stderr
     packing_record = assigned(out.read_text(), "META")["packing"]
     assert packing_record["as_given"] == "two discs at rest" and packing_record["ke_per_particle"] is None

@@ -19,9 +19,10 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-PYTHON = "/usr/bin/python3"
-ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+from tests.support.cli import PYTHON, ROOT, environment
+from tests.support.processes import default_sigint
+
+ENV = environment()
 SMALL = {"box.n": 30, "box.width": 1.5, "run.sample_every": 20, "run.snapshot_every": 100,
          "observables.transient_steps": 0}
 SETS = [word for key, value in SMALL.items() for word in ("--set", f"{key}={value}")]
@@ -30,11 +31,6 @@ HIDDEN_LEFTOVERS = (".tmp", "export-", ".partial-")
 
 
 # --------------------------------------------------------------------------------------------------- helpers
-def default_sigint() -> None:
-    """SIGINT back to its default in the child (a test run from a background job starts with it ignored)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def start(args: list[str], cwd: Path, env: dict = ENV) -> subprocess.Popen:
     return subprocess.Popen([PYTHON, "-m", *args], cwd=cwd, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)

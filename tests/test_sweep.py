@@ -20,39 +20,10 @@ from compare.execution import jobs as jobmod
 from compare.execution import sweep as sw
 from compare.execution import sweep_jobs as sj
 from compare.execution import sweep_results as sr
+from tests.support.processes import loopback_only
+from tests.support.sweeps import SWEEP_SCENE, sweep_text
+from tests.support.yade import needs_yade
 from yade_scenes.batch.tables import read_table
-
-SCENE = """\
-name = "sweep-test"
-description = "40 discs sheared by the sidewalls (sweep tests)"
-[box]
-width = 1.5
-n = 40
-[walls.left]
-motion = "velocity"
-velocity = [0.0, -0.5]
-[walls.right]
-motion = "velocity"
-velocity = [0.0, 0.5]
-[run]
-steps = 300
-sample_every = 10
-snapshot_every = 100
-checkpoint_every = 100
-[packing]
-ke_per_particle = 1e-4
-[observables]
-transient_steps = 100
-"""
-
-
-def sweep_text(scene: Path, points: list[tuple[float, int]], extra: str = "") -> str:
-    text = f'name = "sweep-test"\nbase = "{scene}"\nseeds = [1]\n\n[set]\n"observables.transient_steps" = 100\n\n'
-    for v, steps in points:
-        text += (f'[[points]]\nlabel = "v_s={v}"\nset = {{ "walls.left.velocity" = [0.0, {-v}], '
-                 f'"walls.right.velocity" = [0.0, {v}], "run.steps" = {steps} }}\n\n')
-    return text + extra
-
 
 # A plate driven up at 20 m/s moves a disc radius per step: the run blows up (overlap bound) at once.
 BAD_POINT = ('[[points]]\nlabel = "v_b=2000"\nset = { "walls.bottom.motion" = "velocity", '
@@ -63,7 +34,7 @@ BAD_POINT = ('[[points]]\nlabel = "v_b=2000"\nset = { "walls.bottom.motion" = "v
 def files(tmp_path_factory):
     d = tmp_path_factory.mktemp("sweep")
     scene = d / "scene.toml"
-    scene.write_text(SCENE)
+    scene.write_text(SWEEP_SCENE)
     good = d / "sweep-test.toml"
     good.write_text(sweep_text(scene, [(0.2, 300), (0.5, 320), (1.0, 340), (2.0, 360)]))
     bad = d / "sweep-fail.toml"
@@ -128,20 +99,6 @@ def test_local_sweep_results(local):
     # θ comes from the snapshots (every 100 steps): the window runs from the transient to the last snapshot
     assert all(r.window == (100.0, float(100 * ((300 + 20 * k) // 100))) for k, r in enumerate(results))
     assert all(r.c_dmu is None for r in results)  # no vibration
-
-
-def loopback_only(pids) -> list:
-    """Listening inet sockets of the processes that are not on a loopback address."""
-    import psutil
-    bad = []
-    for pid in pids:
-        try:
-            conns = psutil.Process(pid).connections(kind="inet")
-        except psutil.NoSuchProcess:
-            continue
-        bad += [(pid, c.laddr) for c in conns if c.status == psutil.CONN_LISTEN and
-                c.laddr.ip not in ("127.0.0.1", "::1")]
-    return bad
 
 
 def own_processes() -> list[int]:
@@ -283,11 +240,9 @@ def test_windows_sweeps_resolve():
 
 
 @pytest.mark.yade
+@needs_yade
 def test_yade_local_sweep(files, local):
     """The YADE engine through the local pool (native Hertz–Mindlin, two short points)."""
-    pytest.importorskip("yade_scenes.yadeimport")
-    if shutil.which("yade") is None:
-        pytest.skip("YADE not installed")
     root = fresh_root(files, "yade")
     sweep = sj.build_sweep([str(files["sweep"])], "yade", "hertz-mindlin", points=[0, 1])
     execution = ex.run_sweep(sweep, root, "local")

@@ -9,13 +9,12 @@ agree; either fails these tests.
 import pytest
 
 from compare.crossval import comparison
-from tests.test_compare_phase import write_vibrated
-from tests.test_compare_runs import write_run
+from tests.support.runs import write_run, write_vibrated
 
-FX = 300.0  # dyn: the synthetic runs' mean horizontal wall force (tests/test_compare_runs.py)
+FX = 300.0  # dyn: the synthetic runs' mean horizontal wall force (tests/support/runs.py)
 
 
-def verdicts(a, b, names):
+def rows_named(a, b, names):
     c = comparison.compare_paths([a], [b])
     return {r.name: r for r in c.rows if r.name in names}
 
@@ -29,7 +28,7 @@ def test_wall_force_floor(tmp_path, shift, expected):
     """F_left_x and F_right_x moved by shift · W (W = 30 discs' weight; derived floor 0.1 W)."""
     a = str(write_run(tmp_path / "a"))
     b = str(write_run(tmp_path / "b", seed=1, fx=FX + shift * weight_of(a)))
-    rows = verdicts(a, b, ("F_left_x", "F_right_x"))
+    rows = rows_named(a, b, ("F_left_x", "F_right_x"))
     for r in rows.values():
         assert abs(r.difference) > 3 * r.se_combined, "the plant must be significant for the floor to matter"
         assert r.verdict == expected, comparison.format_table(comparison.compare_paths([a], [b]))
@@ -40,6 +39,6 @@ def test_net_shear_force_floor(tmp_path, shift, expected):
     """f_s(φ) moved by shift · W over the whole cycle: fs_net (24 cycles, W = 40 discs' weight; floor 0.05 W)."""
     a = write_vibrated(tmp_path / "a", cycles=24)
     b = write_vibrated(tmp_path / "b", seed=1, cycles=24, fs_shift=shift * weight_of(a))
-    r = verdicts(a, b, ("fs_net",))["fs_net"]
+    r = rows_named(a, b, ("fs_net",))["fs_net"]
     assert abs(r.difference) > 3 * r.se_combined
     assert r.verdict == expected, comparison.format_table(comparison.compare_paths([a], [b]))

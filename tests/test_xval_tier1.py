@@ -9,8 +9,6 @@ in one engine (the reference). With ``hertz-mindlin`` k_s is not a parameter of 
 from E and ν = 0.5, reference.mapping), so that case is skipped with the reason.
 """
 import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,12 +17,12 @@ from compare.crossval import comparison
 from compare.crossval import tolerances as tol
 from compare.crossval.tier1 import format_table, one_row
 from reference import engine, packing
-from conftest import TIER1_BOX
 from reference.scenes import load_scene
+from tests.support.cli import ROOT, python_m, run_module
+from tests.support.scenes import TIER1_BOX
+from tests.support.yade import require as require_yade
 
 pytestmark = pytest.mark.yade
-ROOT = Path(__file__).resolve().parents[1]
-YADE_PY = Path("/usr/lib/x86_64-linux-gnu/yade-double/py")
 LAWS = ("hertz-mindlin", "lee1993")
 STEPS = 2000
 BOX = TIER1_BOX
@@ -37,22 +35,17 @@ PERTURBED = {  # 1 % changes, as scene overrides
 }
 
 
-def yade_missing():
-    return not YADE_PY.is_dir() or not (ROOT / "yade_scenes" / "__main__.py").exists()
-
-
 @pytest.fixture(scope="module")
 def tier1(tmp_path_factory):
-    if yade_missing():
-        pytest.skip("Debian's YADE (or yade_scenes) is not installed")
+    require_yade()
     base = tmp_path_factory.mktemp("tier1")
     scene_file = base / "box.toml"
     scene_file.write_text(BOX)
     scene = load_scene(str(scene_file))
     pack_file = base / "packing.npz"
     packing.save_packing(pack_file, packing.make_packing(scene, seed=3))
-    procs = {law: subprocess.Popen([sys.executable, "-m", "yade_scenes", "run", str(scene_file), "--law", law,
-                                    "--packing", str(pack_file), "--quiet", "--out", str(base / f"yade-{law}")],
+    procs = {law: subprocess.Popen(python_m("yade_scenes", "run", scene_file, "--law", law, "--packing",
+                                            pack_file, "--quiet", "--out", base / f"yade-{law}"),
                                    cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
              for law in LAWS}
     start = packing.load_packing(pack_file)
@@ -113,8 +106,7 @@ FULL_SETS = {"run.steps": FULL_STEPS, "run.sample_every": 10, "run.snapshot_ever
 
 @pytest.fixture(scope="module")
 def full_size(tmp_path_factory):
-    if yade_missing():
-        pytest.skip("Debian's YADE (or yade_scenes) is not installed")
+    require_yade()
     base = tmp_path_factory.mktemp("tier1-full")
     scene = load_scene("vibrated-bottom", FULL_SETS)
     pack_file = base / "packing.npz"
@@ -124,9 +116,8 @@ def full_size(tmp_path_factory):
     yade = {}
     for law in LAWS:
         out = base / f"yade-{law}"
-        done = subprocess.run([sys.executable, "-m", "yade_scenes", "run", "vibrated-bottom", "--law", law,
-                               "--packing", str(pack_file), "--quiet", "--out", str(out), *sets],
-                              cwd=ROOT, capture_output=True, text=True, timeout=600)
+        done = run_module("yade_scenes", "run", "vibrated-bottom", "--law", law, "--packing", pack_file,
+                          "--quiet", "--out", out, *sets, timeout=600)
         assert done.returncode == 0, done.stdout + done.stderr
         yade[law] = comparison.load_runs([out])[0]
 
@@ -153,8 +144,7 @@ def test_full_size_native_mindlin_agrees_over_a_plate_cycle(tmp_path_factory, pr
     against the reference's hertz-mindlin): within the scene's own tolerance over its chaotic horizon, and that
     horizon spans a plate cycle (1000 steps at 20 Hz). While the reference turned the shear force exactly,
     these rows differed by 4.6e-4 and 3.2e-3 cm at H = 1000 (tolerance 1e-4; compare/reproduction/TIER1.md)."""
-    if yade_missing():
-        pytest.skip("Debian's YADE (or yade_scenes) is not installed")
+    require_yade()
     row = one_row(preset, "hertz-mindlin", 1, tmp_path_factory.mktemp(f"tier1-{preset}"))
     assert row.horizon >= tol.TRAJECTORY_HORIZON, format_table([row], 1)
     assert row.agree, format_table([row], 1)

@@ -17,14 +17,9 @@ import numpy as np
 import pytest
 
 from compare.crossval import comparison, xval
+from tests.support.yade import require as require_yade
 
 pytestmark = [pytest.mark.yade, pytest.mark.slow]
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def require_yade():
-    if not Path("/usr/lib/x86_64-linux-gnu/yade-double/py").is_dir() or not (ROOT / "yade_scenes" / "__main__.py").exists():
-        pytest.skip("Debian's YADE (or yade_scenes) is not installed")
 
 
 def row(c, name):
@@ -67,8 +62,8 @@ def result(shear, law):
 def test_same_law_tier2_claims_only_what_it_decides(shear):
     """Eq. (1) in both engines (Gear vs leapfrog): no row disagrees; every 'agree' had the power to see its floor."""
     r = result(shear, "lee1993")
-    c = r["tier2"]
-    assert len(r["settings"]["seeds"]) >= 3
+    c = r.tier2
+    assert len(r.settings.seeds) >= 3
     assert row(c, "heap_angle").a > 10.0, "the stationary heap must have formed (θ > 10°)"
     assert c.verdict != "disagree", comparison.format_table(c)
     assert all(x.detectable <= x.threshold for x in c.rows if x.verdict == "agree")
@@ -78,16 +73,16 @@ def test_same_law_tier2_claims_only_what_it_decides(shear):
 def test_heap_angle_check_can_fail(shear, law):
     """B's seed-mean ⟨θ⟩ moved away from A by its allowed difference + 3 se_c (same errors): disagree."""
     r = result(shear, law)
-    c = r["tier2"]
+    c = r.tier2
     theta, b = row(c, "heap_angle"), c.values_b["heap_angle"]
     away = 1.0 if theta.b >= theta.a else -1.0
     moved = dataclasses.replace(b, mean=b.mean + away * (theta.allowed + 3 * theta.se_combined))
-    weight = comparison.total_weight(r["runs"]["yade"][0])
+    weight = comparison.total_weight(r.runs["yade"][0])
     assert comparison.compare_values("heap_angle", c.values_a["heap_angle"], moved, weight).verdict == "disagree"
 
 
 def test_code_to_code_engine_table_does_not_disagree(shear):
-    c = shear["lee1993"]["engine"]
+    c = shear["lee1993"].engine
     assert c.verdict != "disagree", comparison.format_table(c)
 
 
@@ -98,15 +93,15 @@ def vibrated(tmp_path_factory):
 
 
 def test_phase_profiles_do_not_disagree(vibrated):
-    c = vibrated["tier2"]
+    c = vibrated.tier2
     for name in ("c(phi)", "f_s(phi)", "c_down_minus_up", "fs_net"):
         assert row(c, name).verdict != "disagree", comparison.format_table(c)
-    assert (Path(vibrated["report"]).parent / "figures" / "phase_profiles.png").exists()
+    assert (Path(vibrated.report).parent / "figures" / "phase_profiles.png").exists()
 
 
 def test_phase_profile_check_can_fail(vibrated):
-    runs = vibrated["runs"]
-    fs, cz = row(vibrated["tier2"], "f_s(phi)"), row(vibrated["tier2"], "c(phi)")
+    runs = vibrated.runs
+    fs, cz = row(vibrated.tier2, "f_s(phi)"), row(vibrated.tier2, "c(phi)")
     # every bin shifted by 3x the worst bin's allowed difference plus 3 se_c: beyond any bin's threshold
     bad = comparison.compare_sets(runs["ref-tier2"], shifted(runs["yade"], "wall_force",
                                                              3 * (fs.allowed + 3 * fs.se_combined), (slice(None), 1, 1)))
@@ -122,7 +117,7 @@ def test_full_asym_shear_paper_speed(tmp_path):
     require_yade()
     r = xval.cross_validate("asym-shear", tmp_path / "x", "lee1993", seeds=4,
                             overrides={"observables.transient_steps": 40000})
-    assert row(r["tier2"], "heap_angle").verdict != "disagree", comparison.format_table(r["tier2"])
+    assert row(r.tier2, "heap_angle").verdict != "disagree", comparison.format_table(r.tier2)
 
 
 @pytest.mark.full
@@ -132,4 +127,4 @@ def test_full_vibrated_bottom(tmp_path):
     r = xval.cross_validate("vibrated-bottom", tmp_path / "x", "lee1993", seeds=4, steps=22000,
                             overrides={"observables.transient_steps": 2000})
     for name in ("c(phi)", "f_s(phi)"):
-        assert row(r["tier2"], name).verdict != "disagree", comparison.format_table(r["tier2"])
+        assert row(r.tier2, name).verdict != "disagree", comparison.format_table(r.tier2)

@@ -1,24 +1,19 @@
 """The YADE CLI (python3 -m yade_scenes): bad input, crash reporting, no listening sockets, yade-batch."""
 import json
-import os
 import shutil
 import subprocess
-import sys
-from pathlib import Path
+from functools import partial
 
 import numpy as np
 import pytest
 
 from reference.outputs import RunIncomplete, load_run, read_meta
 from reference.packing import save_packing, explicit_packing
+from tests.support.cli import PYTHON, ROOT, python_m, run_module
+from tests.support.yade import needs_yade
 from yade_scenes.testing import watch_for_listeners
 
 pytestmark = pytest.mark.yade
-REPO = Path(__file__).resolve().parents[1]
-PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable
-YADE_PY = Path("/usr/lib/x86_64-linux-gnu/yade-double/py/yade/__init__.py")
-
-needs_yade = pytest.mark.skipif(not YADE_PY.exists() and not shutil.which("yade"), reason="YADE is not installed")
 
 SCENE_TOML = """
 name = "tiny"
@@ -44,9 +39,7 @@ snapshot_every = 100
 """
 
 
-def cli(*args, env=None, timeout=120, **kw):
-    return subprocess.run([PYTHON, "-m", "yade_scenes", *map(str, args)], cwd=REPO, capture_output=True,
-                          text=True, timeout=timeout, env={**os.environ, **(env or {})}, **kw)
+cli = partial(run_module, "yade_scenes", timeout=120)
 
 
 @pytest.fixture
@@ -137,8 +130,8 @@ def test_listener_watch_can_fail():
 
 @needs_yade
 def test_runner_opens_no_listening_socket(tmp_path, tiny_scene):
-    proc = subprocess.Popen([PYTHON, "-m", "yade_scenes", "run", str(tiny_scene), "--law", "lee1993",
-                             "--steps", "6000", "--quiet", "--out", str(tmp_path / "run")], cwd=REPO,
+    proc = subprocess.Popen(python_m("yade_scenes", "run", tiny_scene, "--law", "lee1993", "--steps", "6000",
+                                     "--quiet", "--out", tmp_path / "run"), cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         leaks, saw_yade = watch_for_listeners(proc)
@@ -160,8 +153,8 @@ def test_yade_batch_two_line_table(tmp_path):
     assert r.returncode == 0, r.stderr
     lines = [l for l in table.read_text().splitlines() if l and not l.startswith("#")]
     assert len(lines) == 3 and lines[0].split()[0] == "description"
-    proc = subprocess.Popen([PYTHON, "-m", "yade_scenes", "batch", str(table), "-j", "2", "--log-dir",
-                             str(tmp_path / "logs")], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    proc = subprocess.Popen(python_m("yade_scenes", "batch", table, "-j", "2", "--log-dir", tmp_path / "logs"),
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     try:
         leaks, saw_yade = watch_for_listeners(proc, interval=0.2)

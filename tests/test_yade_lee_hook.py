@@ -8,9 +8,9 @@ Each check has a companion that plants the error it is there to catch and sees i
 import numpy as np
 import pytest
 
-from conftest import TIER1_BOX
 from reference import packing
 from reference.scenes import load_scene
+from tests.support.scenes import TIER1_BOX
 from yade_scenes import build
 
 pytestmark = pytest.mark.yade

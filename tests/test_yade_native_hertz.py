@@ -11,8 +11,7 @@ import numpy as np
 import pytest
 
 from reference.mapping import mindlin_contact_parameters
-from tests.test_reference_mindlin import hertz_expectation, impact_dt, impact_scene, undamped
-from tests.test_yade_physics import impact_observables
+from tests.support.impact import explicit_impact_scene, hertz_expectation, impact_dt, impact_observables, undamped
 from yade_scenes.testing import run_in_process
 
 pytestmark = pytest.mark.yade
@@ -24,8 +23,8 @@ def test_yade_native_wall_impact_is_exact_hertz(yade, tmp_path, a):
     m = math.pi * 0.5 * a * a
     dt = impact_dt(m, kn, v0)
     d_max, f_max, t_c = hertz_expectation(m, kn, v0)
-    scene = impact_scene([[1.5 * a, a + 20 * v0 * dt]], [a], [[0.0, -v0]], 3 * a, dt, int(1.6 * t_c / dt) + 40,
-                         undamped("bottom", kn))
+    scene = explicit_impact_scene([[1.5 * a, a + 20 * v0 * dt]], [a], [[0.0, -v0]], 3 * a, dt,
+                                  int(1.6 * t_c / dt) + 40, undamped("bottom", kn))
     assert mindlin_contact_parameters(scene, "bottom", np.array([a]))["kno"][0] == pytest.approx(kn, rel=1e-9)
     _, s = run_in_process(yade, scene, "hertz-mindlin", tmp_path / "run")
     d, f, t, e = impact_observables(s, a, v0)
@@ -42,8 +41,8 @@ def test_yade_native_pair_impact_is_exact_hertz_for_1cm_discs(yade, tmp_path):
     dt = impact_dt(m_e, kn, v0)
     d_max, _, t_c = hertz_expectation(m_e, kn, v0)
     pos = [[2 * a, 3 * a], [4 * a + 20 * v0 * dt, 3 * a]]
-    scene = impact_scene(pos, [a, a], [[v0 / 2, 0.0], [-v0 / 2, 0.0]], 7 * a, dt, int(1.6 * t_c / dt) + 40,
-                         undamped("particle", kn))
+    scene = explicit_impact_scene(pos, [a, a], [[v0 / 2, 0.0], [-v0 / 2, 0.0]], 7 * a, dt,
+                                  int(1.6 * t_c / dt) + 40, undamped("particle", kn))
     _, s = run_in_process(yade, scene, "hertz-mindlin", tmp_path / "run")
     gap = np.linalg.norm(s["snap_pos"][:, 1] - s["snap_pos"][:, 0], axis=1)
     overlap = 2 * a - gap

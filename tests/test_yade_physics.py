@@ -9,30 +9,10 @@ import pytest
 
 from reference.impact import impact, lee_force, mindlin_force
 from reference.mapping import mindlin_contact_parameters, mindlin_materials
+from tests.support.impact import hertz_expectation, impact_observables
 from yade_scenes.testing import explicit_scene, impact_scene, run_in_process
 
 pytestmark = pytest.mark.yade
-C_HERTZ = 2.9432752   # t_c = C δ_max / v0
-
-
-
-
-def impact_observables(series, a, v0):
-    """δ_max (cm), F_max (dyn), contact time (s) and rebound speed / v0 from a one-disc impact run."""
-    y = series["snap_pos"][:, 0, 1]
-    fy = series["wall_force"][:, 2, 1]
-    overlap = a - y
-    dt = series["t"][1] - series["t"][0]
-    # contact forces exist during the steps whose start positions overlap: sample k holds step k's force
-    touching = overlap[:-1] > 0
-    t_c = touching.sum() * dt
-    rebound = series["snap_vel"][-1, 0, 1] / v0
-    return overlap.max(), fy.max(), t_c, rebound
-
-
-def hertz_expectation(m, k, v0):
-    d = (5 * m * v0 ** 2 / (4 * k)) ** 0.4
-    return d, k * d ** 1.5, C_HERTZ * d / v0
 
 
 def test_lee1993_hertz_impact_matches_analytic(yade, tmp_path):
@@ -146,6 +126,7 @@ def wall_kinematics(yade, steps: int, detune=None) -> tuple[np.ndarray, np.ndarr
     return dpos, dvel
 
 
+@pytest.mark.slow  # 3000 steps: about two minutes on a 2-core machine
 def test_yade_moves_its_walls_exactly(yade):
     """Sine walls by HarmonicMotionEngine, a constant-velocity wall by state.vel, against the analytic motion
     over 3 plate cycles. Bound: position sums of 3000 steps of dt·v (|v| <= 24 cm/s) carry round-off of

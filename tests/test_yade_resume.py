@@ -7,8 +7,8 @@ progress at most every 0.5 s, and the test hook acts then) resumes from step 100
 import os
 import signal
 import subprocess
-import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -17,21 +17,18 @@ import pytest
 from reference import packing
 from reference.outputs import RunIncomplete, load_run, read_meta
 from reference.scenes import load_scene
-from conftest import TIER1_BOX
+from tests.support.cli import PYTHON, ROOT, python_m, run_module
+from tests.support.processes import default_sigint
+from tests.support.scenes import TIER1_BOX
+from tests.support.yade import needs_yade
 
 pytestmark = pytest.mark.yade
-REPO = Path(__file__).resolve().parents[1]
-PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable
-YADE_PY = Path("/usr/lib/x86_64-linux-gnu/yade-double/py/yade/__init__.py")
-needs_yade = pytest.mark.skipif(not YADE_PY.exists(), reason="YADE is not installed")
 LAWS = ("hertz-mindlin", "lee1993")
 BOX = TIER1_BOX.replace("snapshot_every = 100\n", "snapshot_every = 100\ncheckpoint_every = 500\n")
 KILL_STEP = 1200
 
 
-def cli(*args, env=None, **kw):
-    return subprocess.run([PYTHON, "-m", "yade_scenes", *map(str, args)], cwd=REPO, capture_output=True, text=True,
-                          timeout=300, env={**os.environ, **(env or {})}, **kw)
+cli = partial(run_module, "yade_scenes")
 
 
 @pytest.fixture(scope="module")
@@ -109,11 +106,10 @@ def test_overlap_beyond_the_bound_fails_the_run_and_keeps_the_checkpoint(box, tm
 def test_ctrl_c_exits_130_in_one_line_and_leaves_a_resumable_run(box, tmp_path):
     out = tmp_path / "interrupted"
     # long enough (20 000 steps) that the run cannot end before a starved test process sends the signal
-    proc = subprocess.Popen([PYTHON, "-m", "yade_scenes", *map(str, start_args(box, "lee1993", out, "--steps",
-                                                                             "20000"))],
-                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    proc = subprocess.Popen(python_m("yade_scenes", *start_args(box, "lee1993", out, "--steps", "20000")),
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as a terminal's
+                            preexec_fn=default_sigint)  # as a terminal's
     deadline = time.time() + 120
     while not (out / "checkpoint.npz").exists() and proc.poll() is None and time.time() < deadline:
         time.sleep(0.1)
@@ -178,6 +174,6 @@ def test_packing_with_explicit_positions_is_refused(tmp_path):
 
 
 def test_list_into_a_closed_pipe_ends_quietly():
-    r = subprocess.run(f"{PYTHON} -m yade_scenes list | head -n 1", shell=True, cwd=REPO, capture_output=True,
+    r = subprocess.run(f"{PYTHON} -m yade_scenes list | head -n 1", shell=True, cwd=ROOT, capture_output=True,
                        text=True, timeout=60)
     assert r.stdout.startswith("asym-shear\tscene\t") and r.stdout.count("\n") == 1 and r.stderr == ""

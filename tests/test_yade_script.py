@@ -7,7 +7,7 @@ The launcher is never started (it opens an unauthenticated XMLRPC server on 0.0.
 """
 import os
 import subprocess
-import sys
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -16,12 +16,10 @@ import pytest
 from reference.outputs import REQUIRED_META, SERIES_KEYS, SNAPSHOT_KEYS, load_run, read_meta
 from reference.packing import make_packing, save_packing
 from reference.scenes import load_scene, parse_override
+from tests.support.cli import PYTHON, run_module
+from tests.support.yade import needs_yade, py_dir
 
 pytestmark = pytest.mark.yade
-REPO = Path(__file__).resolve().parents[1]
-PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable
-YADE_PY = Path("/usr/lib/x86_64-linux-gnu/yade-double/py/yade/__init__.py")
-needs_yade = pytest.mark.skipif(not YADE_PY.exists(), reason="YADE is not installed")
 
 # A small scene that uses every kind of wall motion: the bottom vibrates (2 cycles of 200 steps, Γ = 4, 40 samples
 # a cycle so that compare's phase bins are all filled), the right wall moves up at constant velocity, the left one
@@ -47,9 +45,7 @@ exec(compile(open(script).read(), script, "exec"), globals())
 """
 
 
-def cli(*args, timeout=300):
-    return subprocess.run([PYTHON, "-m", "yade_scenes", *map(str, args)], cwd=REPO, capture_output=True, text=True,
-                          timeout=timeout)
+cli = partial(run_module, "yade_scenes")
 
 
 def set_args() -> list[str]:
@@ -63,7 +59,7 @@ def run_script(script: Path, out: Path, cwd: Path, direct: bool = False):
     else:
         wrapper = cwd / "launch_like_yade.py"
         wrapper.write_text(WRAPPER)
-        command = [PYTHON, "-I", str(wrapper), str(YADE_PY.parents[1]), str(script), str(out)]
+        command = [PYTHON, "-I", str(wrapper), py_dir(), str(script), str(out)]
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     return subprocess.run(command, cwd=cwd, capture_output=True, text=True, timeout=300, env=env)
 
@@ -127,8 +123,7 @@ def test_script_run_directory_is_read_by_compare(runs, law):
     assert set(REQUIRED_META) <= set(meta) and meta["status"] == "complete"
     assert meta["law"] == law and meta["engine"] == "yade" and meta["steps"] == 400
     assert not list(script_dir.glob(".*tmp*")), "temporary files left"
-    r = subprocess.run([PYTHON, "-m", "compare", "summary", str(script_dir)], cwd=REPO, capture_output=True,
-                       text=True, timeout=120)
+    r = run_module("compare", "summary", script_dir, timeout=120)
     assert r.returncode == 0, r.stderr
 
 
