@@ -34,8 +34,12 @@ def test_shifted_downward_contacts_disagree(tmp_path, capsys):
 def test_shifted_shear_force_disagrees(tmp_path):
     a = write_vibrated(tmp_path / "a")
     b = write_vibrated(tmp_path / "b", seed=1, fs_shift=20.0)  # 20 dyn with W = 40 m g = 24.6 dyn
-    bad = {r.name for r in comparison.compare_paths([a], [b]).rows if r.verdict == "disagree"}
-    assert {"f_s(phi)", "fs_net", "F_right_y"} <= bad and "c(phi)" not in bad
+    rows = {r.name: r for r in comparison.compare_paths([a], [b]).rows}
+    bad = {name for name, r in rows.items() if r.verdict == "disagree"}
+    assert {"f_s(phi)", "fs_net"} <= bad and "c(phi)" not in bad
+    # the time mean of the wall force: 8 cycles of a periodic force are too short a series for a reliable
+    # block error (300 τ̂, compare/observables/stats.py), so it may stay undecided, but never agrees
+    assert rows["F_right_y"].verdict in ("disagree", "inconclusive")
 
 
 def test_vibrated_against_unvibrated_is_bad_input(tmp_path):

@@ -7,6 +7,7 @@ import pytest
 
 from compare import cli
 from compare.crossval import comparison
+from compare.crossval import decision as dc
 from compare.crossval import tolerances as tol
 from reference.outputs import Recorder
 from reference.scenes import load_scene
@@ -70,20 +71,21 @@ def test_failed_and_missing_runs_exit_2(runs, tmp_path, capsys):
 
 
 def test_sets_of_seeds_inconclusive_agree_and_disagree(runs, capsys):
-    """3 seeds spread by 0.8°: se_c = 0.65° with ~4 dof, detectable 4.9° > the 2° floor: inconclusive (exit 3),
-    though a set 7° away disagrees (exit 1). 6 seeds spread by 0.1°: every row decided, agree (exit 0)."""
-    a = [runs(f"a{k}", theta=20.0 + 0.8 * (k - 1), seed=k) for k in range(3)]
-    b = [runs(f"b{k}", theta=20.5 + 0.8 * (k - 1), seed=10 + k) for k in range(3)]
-    c = [runs(f"c{k}", theta=27.0 + 0.8 * (k - 1), seed=20 + k) for k in range(3)]
+    """3 seeds spread by 1.2° a side, 0.5° apart: se_c = 0.98° with ~4 dof, so the equivalence bound 0.5 + t_0.95
+    se_c = 2.6° exceeds the 2° floor: inconclusive (exit 3), though a set 10° away disagrees (exit 1; with 4 dof
+    and 10 rows Holm needs t > 8.6). 6 seeds spread by 0.1°: every row decided, agree (exit 0)."""
+    a = [runs(f"a{k}", theta=20.0 + 1.2 * (k - 1), seed=k) for k in range(3)]
+    b = [runs(f"b{k}", theta=20.5 + 1.2 * (k - 1), seed=10 + k) for k in range(3)]
+    c = [runs(f"c{k}", theta=30.0 + 1.2 * (k - 1), seed=20 + k) for k in range(3)]
     assert cli.main(["runs", "--a", *a, "--b", *b]) == 3
     assert "INCONCLUSIVE in heap_angle" in capsys.readouterr().out
     assert cli.main(["runs", "--a", *a, "--b", *c]) == 1
     cmp = comparison.compare_paths(a, b)
     theta = next(r for r in cmp.rows if r.name == "heap_angle")
-    # seed mean 20 ± se from the spread 0.8: s/√3
+    # seed mean 20 ± se from the spread 1.2: s/√3
     assert theta.a == pytest.approx(20.0, abs=0.1)
-    assert theta.a_se == pytest.approx(0.8 / math.sqrt(3), rel=0.15)
-    assert theta.verdict == "inconclusive" and theta.detectable > tol.HEAP_ANGLE.floor
+    assert theta.a_se == pytest.approx(1.2 / math.sqrt(3), rel=0.15)
+    assert theta.verdict == "inconclusive" and theta.bound > tol.HEAP_ANGLE.floor
     # 6 seeds a side: the wall forces' noise (3 dyn per sample) is then decided against 0.1 W = 11.5 dyn too
     tight_a = [runs(f"ta{k}", theta=20.0 + 0.1 * (k - 2.5), seed=30 + k) for k in range(6)]
     tight_b = [runs(f"tb{k}", theta=20.5 + 0.1 * (k - 2.5), seed=40 + k) for k in range(6)]
@@ -133,12 +135,14 @@ def test_trajectory_comparison(runs, tmp_path):
         comparison.compare_trajectories(a, other)
 
 
-def test_tolerance_rule():
-    t = tol.HEAP_ANGLE
-    d = tol.decide(2.5, 0.3, 0.4, math.inf, math.inf, t)
-    assert d.se_combined == pytest.approx(0.5) and d.allowed == 2.0 and d.verdict == "disagree"
-    assert d.detectable == pytest.approx((3.0 + 0.8416) * 0.5, rel=1e-3)
-    assert tol.decide(0.0, 1.0, 1.0, math.inf, math.inf, t).allowed == pytest.approx(3 * math.sqrt(2))  # k se
+def test_floors_and_one_row_through_the_rule():
+    a = comparison.Value(22.5, 0.3, 8, unit="deg")
+    b = comparison.Value(20.0, 0.4, 8, unit="deg")
+    row = comparison.compare_values("heap_angle", a, b, 1.0)
+    assert row.se_combined == pytest.approx(0.5) and row.threshold == tol.HEAP_ANGLE.floor
+    assert row.verdict == "disagree" and row.dof == pytest.approx(dc.welch_dof(0.3, 0.4, 7, 7))
+    assert row.bound == pytest.approx(2.5 + dc.t_quantile(1 - dc.ALPHA_EQUIVALENCE, row.dof) * 0.5)
+    assert row.detectable == pytest.approx(dc.detectable(0.5, row.dof, dc.ALPHA_FAMILY))
     assert tol.WALL_FORCE.threshold(weight=1000.0) == pytest.approx(100.0)
     assert tol.KINETIC_ENERGY.threshold(magnitude=5.0) == pytest.approx(0.5)
     with pytest.raises(ValueError):

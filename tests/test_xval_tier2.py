@@ -4,10 +4,10 @@ CI-sized (``compare.crossval.xval.QUICK``): the asymmetric shear at v_s = 10 cm/
 12 000 steps with a 4 000-step transient: ⟨θ⟩ of reference lee1993+gear5 vs YADE lee1993 and vs YADE
 hertz-mindlin; and a small vibrated bottom (4 cm, 240 discs, 6 cycles, 2 seeds): c(φ) and f_s(φ) of reference
 lee1993+gear5 vs YADE lee1993. The tests claim only what their seeds can decide: no row disagrees where the
-same law runs in both engines, and a row counts as "agree" only where its detectable difference is below its
-floor (else it is inconclusive, never passed). Each check is shown able to fail: the same comparison with B
-shifted by its allowed difference plus three combined standard errors disagrees. Full-size versions (paper's v_s = 0.2 and 80 000 steps; the 10 cm box of
-800 discs over 20 cycles) are marked ``full``.
+same law runs in both engines, and a row counts as "agree" only where its equivalence bound is within its floor
+(else it is inconclusive, never passed). Each check is shown able to fail: the same comparison with B shifted by
+its floor plus twice its detectable difference disagrees. Full-size versions (paper's v_s = 0.2 and 80 000
+steps; the 10 cm box of 800 discs over 20 cycles) are marked ``full``.
 """
 import dataclasses
 import shutil
@@ -16,7 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.crossval import comparison, xval
+from compare.crossval import comparison
+from compare.crossval import decision as dc
+from compare.crossval import xval
 from tests.support.yade import require as require_yade
 
 pytestmark = [pytest.mark.yade, pytest.mark.slow]
@@ -60,23 +62,27 @@ def result(shear, law):
 
 
 def test_same_law_tier2_claims_only_what_it_decides(shear):
-    """Eq. (1) in both engines (Gear vs leapfrog): no row disagrees; every 'agree' had the power to see its floor."""
+    """Eq. (1) in both engines (Gear vs leapfrog): no row disagrees; every 'agree' is an equivalence shown within
+    its floor."""
     r = result(shear, "lee1993")
     c = r.tier2
     assert len(r.settings.seeds) >= 3
     assert row(c, "heap_angle").a > 10.0, "the stationary heap must have formed (θ > 10°)"
     assert c.verdict != "disagree", comparison.format_table(c)
-    assert all(x.detectable <= x.threshold for x in c.rows if x.verdict == "agree")
+    assert all(x.bound <= x.threshold for x in c.rows if x.verdict == "agree")
 
 
 @pytest.mark.parametrize("law", ("lee1993", "hertz-mindlin"))
 def test_heap_angle_check_can_fail(shear, law):
-    """B's seed-mean ⟨θ⟩ moved away from A by its allowed difference + 3 se_c (same errors): disagree."""
+    """B's seed-mean ⟨θ⟩ moved away from A by the floor plus twice what a one-row unpaired test detects (same
+    errors): disagree."""
     r = result(shear, law)
     c = r.tier2
-    theta, b = row(c, "heap_angle"), c.values_b["heap_angle"]
+    theta, a, b = row(c, "heap_angle"), c.values_a["heap_angle"], c.values_b["heap_angle"]
     away = 1.0 if theta.b >= theta.a else -1.0
-    moved = dataclasses.replace(b, mean=b.mean + away * (theta.allowed + 3 * theta.se_combined))
+    d = dc.unpaired(a.mean, a.se, a.degrees, b.mean, b.se, b.degrees)
+    shift = theta.threshold + 2 * dc.detectable(d.se, d.dof, dc.ALPHA_FAMILY)
+    moved = dataclasses.replace(b, mean=b.mean + away * shift)
     weight = comparison.total_weight(r.runs["yade"][0])
     assert comparison.compare_values("heap_angle", c.values_a["heap_angle"], moved, weight).verdict == "disagree"
 
@@ -102,12 +108,13 @@ def test_phase_profiles_do_not_disagree(vibrated):
 def test_phase_profile_check_can_fail(vibrated):
     runs = vibrated.runs
     fs, cz = row(vibrated.tier2, "f_s(phi)"), row(vibrated.tier2, "c(phi)")
-    # every bin shifted by 3x the worst bin's allowed difference plus 3 se_c: beyond any bin's threshold
+    # every bin shifted by twice the floor plus what the row detects (paired: a constant shift leaves the
+    # per-packing spread as it was): beyond any bin's threshold, and significant at the strictest Holm level
     bad = comparison.compare_sets(runs["ref-tier2"], shifted(runs["yade"], "wall_force",
-                                                             3 * (fs.allowed + 3 * fs.se_combined), (slice(None), 1, 1)))
+                                                             2 * (fs.threshold + fs.detectable), (slice(None), 1, 1)))
     assert row(bad, "f_s(phi)").verdict == "disagree"
     bad = comparison.compare_sets(runs["ref-tier2"], shifted(runs["yade"], "coordination",
-                                                             3 * (cz.allowed + 3 * cz.se_combined)))
+                                                             2 * (cz.threshold + cz.detectable)))
     assert row(bad, "c(phi)").verdict == "disagree"
 
 

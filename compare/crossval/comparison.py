@@ -3,8 +3,9 @@
 Data flow: run directories → :func:`compare.observables.runs.load_runs` (complete runs only,
 :class:`reference.outputs.RunIncomplete` otherwise) → :func:`observe_run` (per run: ⟨θ⟩ after the transient with its block error, mean coordination, mean
 wall forces, and for vibrated scenes c(φ), f_s(φ) and their cycle summaries; all from :mod:`compare.observables`)
-→ :func:`observe_set` (seed means, :func:`compare.observables.stats.seed_mean`) → :func:`compare_sets` (one
-:class:`Row` per observable with the tolerance of :mod:`compare.crossval.tolerances`) → :func:`format_table`.
+→ :func:`combine` (seed means, :func:`compare.observables.stats.seed_mean`) → :func:`compare_sets` (one
+:class:`Row` per observable with the floor of :mod:`compare.crossval.tolerances`, paired when the sets share
+packings, the verdicts decided across the table by :mod:`compare.crossval.decision`) → :func:`format_table`.
 
 Trajectories (tier 1): :func:`compare_trajectories` for two runs from the same packing.
 
@@ -20,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from compare.crossval import decision as dc
 from compare.crossval import tolerances as tol
 from compare.observables import bulk, stats, summary, windows
 from compare.observables.runs import Run, load_runs, total_weight
@@ -56,9 +58,13 @@ def value(e: stats.Estimate, unit: str, text: str, profile: tuple | None = None,
 class Row:
     """One line of a comparison table.
 
-    verdict: 'agree' | 'inconclusive' | 'disagree' (:func:`compare.crossval.tolerances.decide`); rows built with ``ok``
-    alone (trajectories) get 'agree' or 'disagree'. detectable: the |A − B| the row flags with 80 % probability;
-    threshold: the physical threshold (floor) in the row's unit.
+    verdict: 'agree' | 'inconclusive' | 'disagree' (:mod:`compare.crossval.decision`, applied across the
+    table); rows built with ``ok`` alone (trajectories) get 'agree' or 'disagree'. bound: for a statistical
+    row the equivalence bound |A − B| + t_{1−α,ν} se_c (the row agrees when it is within the floor, and its
+    difference is not shown beyond zero); for a trajectory the tolerance. detectable: the |A − B| that the
+    row's disagreement test flags with 80 % probability (at the strictest level Holm can give it); threshold:
+    the physical threshold (floor) in the row's unit; dof: of se_c; paired: the difference was formed per
+    packing (``pairs`` pairs, Pearson ``correlation`` of the pairs when known).
     """
 
     name: str
@@ -68,7 +74,7 @@ class Row:
     b_se: float
     difference: float
     se_combined: float
-    allowed: float
+    bound: float
     ok: bool
     unit: str
     note: str = ""
@@ -76,6 +82,9 @@ class Row:
     detectable: float = math.nan
     threshold: float = math.nan
     dof: float = math.nan
+    paired: bool = False
+    pairs: int = 0
+    correlation: float | None = None
 
     def __post_init__(self):
         if not self.verdict:
@@ -93,12 +102,13 @@ class Comparison:
     differences: list  # (kind, text): kind 'model' | 'engine' | 'scene'
     values_a: dict = field(default_factory=dict)
     values_b: dict = field(default_factory=dict)
+    pairing: str = ""  # how the differences were formed: "paired on K packings ..." or "unpaired (Welch) ..."
 
     @property
     def verdict(self) -> str:
-        """'disagree' if any row disagrees, else 'inconclusive' if any row is, else 'agree'."""
-        kinds = {r.verdict for r in self.rows}
-        return next((v for v in ("disagree", "inconclusive") if v in kinds), "agree")
+        """'disagree' if any row disagrees, 'agree' if every row agrees, else 'inconclusive'
+        (:func:`compare.crossval.decision.table_verdict`)."""
+        return dc.table_verdict([r.verdict for r in self.rows])
 
     @property
     def agree(self) -> bool:
@@ -197,13 +207,6 @@ def observe_all(run: Run, transient: int | None = None) -> dict[str, Value]:
     return {**observe_run(run, transient), **observe_bulk(run, transient)}
 
 
-def observe_set(runs: list[Run], transient: int | None = None) -> dict[str, Value]:
-    """Seed means of every observable over a set of runs (all must hold the same observables)."""
-    per_run = [observe_all(r, transient) for r in runs]
-    names = [k for k in per_run[0] if all(k in p for p in per_run)]
-    return {k: combine([p[k] for p in per_run]) for k in names}
-
-
 TOLERANCE_OF = {"heap_angle": tol.HEAP_ANGLE, "coordination": tol.COORDINATION, "c_down_minus_up": tol.CONTRAST,
                 "fs_net": tol.SHEAR_SUMMARY, "fs_cos": tol.SHEAR_SUMMARY, "c(phi)": tol.COORDINATION_PROFILE,
                 "f_s(phi)": tol.SHEAR_FORCE_PROFILE, "kinetic_energy": tol.KINETIC_ENERGY,
@@ -216,39 +219,69 @@ def tolerance_for(name: str) -> tol.Tolerance:
     return TOLERANCE_OF[name]
 
 
-def compare_values(name: str, a: Value, b: Value, weight: float) -> Row:
-    """One row; for a profile the row shows the bin with the largest |difference|/allowed and the profile's
-    verdict: disagree if any bin disagrees, agree if every bin agrees, inconclusive otherwise."""
-    t = tolerance_for(name)
+def run_values(values: list[Value], k: int | None) -> np.ndarray:
+    """The per-run means (K,) of one observable, or of bin ``k`` of its profile, over a set's runs."""
+    return np.array([v.mean if k is None else v.profile[1][k] for v in values], float)
+
+
+def bin_differences(a: Value, b: Value, per_a: list[Value] | None, per_b: list[Value] | None) -> list[dc.Difference]:
+    """A − B of one observable, one Difference per bin of a profile (one for a scalar): paired over the runs of
+    ``per_a``/``per_b`` (run i of each from the same packing) when given, else unpaired from the sets' seed means
+    (:func:`combine`: se and dof of the seed spread, or a single run's own)."""
+    bins = [None] if a.profile is None else range(len(a.profile[1]))
+    if per_a is not None and len(per_a) >= 2:
+        return [dc.paired(run_values(per_a, k), run_values(per_b, k)) for k in bins]
     if a.profile is None:
-        row = compare_scalar(name, a.mean, a.se, b.mean, b.se, t, weight, a.unit, a.degrees, b.degrees,
-                             a.reliable and b.reliable)
-        return row
-    da, db = a.profile[1], b.profile[1]
-    if len(da) != len(db):
-        raise BadInput(f"{name}: profiles have {len(da)} and {len(db)} bins")
-    reliable = a.reliable and b.reliable
-    rows = [compare_scalar(name, float(da[k]), float(a.profile[2][k]), float(db[k]), float(b.profile[2][k]),
-                           t, weight, a.unit, a.degrees, b.degrees, reliable) for k in range(len(da))]
-    ratio = [abs(r.difference) / r.allowed if r.allowed > 0 and math.isfinite(r.difference) else -1.0 for r in rows]
-    k = int(np.argmax(ratio))
-    worst = rows[k]
-    kinds = {r.verdict for r in rows}
-    worst.verdict = next((v for v in ("disagree", "inconclusive") if v in kinds), "agree")
-    worst.ok = worst.verdict == "agree"
-    worst.detectable = max((r.detectable for r in rows), default=math.nan)
-    worst.note = f"worst of {len(rows)} bins: {a.profile[0][k]:.3f}; " + worst.note
-    return worst
+        return [dc.unpaired(a.mean, a.se, a.degrees, b.mean, b.se, b.degrees)]
+    return [dc.unpaired(float(a.profile[1][k]), float(a.profile[2][k]), a.degrees, float(b.profile[1][k]),
+                        float(b.profile[2][k]), b.degrees) for k in bins]
 
 
-def compare_scalar(name, a, a_se, b, b_se, t: tol.Tolerance, weight, unit, dof_a=math.inf, dof_b=math.inf,
-                   reliable=True) -> Row:
-    """One row from two estimates (mean, se, dof) with the verdict of :func:`compare.crossval.tolerances.decide`."""
-    diff = a - b
-    magnitude = max(abs(a), abs(b)) if math.isfinite(a) and math.isfinite(b) else math.nan
-    d = tol.decide(diff, a_se, b_se, dof_a, dof_b, t, reliable, weight, magnitude)
-    return Row(name, a, a_se, b, b_se, diff, d.se_combined, d.allowed, d.verdict == "agree", unit, d.reason,
-               d.verdict, d.detectable, d.threshold, d.dof)
+def row_floor(name: str, a: Value, b: Value, weight: float) -> float:
+    """The row's physical threshold in its unit (:mod:`compare.crossval.tolerances`)."""
+    magnitude = max(abs(a.mean), abs(b.mean)) if math.isfinite(a.mean) and math.isfinite(b.mean) else math.nan
+    return tolerance_for(name).threshold(weight, magnitude)
+
+
+def row_test(name: str, a: Value, b: Value, weight: float, per_a: list[Value] | None = None,
+             per_b: list[Value] | None = None) -> dc.RowTest:
+    """What the table rule needs of one row: its differences, floor and reliability."""
+    if a.profile is not None and len(a.profile[1]) != len(b.profile[1]):
+        raise BadInput(f"{name}: profiles have {len(a.profile[1])} and {len(b.profile[1])} bins")
+    return dc.RowTest(tuple(bin_differences(a, b, per_a, per_b)), row_floor(name, a, b, weight),
+                      a.reliable and b.reliable)
+
+
+def build_row(name: str, a: Value, b: Value, test: dc.RowTest, verdict: str, n_rows: int) -> Row:
+    """The displayed row: for a profile the bin with the widest equivalence bound stands for it."""
+    bounds = [abs(d.value) + dc.t_quantile(1 - dc.ALPHA_EQUIVALENCE, d.dof) * d.se if d.usable else math.inf
+              for d in test.differences]
+    k = int(np.argmax(bounds))
+    d = test.differences[k]
+    n_bins = len(test.differences)
+    detect = dc.detectable(d.se, d.dof, dc.ALPHA_FAMILY / (n_rows * n_bins)) if d.usable else math.nan
+    if a.profile is None:
+        shown = (a.mean, a.se, b.mean, b.se)
+        note = ""
+    else:
+        shown = (float(a.profile[1][k]), float(a.profile[2][k]), float(b.profile[1][k]), float(b.profile[2][k]))
+        note = f"worst of {n_bins} bins: {a.profile[0][k]:.3f}; "
+    if not test.reliable:
+        note += "se unreliable (short window); "
+    elif not d.usable:
+        note += "no usable error; "
+    elif verdict == "inconclusive":
+        note += "bound > floor (more seeds); " if bounds[k] > test.floor else "within the floor, not shown; "
+    if d.paired and d.correlation is not None:
+        note += f"r = {d.correlation:.2f}; "
+    return Row(name, *shown, d.value, d.se, bounds[k] if math.isfinite(bounds[k]) else math.nan,
+               verdict == "agree", a.unit, note, verdict, detect, test.floor, d.dof, d.paired, d.n, d.correlation)
+
+
+def compare_values(name: str, a: Value, b: Value, weight: float) -> Row:
+    """One row compared on its own (a table of one row): unpaired, from the two values."""
+    test = row_test(name, a, b, weight)
+    return build_row(name, a, b, test, dc.table_verdicts([test])[0], 1)
 
 
 def flatten(d: dict, prefix: str = "") -> dict:
@@ -305,20 +338,56 @@ def check_comparable(a: list[Run], b: list[Run]) -> None:
         raise BadInput("some runs are vibrated and some are not")
 
 
+def packing_of(run: Run) -> str | None:
+    """The SHA-256 of the packing file a run started from (meta.json's packing.hash), None if not recorded."""
+    packing = run.meta.get("packing") or {}
+    return packing.get("hash") if isinstance(packing, dict) else None
+
+
+def shared_packings(a: list[Run], b: list[Run]) -> tuple[list[Run], list[Run], str]:
+    """The runs to compare and how: paired — run i of each side from the same packing — when the two sides are
+    the same scene (no 'scene' difference) and share at least two packings, each at most once per side; the
+    runs of a packing the other side lacks (its run failed) are dropped with it. Otherwise unpaired (Welch),
+    all runs kept. Returns (a, b, a line saying which and why)."""
+    keys_a, keys_b = [packing_of(r) for r in a], [packing_of(r) for r in b]
+    if any(kind == "scene" for kind, _ in differences(a[0].meta, b[0].meta)):
+        return a, b, "unpaired (Welch): the scenes differ"
+    if None in keys_a + keys_b or len(set(keys_a)) < len(keys_a) or len(set(keys_b)) < len(keys_b):
+        return a, b, "unpaired (Welch): packings not recorded, or repeated within a side"
+    common = [k for k in keys_a if k in set(keys_b)]
+    if len(common) < 2:
+        return a, b, "unpaired (Welch): the sides share fewer than 2 packings"
+    pa = [a[keys_a.index(k)] for k in common]
+    pb = [b[keys_b.index(k)] for k in common]
+    dropped = len(a) + len(b) - 2 * len(common)
+    return pa, pb, (f"paired on {len(common)} packings" + (f" ({dropped} run(s) without a partner dropped)"
+                                                             if dropped else ""))
+
+
 def compare_sets(a: list[Run], b: list[Run], transient: int | None = None, only: list[str] | None = None,
                  skip: tuple = ()) -> Comparison:
     """Compare two sets of runs (one or more seeds each) observable by observable (``only`` these, none of
-    ``skip``)."""
+    ``skip``): paired when they share packings (:func:`shared_packings`), the verdicts decided across the
+    table (:func:`compare.crossval.decision.table_verdicts`)."""
     check_comparable(a, b)
-    va, vb = observe_set(a, transient), observe_set(b, transient)
+    a, b, pairing = shared_packings(a, b)
+    per_a, per_b = [observe_all(r, transient) for r in a], [observe_all(r, transient) for r in b]
+    paired = pairing.startswith("paired")
+    names = [k for k in per_a[0] if all(k in p for p in per_a + per_b) and (only is None or k in only)
+             and k not in skip]
+    va = {k: combine([p[k] for p in per_a]) for k in names}
+    vb = {k: combine([p[k] for p in per_b]) for k in names}
     weight = total_weight(a[0])
-    names = [k for k in va if k in vb and (only is None or k in only) and k not in skip]
-    rows = [compare_values(k, va[k], vb[k], weight) for k in names]
+    tests = [row_test(k, va[k], vb[k], weight, [p[k] for p in per_a] if paired else None,
+                      [p[k] for p in per_b] if paired else None) for k in names]
+    verdicts = dc.table_verdicts(tests)
+    rows = [build_row(k, va[k], vb[k], t, v, len(names)) for k, t, v in zip(names, tests, verdicts)]
     window = "; ".join(sorted({without_seeds(va["heap_angle"].window_text),
-                               without_seeds(vb["heap_angle"].window_text)}))
+                               without_seeds(vb["heap_angle"].window_text)})) if "heap_angle" in va else ""
     if "c(phi)" in va:
         window += f"; phase averages over {va['c(phi)'].window_text}"
-    return Comparison(set_label(a), set_label(b), rows, window, differences(a[0].meta, b[0].meta), va, vb)
+    return Comparison(set_label(a), set_label(b), rows, window, differences(a[0].meta, b[0].meta), va, vb,
+                      pairing)
 
 
 def without_seeds(window: str) -> str:
@@ -398,19 +467,26 @@ def overall_text(c: Comparison) -> str:
     return "all agree"
 
 
+RULE_TEXT = (f"rule: agree = TOST at {dc.ALPHA_EQUIVALENCE:.0%} (bound = |A-B| + t se_c within the floor); "
+             f"disagree = t-test of A = B, Holm across the table at {dc.ALPHA_FAMILY:.0%} family-wise, and "
+             "|A-B| beyond the floor")
+
+
 def format_table(c: Comparison) -> str:
     """The comparison as aligned text: one row per observable, then the verdict and what differs.
 
-    Columns: A, B with their se; A − B; se_c; allowed (the |A − B| beyond which the row disagrees); detect (the
-    |A − B| flagged with 80 % probability); floor (the physical threshold: "agree" needs detect <= floor).
+    Columns: A, B with their se; A − B; se_c (of the difference: paired or Welch); bound (statistical rows:
+    |A − B| + t_{1−α,ν} se_c, within the floor for "agree"; trajectories: the tolerance); detect (the |A − B|
+    the disagreement test flags with 80 % probability); floor (the physical threshold).
     """
     head = (f"A = {c.label_a}\nB = {c.label_b}\nwindow: {c.window}\n"
-            f"{'observable':<24}{'A':>10} {'± se':>9}{'B':>11} {'± se':>9}{'A-B':>11}{'se_c':>10}{'allowed':>10}"
+            + (f"differences: {c.pairing}\n{RULE_TEXT}\n" if c.pairing else "")
+            + f"{'observable':<24}{'A':>10} {'± se':>9}{'B':>11} {'± se':>9}{'A-B':>11}{'se_c':>10}{'bound':>10}"
             f"{'detect':>10}{'floor':>10}  verdict")
     lines = [head, "-" * len(head.splitlines()[-1])]
     for r in c.rows:
         lines.append(f"{r.name:<24}{fmt(r.a)} {fmt(r.a_se, 9)}{fmt(r.b, 11)} {fmt(r.b_se, 9)}{fmt(r.difference, 11)}"
-                     f"{fmt(r.se_combined)}{fmt(r.allowed)}{fmt(r.detectable)}{fmt(r.threshold)}  "
+                     f"{fmt(r.se_combined)}{fmt(r.bound)}{fmt(r.detectable)}{fmt(r.threshold)}  "
                      f"{VERDICT_TEXT[r.verdict]}  [{r.unit}] {r.note}".rstrip())
     lines.append(f"overall: {overall_text(c)}")
     if c.differences:

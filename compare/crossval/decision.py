@@ -26,7 +26,7 @@ Pairing: when both sides hold runs of the same packings, the difference is forme
 (:func:`unpaired`: Welch–Satterthwaite ν). The one-sided claims of the reproduction (an effect > 0 or < 0) use
 :func:`sign_p_value` at :data:`ALPHA_SIGN`.
 
-Pure functions of floats; SciPy for the t distribution.
+Pure functions of floats; Student's t from :mod:`compare.observables.stats`.
 """
 from __future__ import annotations
 
@@ -35,7 +35,8 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from scipy import stats as _stats
+
+from compare.observables.stats import t_quantile, t_sf
 
 ALPHA_EQUIVALENCE = 0.05  # per row (and per table, by intersection–union): P(agree | |Δ| = floor) ≤ 5 %
 ALPHA_FAMILY = 0.01       # per table: P(some row "disagree" | every Δ = 0) ≤ 1 % (Holm)
@@ -60,19 +61,17 @@ class Difference:
 
     @property
     def usable(self) -> bool:
-        """A finite difference with a finite, positive error and at least one degree of freedom."""
-        return (math.isfinite(self.value) and math.isfinite(self.se) and self.se > 0
+        """A finite difference with a finite error and at least one degree of freedom (se = 0: known exactly,
+        e.g. two noiseless series)."""
+        return (math.isfinite(self.value) and math.isfinite(self.se) and self.se >= 0
                 and not math.isnan(self.dof) and self.dof >= 1)
 
-
-def t_quantile(p: float, dof: float) -> float:
-    """The p-quantile of Student's t with ``dof`` degrees of freedom (the normal one for dof = inf)."""
-    return float(_stats.norm.ppf(p) if math.isinf(dof) else _stats.t.ppf(p, dof))
-
-
-def t_sf(x: float, dof: float) -> float:
-    """P(T > x) for Student's t with ``dof`` degrees of freedom (normal for dof = inf)."""
-    return float(_stats.norm.sf(x) if math.isinf(dof) else _stats.t.sf(x, dof))
+    def z(self, shift: float = 0.0) -> float:
+        """(value − shift) / se, ±inf (or 0) for an exactly known difference."""
+        x = self.value - shift
+        if self.se > 0:
+            return x / self.se
+        return math.copysign(math.inf, x) if x != 0 else 0.0
 
 
 def welch_dof(se_a: float, se_b: float, dof_a: float, dof_b: float) -> float:
@@ -108,15 +107,15 @@ def zero_p_value(diff: Difference) -> float:
     """Two-sided p-value of Δ = 0 (1 for an unusable difference)."""
     if not diff.usable:
         return 1.0
-    return min(1.0, 2.0 * t_sf(abs(diff.value) / diff.se, diff.dof))
+    return min(1.0, 2.0 * t_sf(abs(diff.z()), diff.dof))
 
 
 def equivalence_p_value(diff: Difference, floor: float) -> float:
     """TOST p-value of |Δ| ≥ floor: the larger of the two one-sided p-values (1 for an unusable difference)."""
     if not diff.usable:
         return 1.0
-    lower = t_sf((diff.value + floor) / diff.se, diff.dof)   # H0: Δ <= −floor
-    upper = t_sf((floor - diff.value) / diff.se, diff.dof)   # H0: Δ >= +floor
+    lower = t_sf(diff.z(-floor), diff.dof)    # H0: Δ <= −floor
+    upper = t_sf(-diff.z(floor), diff.dof)    # H0: Δ >= +floor
     return max(lower, upper)
 
 
@@ -124,7 +123,7 @@ def sign_p_value(diff: Difference, sign: float) -> float:
     """One-sided p-value of sign·Δ ≤ 0 (sign +1: the claim Δ > 0; −1: Δ < 0); 1 for an unusable difference."""
     if not diff.usable:
         return 1.0
-    return t_sf(sign * diff.value / diff.se, diff.dof)
+    return t_sf(sign * diff.z(), diff.dof)
 
 
 def holm(p_values: Sequence[float], alpha: float = ALPHA_FAMILY) -> list[bool]:

@@ -6,7 +6,8 @@ import os
 from pathlib import Path
 
 from compare.crossval import figures
-from compare.crossval.comparison import Comparison, VERDICT_TEXT, fmt, overall_text
+from compare.crossval.comparison import RULE_TEXT, Comparison, VERDICT_TEXT, fmt, overall_text
+from compare.crossval.decision import ALPHA_EQUIVALENCE, ALPHA_FAMILY
 from compare.crossval.result import XvalResult
 from compare.crossval.tolerances import TRAJECTORY_HORIZON
 from reference.outputs import read_meta
@@ -14,11 +15,12 @@ from reference.outputs import read_meta
 
 def markdown_table(c: Comparison) -> str:
     lines = [f"A = `{c.label_a}`, B = `{c.label_b}`; window: {c.window}", "",
-             "| observable | A ± se | B ± se | A − B | se_c | allowed | detectable | floor | verdict | note |",
+             f"Differences {c.pairing or 'unpaired'}. {RULE_TEXT[0].upper() + RULE_TEXT[1:]}.", "",
+             "| observable | A ± se | B ± se | A − B | se_c | bound | detectable | floor | verdict | note |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in c.rows:
         lines.append(f"| {r.name} [{r.unit}] | {with_se(r.a, r.a_se)} | {with_se(r.b, r.b_se)} | "
-                     f"{fmt(r.difference, 0)} | {fmt(r.se_combined, 0)} | {fmt(r.allowed, 0)} | "
+                     f"{fmt(r.difference, 0)} | {fmt(r.se_combined, 0)} | {fmt(r.bound, 0)} | "
                      f"{fmt(r.detectable, 0)} | {fmt(r.threshold, 0)} | {verdict_cell(r.verdict)} | {r.note} |")
     lines.append("")
     lines.append(f"Overall: **{overall_text(c)}**.")
@@ -158,14 +160,15 @@ PROTOCOL = (
     "presets therefore run at v_s = 10 cm/s (stationary, 12 000 steps for the scenes' 6 cm of travel, window the "
     "last 3 cm) with as many seeds as the budget allows; sym-shear runs its own 1 cm/s over 3 cm with 6 seeds and "
     "the vibrated presets the preset's 40 cycles in a 4 cm box with 7–10 seeds, each with both YADE laws. Floors "
-    "(compare/crossval/tolerances.py): ⟨θ⟩ 2°, coordination 0.1, mean wall forces 0.1 W (was 0.02 W), f_s(φ) per bin 0.1 W (was 0.05 W), f_s summaries 0.05 W (was 0.02 W), kinetic energy "
+    "(compare/crossval/tolerances.py): ⟨θ⟩ 2°, coordination 0.1, mean wall forces 0.1 W, f_s(φ) per bin 0.1 W, f_s summaries 0.05 W, kinetic energy "
     "10 % of the mean, centre-of-mass height 0.02 cm, packing fraction per bin 0.02.")
 
 
 def xval_rows(c: Comparison) -> list[str]:
-    """One markdown line per row: observable, A, B, A − B, se_c, detectable, floor, verdict."""
+    """One markdown line per row: observable, A, B, A − B, se_c, equivalence bound, detectable, floor, verdict."""
     return [f"| {r.name} [{r.unit}] | {fmt(r.a, 0)} | {fmt(r.b, 0)} | {fmt(r.difference, 0)} | "
-            f"{fmt(r.se_combined, 0)} | {fmt(r.detectable, 0)} | {fmt(r.threshold, 0)} | {verdict_cell(r.verdict)} |"
+            f"{fmt(r.se_combined, 0)} | {fmt(r.bound, 0)} | {fmt(r.detectable, 0)} | {fmt(r.threshold, 0)} | "
+            f"{verdict_cell(r.verdict)} |"
             for r in c.rows]
 
 
@@ -183,7 +186,7 @@ def native_distance(results: list[XvalResult]) -> list[str]:
         bad = [row for row in c.rows if row.verdict == "disagree"]
         text = "; ".join(f"{row.name} by {short(row.difference)} {row.unit} (± {short(row.se_combined)})"
                          for row in bad) or "nothing"
-        open_ = ", ".join(f"{row.name} (detectable {short(row.detectable)} against {short(row.threshold)})"
+        open_ = ", ".join(f"{row.name} (bound {short(row.bound)} against {short(row.threshold)})"
                           for row in c.rows if row.verdict == "inconclusive")
         lines.append(f"- **{r.label}**: disagrees in {text}; agrees in {', '.join(c.names('agree')) or 'nothing'}; "
                      f"undecided: {open_ or 'nothing'}.")
@@ -221,18 +224,21 @@ def write_xval_table(results: list[XvalResult], report_dir: Path, command: str) 
              f"{sum(by_preset.values()):.0f} core-minutes (each run's share of its batch's wall-clock, from its "
              "meta.json: " + "; ".join(f"{label}: {m:.0f}" for label, m in by_preset.items()) + "). "
              "A = reference lee1993+gear5, "
-             "B = YADE. Verdicts (compare/crossval/tolerances.py): *agree* only when the detectable difference (flagged with "
-             "80 % probability) is at most the physical floor; *inconclusive* when the errors cannot decide; "
-             "*disagree* when |A − B| exceeds both k_ν·se_c and the floor. Errors from the seed spread (t with "
-             "seeds − 1 dof).", "", PROTOCOL, ""]
+             "B = YADE. Verdicts (compare/crossval/decision.py, floors in compare/crossval/tolerances.py): *agree* "
+             f"when the equivalence test shows |A − B| below the floor (TOST at {ALPHA_EQUIVALENCE:.0%}: the bound "
+             "|A − B| + t se_c within it); *disagree* when |A − B| is beyond the floor and shown non-zero by a "
+             f"t-test at the level Holm's rule gives it, {ALPHA_FAMILY:.0%} family-wise per table; *inconclusive* "
+             "otherwise. Differences are paired per packing where both sides ran the same packings (se_c and dof "
+             "from the per-packing differences), else Welch; each table says which.", "", PROTOCOL, ""]
     for r in results:
         cfg = r.settings
         lines += [f"## {r.label} — YADE {r.law}", "",
                   f"{len(cfg.seeds)} seeds, {cfg.n} discs, {cfg.steps} steps; {r.note}; "
                   f"window: {r.tier2.window}; {r.minutes:.1f} min, {r.cpu_minutes:.1f} CPU-min. "
-                  f"Engine table (same law, both leapfrog): {engine_verdict(r.engine)}.", "",
-                  "| observable | A | B | A − B | se_c | detectable | floor | verdict |",
-                  "|---|---|---|---|---|---|---|---|"] + xval_rows(r.tier2) + [
+                  f"Engine table (same law, both leapfrog): {engine_verdict(r.engine)}. Differences "
+                  f"{r.tier2.pairing or 'unpaired'}.", "",
+                  "| observable | A | B | A − B | se_c | bound | detectable | floor | verdict |",
+                  "|---|---|---|---|---|---|---|---|---|"] + xval_rows(r.tier2) + [
                   "", f"Tier 2 ({verdict_counts(r.tier2)}): **{overall_text(r.tier2)}**.", ""]
     lines += ["## The native law's distance from Eq. (1)", "",
               "From the tier-2 tables of YADE hertz-mindlin above (the engine tables separate the engines' own "

@@ -5,44 +5,34 @@ compare/crossval/HISTORY.md.
 
 Two kinds of check.
 
-**Statistical observables (tier 2 and ``compare runs``).** A difference d = A − B of two estimates with standard
-errors se_A, se_B (seed spread, or block averaging for a single run) and ν_A, ν_B degrees of freedom (seeds − 1,
-or blocks/cycles − 1) gets one of three verdicts (:func:`decide`):
+**Statistical observables (tier 2 and ``compare runs``).** A difference d = A − B with its standard error se_c
+and ν degrees of freedom — per packing when both sides ran the same packings (paired: se_c = s_d/√n, ν = n − 1),
+else from the two sides' seed means or a single run's block error (Welch–Satterthwaite ν) — is decided by the
+one rule of :mod:`compare.crossval.decision`, across the rows of its table:
 
-    se_c = sqrt(se_A² + se_B²),  ν = se_c⁴ / (se_A⁴/ν_A + se_B⁴/ν_B)   (Welch–Satterthwaite)
-    k_ν  = Student-t quantile with ν dof at the same two-sided level as k normal standard errors
-    allowed    = max(k_ν · se_c, floor)
-    detectable = (k_ν + t_{0.80,ν}) · se_c     (the |A − B| flagged at the k_ν·se_c threshold with 80 % probability)
+* **agree**: the equivalence test (TOST) shows |Δ| < floor at α = 5 %: |d| + t_{0.95,ν} se_c < floor.
+  Operating characteristic: a true |Δ| of one floor is called "agree" at most 5 % of the time (measured:
+  tests/test_decision.py, tests/test_xval_power.py); a table agrees when all its rows do (intersection–union:
+  the same 5 % for the table, whatever its row count).
+* **disagree**: the t-test of Δ = 0 rejects at the level Holm's rule gives the row within its table (1 %
+  family-wise), and |d| > floor. Operating characteristic: a table of identical physics (every Δ = 0) says
+  "DISAGREE" at most 1 % of the time, whatever its row count (measured in the same tests).
+* **inconclusive** otherwise, with the |Δ| the row could have detected (80 % power at the strictest Holm level);
+  a row whose error is unreliable (a window shorter than 50 τ_int, fewer than 8 blocks, a single seed without a
+  usable own error) is never decided, because its se_c may be far too small.
 
-* **disagree** when |d| > allowed: the difference is significant (beyond k_ν se_c) *and* physically relevant
-  (beyond the floor);
-* **agree** when |d| <= allowed and detectable <= floor: the comparison could have seen a difference of the size
-  that matters. A true difference equal to the floor is then flagged with probability >= 50 %, and one of
-  floor · (1 + t_{0.80}/(k + t_{0.80})) ≈ 1.22 floor (normal limit) with >= 80 %;
-* **inconclusive** otherwise: the errors are too large to decide (the row reports its detectable difference), or
-  an error is unreliable (a window shorter than 50 τ_int, fewer than 8 blocks, a single seed without a usable
-  own error): such a row is never "disagree", whatever |d| is, because its se_c may be far too small.
-
-Why these choices:
-
-* k = 3 (:data:`K_SIGMA`): for normal errors with known se, |d| > 3 se_c has probability 0.27 % under A = B.
-  Seed spreads and block errors are *estimated* from few samples (2–10 seeds, 8–30 blocks); with ν dof the
-  ratio d/se_c follows Student's t, whose tail at 3 is 4 % for ν = 4. k_ν keeps the false-alarm rate at 0.27 %
-  per row whatever ν is (measured on A/A trials in tests/test_xval_power.py). With ~10 rows per table a false
-  alarm is ~3 % per table.
-* There is no fixed cap on |d| that fails a row whatever its errors: a noisy row would then fail whenever noise
-  alone exceeded the cap, and A/A comparisons would "disagree" far more often than 0.27 %. That large error bars
-  give no "agree" is the power condition's part (detectable <= floor).
-* ``floor``: the physical threshold, the size of difference that matters for the paper's claims. Differences
-  below it are never "disagree" (with many samples, engine differences far below any physical relevance become
-  significant), and "agree" requires the power to see a difference of this size.
+``floor``: the physical threshold, the size of difference that matters for the paper's claims. Differences below
+it are never "disagree" (with many samples, engine differences far below any physical relevance become
+significant), and "agree" means the difference is shown to be below it. A profile (20 phase bins, 12 height
+bins) is one row: it agrees when every bin does, and its "disagree" p-value is Bonferroni's over its bins.
 
 Per observable (numbers below):
 
 * ⟨θ⟩ (:data:`HEAP_ANGLE`): floor 2°. θ ≈ 20–30° in the sheared heaps; the paper reads θ from its Fig. 1a/1c
   configurations to about ±2° and its claims (θ rises from ~0 to 20–30° when μ_pw > 1; the native law's plateau
-  is ~5° lower) are all ≥ 5°. At v_s = 0.2 the per-seed spread of ⟨θ⟩ is about 3°, so deciding at 2° needs
-  detectable = (k + t_0.8) se_c <= 2°, i.e. se_c <= 0.5°: ~70 seeds per engine; at v_s = 10 the spread is smaller.
+  is ~5° lower) are all ≥ 5°. At v_s = 0.2 the per-seed spread of ⟨θ⟩ is about 3°, so agreeing at 2° needs
+  t_{0.95} se_c below 2° less |d|: se_c ≲ 0.6° at d = 0, ~50 seeds per engine unpaired (fewer when paired, as the
+  per-packing difference spreads less); at v_s = 10 the spread is smaller.
 * mean coordination Z (:data:`COORDINATION`): floor 0.1 contacts per particle. Z ≈ 3.5–4 in these packings; the
   known engine differences (leapfrog vs Gear and the O(dθ²) shear rotation) change only contacts whose overlap is
   within round-off of zero (< 1e-3 of Z), whereas the law options (clamped vs literal normal force, truncated
@@ -52,10 +42,9 @@ Per observable (numbers below):
   how W is split among the walls and how hard the moving walls drag: in the sheared heaps the loads are 0.2–1.7 W
   (asym-shear at v_s = 10, reference Eq. (1): F_left_y = −0.8 W, F_bottom_y = 1.7 W, F_right_x = −0.2 W), and a
   shift of a tenth of W in that split is the smallest a user acts on (it moves a load of 0.2–1.7 W by 6–50 %).
-* phase profiles c(φ) per bin (:data:`COORDINATION_PROFILE`): 20 bins compared at once, so k = 3.5 (per bin
-  two-sided p = 4.7e-4, family-wise 1 % for 20 bins, Bonferroni); floor 0.15 (1.5× the mean's: a bin holds 1/20
+* phase profiles c(φ) per bin (:data:`COORDINATION_PROFILE`): floor 0.15 (1.5× the mean's: a bin holds 1/20
   of a cycle).
-* f_s(φ) per bin (:data:`SHEAR_FORCE_PROFILE`): k = 3.5, floor 0.1 W. What f_s(φ) is read for (Fig. 2) is
+* f_s(φ) per bin (:data:`SHEAR_FORCE_PROFILE`): floor 0.1 W. What f_s(φ) is read for (Fig. 2) is
   whether the walls' shear is net downward, the mechanism of heaping: its cycle mean (fs_net) was −0.12 W in
   vibrated-bottom (heaps) and −0.015 W in vibrated-box (no heap) (240 discs, W = 3650 dyn, reference Eq. (1),
   3 seeds, 12 cycles: −444 and −56 dyn), so heaping and no heaping differ by ~0.1 W, and a bin resolved to
@@ -64,12 +53,12 @@ Per observable (numbers below):
   2 seeds: per-bin se 0.16–0.24 W) and deciding it needs tens of cycles × seeds.
 * cycle summaries: c_down − c_up (:data:`CONTRAST`, floor 0.1 as the mean coordination's); f_s net and its
   cosine coefficient (:data:`SHEAR_SUMMARY`, floor 0.05 W: half the heaping/no-heaping difference of fs_net
-  above, so an "agree" excludes a difference that would turn one into the other); k = 3.
+  above, so an "agree" excludes a difference that would turn one into the other).
 * bulk observables (:mod:`compare.observables.bulk`): kinetic energy per disc (:data:`KINETIC_ENERGY`, floor
   10 % of the larger mean: the energy of a sheared or vibrated layer is set by the drive, and a 10 % change is the
   effect of a 5 % change of the drive speed), centre-of-mass height (:data:`COM_HEIGHT`, floor 0.02 cm = 0.1
   mean diameters: the dilation of a sheared layer is ~0.5 diameter), packing fraction per height bin
-  (:data:`PACKING_PROFILE`, k = 3.5 over the bins, floor 0.02: the difference between random close and loose
+  (:data:`PACKING_PROFILE`, floor 0.02: the difference between random close and loose
   packing of discs is ~0.05).
 
 **Trajectories (tier 1).** Same packing, same law, both engines leapfrog. Over a short horizon (H = 1000 steps
@@ -103,17 +92,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from scipy import stats as _stats
-
-K_SIGMA = 3.0
-K_SIGMA_PROFILE = 3.5
-POWER = 0.80          # power of the detectable difference
-VERDICTS = ("agree", "inconclusive", "disagree")
-
 
 @dataclass(frozen=True)
 class Tolerance:
-    """The rule of :func:`decide` for one observable: ``k`` (normal standard errors) and the physical ``floor``.
+    """The physical threshold (``floor``) of one observable, which :mod:`compare.crossval.decision` tests against.
 
     floor in ``unit``; with ``scale`` = 'weight' a fraction of the total weight Σ m g of the discs, with 'mean' a
     fraction of the larger |mean| of the two sides, None absolute.
@@ -121,7 +103,6 @@ class Tolerance:
 
     name: str
     unit: str
-    k: float
     floor: float
     scale: str | None = None
 
@@ -138,67 +119,17 @@ class Tolerance:
         return self.floor
 
 
-HEAP_ANGLE = Tolerance("heap angle", "deg", K_SIGMA, 2.0)
-COORDINATION = Tolerance("coordination", "contacts/particle", K_SIGMA, 0.1)
-WALL_FORCE = Tolerance("wall force", "dyn", K_SIGMA, 0.10, "weight")
-COORDINATION_PROFILE = Tolerance("c(phi) per bin", "contacts/particle", K_SIGMA_PROFILE, 0.15)
-SHEAR_FORCE_PROFILE = Tolerance("f_s(phi) per bin", "dyn", K_SIGMA_PROFILE, 0.10, "weight")
-CONTRAST = Tolerance("c_down - c_up", "contacts/particle", K_SIGMA, 0.1)
-SHEAR_SUMMARY = Tolerance("f_s summary", "dyn", K_SIGMA, 0.05, "weight")
-KINETIC_ENERGY = Tolerance("kinetic energy per disc", "erg", K_SIGMA, 0.10, "mean")
-COM_HEIGHT = Tolerance("centre-of-mass height", "cm", K_SIGMA, 0.02)
-PACKING_PROFILE = Tolerance("packing fraction per height bin", "1", K_SIGMA_PROFILE, 0.02)
+HEAP_ANGLE = Tolerance("heap angle", "deg", 2.0)
+COORDINATION = Tolerance("coordination", "contacts/particle", 0.1)
+WALL_FORCE = Tolerance("wall force", "dyn", 0.10, "weight")
+COORDINATION_PROFILE = Tolerance("c(phi) per bin", "contacts/particle", 0.15)
+SHEAR_FORCE_PROFILE = Tolerance("f_s(phi) per bin", "dyn", 0.10, "weight")
+CONTRAST = Tolerance("c_down - c_up", "contacts/particle", 0.1)
+SHEAR_SUMMARY = Tolerance("f_s summary", "dyn", 0.05, "weight")
+KINETIC_ENERGY = Tolerance("kinetic energy per disc", "erg", 0.10, "mean")
+COM_HEIGHT = Tolerance("centre-of-mass height", "cm", 0.02)
+PACKING_PROFILE = Tolerance("packing fraction per height bin", "1", 0.02)
 
-
-def welch_dof(se_a: float, se_b: float, dof_a: float, dof_b: float) -> float:
-    """Welch–Satterthwaite degrees of freedom of se_c = sqrt(se_a² + se_b²); a side with se = 0 adds none."""
-    total = sum(s ** 4 / d for s, d in ((se_a, dof_a), (se_b, dof_b)) if s > 0)
-    return math.inf if total == 0 else (se_a ** 2 + se_b ** 2) ** 2 / total
-
-
-def t_threshold(k: float, dof: float) -> float:
-    """The Student-t (dof) quantile with the same two-sided tail as k normal standard errors."""
-    tail = _stats.norm.sf(k)
-    return float(k if math.isinf(dof) else _stats.t.isf(tail, dof))
-
-
-def power_quantile(dof: float) -> float:
-    """t_{0.80, dof}: the extra standard errors a true difference needs to be flagged with 80 % probability."""
-    return float(_stats.norm.ppf(POWER) if math.isinf(dof) else _stats.t.ppf(POWER, dof))
-
-
-@dataclass(frozen=True)
-class Decision:
-    """The verdict of one row: se_c and dof of the difference, allowed and detectable |difference|, why."""
-
-    se_combined: float
-    dof: float
-    allowed: float
-    detectable: float
-    threshold: float
-    verdict: str
-    reason: str = ""
-
-
-def decide(difference: float, se_a: float, se_b: float, dof_a: float, dof_b: float, tol: Tolerance,
-           reliable: bool = True, weight: float | None = None, magnitude: float | None = None) -> Decision:
-    """Verdict of one statistical row (rule in the module docstring); dof of a side < 1 makes it unreliable."""
-    floor = tol.threshold(weight, magnitude)
-    usable = all(math.isfinite(x) for x in (se_a, se_b, difference)) and min(dof_a, dof_b) >= 1
-    if not usable:
-        return Decision(math.nan, math.nan, floor, math.nan, floor, "inconclusive", "no usable error; ")
-    se_c = math.hypot(se_a, se_b)
-    dof = welch_dof(se_a, se_b, dof_a, dof_b)
-    k = t_threshold(tol.k, dof)
-    allowed = max(k * se_c, floor)
-    detectable = (k + power_quantile(dof)) * se_c
-    if not reliable:
-        return Decision(se_c, dof, allowed, detectable, floor, "inconclusive", "se unreliable (short window); ")
-    if abs(difference) > allowed:
-        return Decision(se_c, dof, allowed, detectable, floor, "disagree")
-    if detectable <= floor:
-        return Decision(se_c, dof, allowed, detectable, floor, "agree")
-    return Decision(se_c, dof, allowed, detectable, floor, "inconclusive", "detectable > floor (more seeds); ")
 
 # -- tier 1 ---------------------------------------------------------------------------------------------
 # At full size (compare/crossval/tier1.py, compare/reproduction/TIER1.md) the 30-disc derivation carries over: the

@@ -23,7 +23,7 @@ Quick settings (:data:`QUICK`), chosen to finish in a few minutes on 2 cores and
   0.2 cm/s), i.e. ~4 000 steps at 10 cm/s: transient 4 000 steps, window 4 000–12 000.
 * vibrated scenes: a 4 cm wide box with 240 discs (same layer depth as Fig. 2's 10 cm / 800), 4 seeds of 8
   cycles, the first cycle excluded: c(φ) and f_s(φ) over 7 cycles (with so few seeds most rows are
-  inconclusive: their detectable differences exceed the floors). A vibrated pile needs ~16 cycles to heap
+  inconclusive: their equivalence bounds exceed the floors). A vibrated pile needs ~16 cycles to heap
   (Fig. 2), so runs shorter than :data:`HEAP_CYCLES` cycles do not check ⟨θ⟩ (it is pure noise there).
 """
 from __future__ import annotations
@@ -231,7 +231,7 @@ def hook_cut(scene_name: str, seeds: int, steps: int, n: int) -> str:
 # (label, preset, overrides, {YADE law: seeds}, engine table, what was cut and why). Windows are the scenes' own
 # (3 cm of travel after a 3 cm transient), and power comes from seeds: the seed spread of a time mean is a property
 # of the packing, not noise of the window (⟨θ⟩: 2.3° per seed at asym-shear, v_s = 10, over 3 or 21 cm alike), so
-# deciding ⟨θ⟩ at its 2° floor needs detectable = (k_ν + t_0.8) · 2.3°·sqrt(2/K) <= 2°, K ≈ 48; the seed counts
+# agreeing on ⟨θ⟩ at its 2° floor needs t_0.95 · 2.3°·sqrt(2/K) well below 2°, K ≈ 30 unpaired (fewer paired); the seed counts
 # below are what the CPU budget held. How these protocols were measured and chosen: compare/crossval/HISTORY.md.
 SMALL_VIBRATED = {"box.width": 4.0, "box.n": 240}  # Fig. 2's layer depth in a 4 cm box; the preset's 40 cycles
 SURVIVORS = [1, 2, 3, 4, 6, 7, 10]  # vibrated-bottom seeds of 1-10 whose reference Eq. (1) + Gear run does not blow up

@@ -1,16 +1,21 @@
 """Stationarity and mechanism diagnostics that go with every ⟨θ⟩ of a sheared pile.
 
 * Drift: the slope of θ against time over the averaging window, with its standard error. θ is correlated
-  over 10⁴–10⁵ steps, so the slope is fitted to ``n_blocks`` block means (blocks longer than the correlation
-  time are nearly independent) and its error is the ordinary least-squares error of that fit (n_blocks − 2
-  degrees of freedom). A drift is significant when |slope| > 2 se: the mean over such a window is labelled
-  "drifting", not a stationary value.
+  over 10⁴–10⁵ steps, so the slope is fitted to ``DRIFT_BLOCKS`` = 8 block means, each block at least
+  ``stats.TAU_BLOCKS`` integrated autocorrelation times long (τ̂ of the detrended series, so that a drift does
+  not lengthen its own blocks): such block means are nearly independent. Its error is the ordinary
+  least-squares error of that fit, with 6 degrees of freedom. A window too short for 8 such blocks gets no
+  verdict (fitting fewer would happen only where τ̂ came out low, and those fits alarm too often). A drift is
+  significant when |slope| exceeds the Student-t quantile at two-sided :data:`DRIFT_ALPHA` = 5 % times se:
+  the mean over such a window is labelled "drifting", not a stationary value. Measured false-"drifting" rate on
+  stationary AR(1) series (τ = 2–50 samples, windows of 40–1000 τ; tests/test_observables_stats.py): 2.6–6.3 %
+  per configuration, 5 % pooled; the former rule (8 blocks whatever τ, 2 se) called 8–14 % of them drifting.
 * Wall columns: between consecutive snapshots, the discs touching a moving sidewall (centre within
   a (1 + ``TOUCH_MARGIN``) of its plane) move vertically by dy; the carried ratio of the interval is
   median(dy) / (the wall's own displacement). Per wall: the carried fraction (median of the ratios over the
   window's intervals) and the jam fraction (share of intervals with ratio below ``JAM_RATIO``: the wall slides
   past a column that does not follow it). Units: the ratios are dimensionless.
-Standard library and numpy only.
+Numpy; Student's t through :mod:`.stats`.
 """
 from __future__ import annotations
 
@@ -19,16 +24,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import stats
 from .heap import snapshot_walls
 
 DRIFT_BLOCKS = 8
+DRIFT_MIN_BLOCKS = 8  # blocks of 10 τ̂: fewer fit only where τ̂ came out low, and those alarm too often
+DRIFT_ALPHA = 0.05   # two-sided false-"drifting" rate on a stationary series
 TOUCH_MARGIN = 0.05  # a disc touches a wall when its centre is within 1.05 radii of the plane
 JAM_RATIO = 0.1      # an interval in which the touching discs move less than 10 % of the wall is jammed
 
 
 @dataclass(frozen=True)
 class Drift:
-    """slope, se in (units of x) per (unit of t); n_blocks: points of the fit; significant: |slope| > 2 se."""
+    """slope, se in (units of x) per (unit of t); n_blocks: points of the fit (0: too short to tell);
+    significant: |slope| > t_{1−α/2, n_blocks−2} se at α = :data:`DRIFT_ALPHA`."""
 
     slope: float
     se: float
@@ -36,20 +45,26 @@ class Drift:
 
     @property
     def significant(self) -> bool:
-        return bool(math.isfinite(self.se) and abs(self.slope) > 2.0 * self.se)
+        if not (math.isfinite(self.se) and self.n_blocks >= DRIFT_MIN_BLOCKS):
+            return False
+        return bool(abs(self.slope) > stats.t_quantile(1 - DRIFT_ALPHA / 2, self.n_blocks - 2) * self.se)
 
 
 def drift(t, x, n_blocks=DRIFT_BLOCKS):
-    """Slope of x (T,) against t (T,) from a least-squares fit to ``n_blocks`` block means, with its error.
+    """Slope of x (T,) against t (T,) from a least-squares fit to block means, with its error.
 
-    Non-finite x are dropped. Short series use fewer blocks (at least two samples each); fewer than 3 blocks
-    give NaN.
+    Non-finite x are dropped. ``n_blocks`` blocks, each at least ``stats.TAU_BLOCKS`` τ̂_int of the detrended
+    series long; a series too short for :data:`DRIFT_MIN_BLOCKS` of them gives NaN (n_blocks 0).
     """
     t, x = np.asarray(t, float), np.asarray(x, float)
     keep = np.isfinite(x)
     t, x = t[keep], x[keep]
-    n_blocks = min(n_blocks, len(x) // 2)
-    if n_blocks < 3:
+    if len(x) < 2 * DRIFT_MIN_BLOCKS or np.ptp(t) == 0:
+        return Drift(math.nan, math.nan, 0)
+    detrended = x - np.polyval(np.polyfit(t, x, 1), t)
+    block = stats.TAU_BLOCKS * stats.integrated_autocorr_time(detrended)
+    n_blocks = min(n_blocks, int(len(x) // max(block, 2.0)))
+    if n_blocks < DRIFT_MIN_BLOCKS:
         return Drift(math.nan, math.nan, 0)
     blocks = np.array_split(np.arange(len(x)), n_blocks)
     tb = np.array([t[b].mean() for b in blocks])

@@ -1,7 +1,8 @@
 """Time averages and seed averages with standard errors.
 
 Every average is an :class:`Estimate`: the mean, its standard error, the number of independent samples the
-error rests on (blocks of one series, or seeds) and the averaging window. Standard library and numpy only.
+error rests on (blocks of one series, or seeds) and the averaging window. Standard library and numpy (SciPy
+for Student's t, imported when a quantile is asked for).
 
 Time series. A series sampled every Δ is correlated over its integrated autocorrelation time τ_int (in
 samples), so the naive error σ/√n is too small by √(2τ_int). :func:`time_average` uses Flyvbjerg–Petersen
@@ -14,11 +15,17 @@ level k is, for uncorrelated blocks, ≈ N(0, 1/n_k), so M_j = Σ_{k ≥ j} n_k 
 degrees of freedom (L levels in all); the chosen level is the first j with M_j below the 99 % quantile
 and with blocks at least 10 τ_int long (τ_int by Sokal's windowing): the variance of the mean of a block of L
 correlated samples falls short of its L → ∞ value by about τ_int/L (exactly 2φ(1−φ^L)/(L(1−φ)(1+φ)) for
-AR(1)), so blocks of 4 τ_int left the error 10–17 % low and A/A comparisons of single runs alarmed at 0.8 %
-instead of 0.27 % (tests/test_xval_power.py); 10 τ_int leaves it ~5 % low. An estimate where no level passes, with
-fewer than ``min_blocks`` blocks left, or from a series shorter than 50 τ_int is marked ``reliable = False``
-(the test alone has little power on short series).
+AR(1)), so 10 τ_int leaves it ~5 % low. The error is the larger of that level's and the next one's (blocks twice
+as long, when ``min_blocks`` of them are left): a τ̂ that came out low then does not leave the error short.
 
+Reliability. The estimate τ̂ is noisy and biased low on short series, and accepting an error because τ̂ came out
+small selects the underestimates: with the former rule (N ≥ 50 τ̂, the chosen level's error) the accepted
+errors of AR(1) series of 54–100 τ had se² ≈ 0.5× the truth. An error is marked ``reliable`` only from a series
+of at least :data:`TAU_SPAN` = 300 τ̂ samples with a level that passes the test and ``min_blocks`` blocks left.
+Measured on AR(1) series (τ = 0.5–20 samples, N = 300–40 000 τ, 400 series each; tests/test_observables_stats.py),
+the accepted errors have se² within 0.91–1.07× the exact variance of the mean and their 95 % t-intervals cover
+93–97 %; at N = 300 τ about 60 % are accepted, below 200 τ few. A single run shorter than that is "unreliable",
+and a comparison row resting on it stays undecided: the seeds' spread, not one run, then carries the error.
 Seeds. Independent runs are independent samples: :func:`seed_mean` (the one seed mean of the project: the
 comparisons, the studies and the sweeps call it, each with its stated options) takes the mean over seeds and
 the standard error from the seed-to-seed spread, s/√K with s the (K − 1) standard deviation, on K − 1 degrees
@@ -35,7 +42,7 @@ import numpy as np
 
 Z_99 = 2.3263478740408408  # standard normal quantile at 0.99
 TAU_BLOCKS = 10.0  # blocks at least this many integrated autocorrelation times long
-TAU_SPAN = 50.0   # a reliable error needs a series at least this many τ_int long
+TAU_SPAN = 300.0  # a reliable error needs a series at least this many τ̂_int long (see Reliability)
 
 
 @dataclass(frozen=True)
@@ -60,6 +67,18 @@ class Estimate:
     def degrees(self) -> float:
         """Degrees of freedom of ``se``: ``dof``, else n − 1 (blocks, cycles or seeds as independent samples)."""
         return float(self.n - 1) if self.dof is None else float(self.dof)
+
+
+def t_quantile(p: float, dof: float) -> float:
+    """The p-quantile of Student's t with ``dof`` degrees of freedom (the normal one for dof = inf)."""
+    from scipy import stats as sps  # here, so that importing this module stays light
+    return float(sps.norm.ppf(p) if math.isinf(dof) else sps.t.ppf(p, dof))
+
+
+def t_sf(x: float, dof: float) -> float:
+    """P(T > x) for Student's t with ``dof`` degrees of freedom (normal for dof = inf)."""
+    from scipy import stats as sps
+    return float(sps.norm.sf(x) if math.isinf(dof) else sps.t.sf(x, dof))
 
 
 def chi2_quantile_99(dof: int) -> float:
@@ -102,25 +121,28 @@ def chosen_level(levels: Sequence[tuple[int, float, float]]) -> int | None:
 def blocked_se(x: np.ndarray, min_blocks: int = 8) -> tuple[float, int, bool]:
     """Standard error of the mean of a correlated series x (n,) by blocking: (se, n_blocks, reliable).
 
-    The level is the first that passes the test of :func:`chosen_level` and whose blocks are at least
-    ``TAU_BLOCKS`` × τ_int long (τ_int from :func:`integrated_autocorr_time`). ``reliable`` requires that a
-    level passed the test, that at least ``min_blocks`` blocks are left, and that the series spans at least
-    ``TAU_SPAN`` × τ_int samples (Sokal's rule). Where no level passes, the largest error over the levels
-    with at least ``min_blocks`` blocks (a lower bound on the true error) is returned, marked unreliable.
+    The first level that passes the test of :func:`chosen_level` and whose blocks are at least ``TAU_BLOCKS``
+    × τ̂_int long (τ̂_int from :func:`integrated_autocorr_time`) is chosen; the error is the larger of its own
+    and the next level's, when that keeps at least ``min_blocks`` blocks. ``reliable`` requires such a level
+    and a series of at least ``TAU_SPAN`` × τ̂_int samples (module docstring). Where no level passes, the largest
+    error over the levels with at least ``min_blocks`` blocks (a lower bound on the true error) is returned,
+    marked unreliable.
     """
     levels = blocking_levels(x)
     if not levels:
         return math.nan, len(x), False
     ses = [math.sqrt(v / (n - 1)) if n > 1 else math.nan for n, v, _ in levels]
+    usable = [k for k, (n, _, _) in enumerate(levels) if n >= min_blocks] or [0]
     tau = integrated_autocorr_time(x)
     j = chosen_level(levels)
-    if j is not None:
-        j = max(j, min(len(levels) - 1, math.ceil(math.log2(max(TAU_BLOCKS * tau, 1.0)))))
-        n_blocks = levels[j][0]
-        return ses[j], n_blocks, n_blocks >= min_blocks and len(x) >= TAU_SPAN * tau
-    usable = [k for k, (n, _, _) in enumerate(levels) if n >= min_blocks] or [0]
-    k = max(usable, key=lambda i: ses[i])
-    return ses[k], levels[k][0], False
+    if j is None:
+        k = max(usable, key=lambda i: ses[i])
+        return ses[k], levels[k][0], False
+    j = max(j, min(len(levels) - 1, math.ceil(math.log2(max(TAU_BLOCKS * tau, 1.0)))))
+    if j > usable[-1]:
+        return ses[j], levels[j][0], False
+    k = max(range(j, min(j + 1, usable[-1]) + 1), key=lambda i: ses[i])
+    return ses[k], levels[k][0], len(x) >= TAU_SPAN * tau
 
 
 def window_mask(t: np.ndarray, start: float | None = None, end: float | None = None) -> np.ndarray:
