@@ -41,7 +41,7 @@ def make_scene():
 def yade():
     """YADE imported as a module, or the test is skipped where YADE is not installed."""
     support_yade.require()
-    from yade_scenes.testing import yade_or_none
+    from tests.support.yade_runs import yade_or_none
     module = yade_or_none()
     if module is None:
         pytest.skip("YADE is installed but does not import")

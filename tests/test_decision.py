@@ -171,3 +171,18 @@ def test_table_words():
     assert dc.table_verdict(["agree", "inconclusive"]) == "inconclusive"
     assert dc.table_verdict(["inconclusive", "disagree"]) == "disagree"
     assert dc.table_verdict([]) == "inconclusive"
+
+
+def test_the_reproductions_claims_keep_their_level_with_two_seeds():
+    """The reproduction's verdict (compare/studies/shared/common.py) on a seed mean of 2 seeds of no effect:
+    "reproduced" at most at ALPHA_SIGN; the former "2 se" rule said so ~15 % of the time."""
+    from compare.observables.stats import seed_mean
+    from compare.studies.shared.common import verdict
+    rng = np.random.default_rng(19)
+    words = [verdict(seed_mean(list(rng.standard_normal(2))), ">0") for _ in range(TRIALS_CLAIM)]
+    assert sum(w.startswith("reproduced") for w in words) <= binomial_bound(TRIALS_CLAIM, dc.ALPHA_SIGN)
+    assert any(w.startswith("inconclusive") for w in words)
+    strong = verdict(seed_mean([5.0, 5.2, 4.9]), ">0", paper=10.0)
+    assert strong.startswith("reproduced but weaker")
+    assert verdict(seed_mean([0.01, -0.02, 0.0, 0.01]), "=0", floor=0.5).startswith("reproduced")
+    assert verdict(seed_mean([0.01, -0.02, 0.0, 0.01]), ">0", paper=2.0) == "not reproduced"

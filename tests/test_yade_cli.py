@@ -11,7 +11,7 @@ from reference.outputs import RunIncomplete, load_run, read_meta
 from reference.packing import save_packing, explicit_packing
 from tests.support.cli import PYTHON, ROOT, python_m, run_module
 from tests.support.yade import needs_yade
-from yade_scenes.testing import watch_for_listeners
+from tests.support.yade_runs import watch_for_listeners
 
 pytestmark = pytest.mark.yade
 

@@ -12,7 +12,7 @@ import pytest
 
 from reference.mapping import mindlin_contact_parameters
 from tests.support.impact import explicit_impact_scene, hertz_expectation, impact_dt, impact_observables, undamped
-from yade_scenes.testing import run_in_process
+from tests.support.yade_runs import run_in_process
 
 pytestmark = pytest.mark.yade
 

@@ -1,6 +1,6 @@
 """YADE scenes, tier 0 (analytic) and the mapping: Hertz impact, restitution, wall kinematics, kno of the mean pair.
 
-Each case runs YADE in this process (module mode) on a tiny explicit scene; see yade_scenes/testing.py.
+Each case runs YADE in this process (module mode) on a tiny explicit scene; see tests/support/yade_runs.py.
 """
 import math
 
@@ -10,14 +10,14 @@ import pytest
 from reference.impact import impact, lee_force, mindlin_force
 from reference.mapping import mindlin_contact_parameters, mindlin_materials
 from tests.support.impact import hertz_expectation, impact_observables
-from yade_scenes.testing import explicit_scene, impact_scene, run_in_process
+from tests.support.yade_runs import falling_disc_scene, run_in_process, tiny_scene
 
 pytestmark = pytest.mark.yade
 
 
 def test_lee1993_hertz_impact_matches_analytic(yade, tmp_path):
     a, v0, kn = 0.1, 20.0, 2e6
-    scene = impact_scene(v0=v0, a=a, kn=kn, gn=0.0)
+    scene = falling_disc_scene(v0=v0, a=a, kn=kn, gn=0.0)
     _, s = run_in_process(yade, scene, "lee1993", tmp_path / "run")
     m = 0.5 * math.pi * a * a
     d_max, f_max, t_c = hertz_expectation(m, kn, v0)
@@ -34,7 +34,7 @@ def test_lee1993_hertz_impact_matches_analytic(yade, tmp_path):
 
 def test_hertz_mindlin_impact_follows_its_own_kno(yade, tmp_path):
     a, v0 = 0.12, 20.0      # not particles.mean: the mapping takes the scene's own disc, so kno = Lee's kn
-    scene = impact_scene(v0=v0, a=a, gn=0.0)
+    scene = falling_disc_scene(v0=v0, a=a, gn=0.0)
     _, s = run_in_process(yade, scene, "hertz-mindlin", tmp_path / "run")
     p = mindlin_contact_parameters(scene, "bottom", np.array([a]))
     kno = float(p["kno"][0])
@@ -53,7 +53,7 @@ def test_hertz_mindlin_impact_follows_its_own_kno(yade, tmp_path):
 @pytest.mark.parametrize("normal", ["literal", "clamped"])
 def test_lee1993_restitution_with_damping(yade, tmp_path, normal):
     a, v0, kn, gn = 0.1, 20.0, 2e6, 2e3
-    scene = impact_scene(v0=v0, a=a, kn=kn, gn=gn, options={"normal": normal})
+    scene = falling_disc_scene(v0=v0, a=a, kn=kn, gn=gn, options={"normal": normal})
     _, s = run_in_process(yade, scene, "lee1993", tmp_path / "run")
     m = 0.5 * math.pi * a * a
     expected = impact(lee_force(kn, gn, m), m, v0, end="overlap" if normal == "literal" else "force")
@@ -68,7 +68,7 @@ def test_literal_and_clamped_restitution_differ(yade, tmp_path):
     """The option is really applied: at strong damping the two readings give clearly different e."""
     es = {}
     for normal in ("literal", "clamped"):
-        scene = impact_scene(gn=4e3, options={"normal": normal})
+        scene = falling_disc_scene(gn=4e3, options={"normal": normal})
         _, s = run_in_process(yade, scene, "lee1993", tmp_path / normal)
         es[normal] = s["snap_vel"][-1, 0, 1] / 20.0
     assert es["clamped"] > es["literal"] + 0.02
@@ -76,7 +76,7 @@ def test_literal_and_clamped_restitution_differ(yade, tmp_path):
 
 def test_hertz_mindlin_restitution_with_damping(yade, tmp_path):
     a, v0 = 0.11, 15.0
-    scene = impact_scene(v0=v0, a=a, gn=2e3)
+    scene = falling_disc_scene(v0=v0, a=a, gn=2e3)
     _, s = run_in_process(yade, scene, "hertz-mindlin", tmp_path / "run")
     p = mindlin_contact_parameters(scene, "bottom", np.array([a]))
     m = 0.5 * math.pi * a * a
@@ -107,7 +107,7 @@ def wall_kinematics(yade, steps: int, detune=None) -> tuple[np.ndarray, np.ndarr
     each (3,) cm and cm/s; ``detune(built)`` may alter the built scene first."""
     from reference.packing import explicit_packing
     from yade_scenes.build import build, first_step, initial_evaluation
-    scene = explicit_scene([[0.5, 0.5]], [0.1], width=WIDTH, gravity=980.0, dt=DT, steps=steps,
+    scene = tiny_scene([[0.5, 0.5]], [0.1], width=WIDTH, gravity=980.0, dt=DT, steps=steps,
                            walls=KINEMATIC_WALLS)
     built = build(yade, scene, explicit_packing(scene), "hertz-mindlin")
     if detune:
@@ -157,7 +157,7 @@ def test_mapping_gives_kn_for_the_mean_pair(yade):
     a = 0.1
     contact = {"particle": {"gn": 1e3}, "side": {"mu": 3.0}, "bottom": {"mu": 0.4}}
     pos = [[1.0, 0.5], [1.0 + 2 * a - 1e-3, 0.5], [a - 1e-3, 1.0], [1.0, a - 1e-3]]
-    scene = explicit_scene(pos, [a] * 4, width=2.0, gravity=0.0, dt=1e-6, steps=1, contact=contact)
+    scene = tiny_scene(pos, [a] * 4, width=2.0, gravity=0.0, dt=1e-6, steps=1, contact=contact)
     built = build(yade, scene, explicit_packing(scene), "hertz-mindlin")
     initial_evaluation(built)
     first_step(built)

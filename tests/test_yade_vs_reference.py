@@ -10,7 +10,7 @@ import pytest
 from reference.engine import run as reference_run
 from reference.outputs import load_run
 from reference.packing import explicit_packing
-from yade_scenes.testing import explicit_scene, run_in_process
+from tests.support.yade_runs import run_in_process, tiny_scene
 
 pytestmark = pytest.mark.yade
 
@@ -32,7 +32,7 @@ def sheared_pile(options=None, steps=600, gs=0.0):
     walls = {"left": {"motion": "velocity", "velocity": [0.0, -2.0]},
              "right": {"motion": "velocity", "velocity": [0.0, 2.0]}}
     contact = {"side": {"mu": 5.0, "ks": 3e4, "gs": gs}, "particle": {"mu": 0.3, "gs": gs}}
-    return explicit_scene(pos, np.concatenate([low, high]), vel, width=width, gravity=980.0, dt=5e-5,
+    return tiny_scene(pos, np.concatenate([low, high]), vel, width=width, gravity=980.0, dt=5e-5,
                           steps=steps, sample_every=20, snapshot_every=20, walls=walls, contact=contact,
                           options=options or {})
 

@@ -34,7 +34,8 @@ def analyse(ctx: Context, runs: Runs) -> str:
         "angle is finite. Every point: 6 cm of wall travel (600 000 steps, 30 s); windows: *paper* = the last "
         "5000 steps (the paper's ≈5000 points), *long* = from 3 cm of travel to the end (300 000 steps, 15 s); "
         "*second* = the long window with the material surface; errors from the seed-to-seed spread; *drifting* = "
-        "seeds whose θ drifts by more than 2 se over the long window.",
+        "seeds whose θ drifts over the long window (slope of 8 block means of 10 τ, Student-t at 5 %; "
+        "compare/observables/diagnostics.py).",
         table(["engine", "μ_pw", "seeds", "θ at the start", "⟨θ⟩ paper window", "⟨θ⟩ long window",
                "⟨θ⟩ second estimator", "drifting", "claim and verdict"], rows),
         figure])

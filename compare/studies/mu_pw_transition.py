@@ -18,12 +18,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from compare.crossval import decision as dc  # noqa: E402
 from compare.crossval.figures import COLOURS  # noqa: E402
 from compare.observables import diagnostics, flow, heap, stats, summary, transition  # noqa: E402
 from compare.observables.windows import analysis_window  # noqa: E402
 from reference.scenes.drive import steps_per_cm  # noqa: E402
 
-from .shared.common import Context, fmt, grouped, job, over_seeds, table  # noqa: E402
+from .shared.common import Context, effect, fmt, grouped, job, over_seeds, table  # noqa: E402
 from .shared.plan import Plan, Runs  # noqa: E402
 from .shared.plots import finish  # noqa: E402
 from .shared.sweeps import points  # noqa: E402
@@ -185,15 +186,17 @@ def frozen_heap_text(loops: dict) -> str:
 
 
 def loop_call(areas: dict) -> str:
-    """What the two ramp rates say: 'persists' (the slow ramp's loop is above half the fast one's at 2 se: not a
-    lag proportional to the rate), 'shrinks' (below the fast one's at 2 se and positive: a lag), or 'cannot
-    tell'."""
+    """What the two ramp rates say (one-sided t-tests at ALPHA_SIGN, Welch between the two ramps): 'persists'
+    (the slow ramp's loop is shown above half the fast one's and above zero: not a lag proportional to the rate),
+    'shrinks' (shown below the fast one's: a lag), or 'cannot tell'."""
     slow, fast = (areas.get(k) for k in ("ramp=0.125/cm", "ramp=0.25/cm"))
     if slow is None or fast is None or not (math.isfinite(slow.se) and math.isfinite(fast.se)):
         return "cannot tell"
-    if slow.mean - 0.5 * fast.mean > 2 * math.hypot(slow.se, 0.5 * fast.se) and slow.mean - 2 * slow.se > 0:
+    above_half = dc.unpaired(slow.mean, slow.se, slow.degrees, 0.5 * fast.mean, 0.5 * fast.se, fast.degrees)
+    if dc.sign_p_value(above_half, 1.0) <= dc.ALPHA_SIGN and dc.sign_p_value(effect(slow), 1.0) <= dc.ALPHA_SIGN:
         return "persists"
-    if fast.mean - slow.mean > 2 * math.hypot(slow.se, fast.se):
+    below = dc.unpaired(slow.mean, slow.se, slow.degrees, fast.mean, fast.se, fast.degrees)
+    if dc.sign_p_value(below, -1.0) <= dc.ALPHA_SIGN:
         return "shrinks"
     return "cannot tell"
 
@@ -261,8 +264,8 @@ def analyse(ctx: Context, runs: Runs) -> str:
             "continuous transition shrinks with the ramp rate.",
             table(["ramp (per cm of travel)", "seeds", "loop area"], rows),
             frozen_heap_text(loops),
-            f"Halving the ramp rate, the loop area: {loop_call(areas)} ('persists': the slow loop exceeds half the fast "
-            "one at 2 se; 'shrinks': it is below the fast one at 2 se).",
+            f"Halving the ramp rate, the loop area: {loop_call(areas)} ('persists': the slow loop is shown above half "
+            "the fast one, one-sided t at 2.5 %; 'shrinks': shown below the fast one).",
             f"![hysteresis loops]({ctx.link(path_loops)})"]
     if wide:
         rows = [[f"{mu:.1f}", str(len(runs)), fmt(over_seeds([r["theta"].mean for r in runs]), unit="°"),

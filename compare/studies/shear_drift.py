@@ -15,12 +15,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from compare.crossval import decision as dc  # noqa: E402
 from compare.crossval.figures import COLOURS  # noqa: E402
 from compare.observables import diagnostics, heap, transition  # noqa: E402
 from compare.observables.stats import Estimate  # noqa: E402
 from reference.scenes.drive import steps_per_cm  # noqa: E402
 
-from .shared.common import Context, fmt, grouped, job, over_seeds, table  # noqa: E402
+from .shared.common import Context, effect, fmt, grouped, job, over_seeds, table  # noqa: E402
 from .shared.plan import Plan, Runs  # noqa: E402
 from .shared.plots import finish  # noqa: E402
 from .shared.sweeps import points  # noqa: E402
@@ -181,7 +182,8 @@ def analyse(ctx: Context, runs: Runs) -> str:
     late, late_material = drift_estimate(base, "late"), drift_estimate(base, "late", "material_")
     level = over_seeds([r["late"] for r in base if "late" in r])
     level_material = over_seeds([r["material_late"] for r in base if "material_late" in r])
-    stationary = all(d is not None and math.isfinite(d.se) and abs(d.mean) < 2 * d.se for d in (late, late_material))
+    stationary = all(d is not None and dc.zero_p_value(effect(d)) > 2 * dc.ALPHA_SIGN for d in (late, late_material))
+    reach = dc.t_quantile(1 - dc.ALPHA_SIGN, late.degrees) * late.se if late is not None else math.nan
     span = LATE_CM[1] - LATE_CM[0]
     return "\n\n".join([
         "Windows in cm of sidewall travel "
@@ -201,9 +203,10 @@ def analyse(ctx: Context, runs: Runs) -> str:
         "**Stationary state** (default options, late window, both surface estimators): drift "
         f"{fmt(late, 2)} °/cm (highest disc) and {fmt(late_material, 2)} °/cm (material surface); ⟨θ⟩ "
         f"{fmt(level, unit='°')} and {fmt(level_material, unit='°')}. " + (
-            "Neither drifts at 2 se: the runs are consistent with a long-time stationary state at the ⟨θ⟩ above, "
-            f"with θ wandering in slow episodes around it; they could have detected a drift of 2 se = "
-            f"{2 * late.se:.2f} °/cm ({2 * late.se * span:.1f}° over the {span:g} cm window), so a slower relaxation "
-            "is not excluded." if stationary else
-            "A drift at 2 se remains in at least one estimator; no stationary value is claimed."),
+            "Neither drifts (t-test over seeds, 5 % two-sided): the runs are consistent with a long-time "
+            "stationary state at the ⟨θ⟩ above, with θ wandering in slow episodes around it; they could have shown "
+            f"a drift of t se = {reach:.2f} °/cm ({reach * span:.1f}° over the {span:g} cm window), so a slower "
+            "relaxation is not excluded." if stationary else
+            "A drift (t-test over seeds, 5 % two-sided) remains in at least one estimator; no stationary value is "
+            "claimed."),
     ])

@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from compare.crossval import decision as dc  # noqa: E402
 from compare.observables import flow, summary  # noqa: E402
 from reference.scenes import load_sweep  # noqa: E402
 
@@ -118,18 +119,20 @@ def figure(grid: dict, path) -> None:
     plt.close(fig)
 
 
-HEAP_FLOOR_DEG = 2.0  # a heap counts when ⟨θ⟩ exceeds the heap-angle floor of compare/crossval/tolerances.py at 2 se
+HEAP_FLOOR_DEG = 2.0  # a heap counts when ⟨θ⟩ is shown above the heap-angle floor of compare/crossval/tolerances.py
 
 
 def heap_call(est) -> str:
-    """'heap', 'no heap' (⟨θ⟩ beyond or below the floor at 2 se) or 'undecided' (one seed: its value only)."""
+    """'heap' / 'no heap' (⟨θ⟩ shown above / below the floor, one-sided t at ALPHA_SIGN on the seeds' dof),
+    'undecided', or '1 seed' (its value only)."""
     if est is None:
         return "—"
     if not math.isfinite(est.se):
         return "1 seed"
-    if est.mean - 2 * est.se > HEAP_FLOOR_DEG:
+    above = dc.Difference(est.mean - HEAP_FLOOR_DEG, est.se, est.degrees)
+    if dc.sign_p_value(above, 1.0) <= dc.ALPHA_SIGN:
         return "heap"
-    if est.mean + 2 * est.se < HEAP_FLOOR_DEG:
+    if dc.sign_p_value(above, -1.0) <= dc.ALPHA_SIGN:
         return "no heap"
     return "undecided"
 
@@ -172,7 +175,7 @@ def analyse(ctx: Context, runs: Runs) -> str:
         "sidewall (mean of both walls) and of the centre band (negative at the walls: down along the sidewalls, "
         "as in Fig. 2); f_s net: the cycle mean of the right wall's vertical force on the particles, in units of "
         "the weight of the discs (negative: net downward). Mean ± se over seeds.",
-        table(["Γ", "f (Hz)", "A (cm)", "seeds done / run", "stroboscopic ⟨θ⟩", "heap (2° at 2 se)",
+        table(["Γ", "f (Hz)", "A (cm)", "seeds done / run", "stroboscopic ⟨θ⟩", "heap (above 2°, one-sided t at 2.5 %)",
                "v_y at walls (cm/s)",
                "v_y centre (cm/s)", "f_s net / W"], rows),
         f"![heaping map]({ctx.link(path)})",

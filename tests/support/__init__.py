@@ -18,4 +18,7 @@ Import them as ``from tests.support.<module> import <name>``; no test module imp
 * :mod:`.processes` - ``default_sigint`` (a child takes Ctrl-C as in a terminal) and ``loopback_only(pids)``
   (listening sockets of those processes off the loopback).
 * :mod:`.files` - ``paths_under(root)``: what is on disk below a directory (before/after a command).
+* :mod:`.yade_runs` - YADE in this process: ``yade_or_none()``, ``tiny_scene`` (an explicit physics scene with
+  a tiny time step, no gravity) and ``falling_disc_scene``, ``run_in_process``; and the network and process
+  checks of the YADE command-line tests (``watch_for_listeners``).
 """

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.crossval import decision as dc
 from compare.execution.jobs import Job
 from compare.observables import diagnostics, heap, summary
 from compare.observables.stats import Estimate, seed_mean, time_average
@@ -120,39 +121,47 @@ def final_snapshot(series: dict, scene: dict) -> tuple[np.ndarray, np.ndarray, f
 ZERO_FLOOR_DEG = 2.0  # a claimed zero angle: effects below the heap-angle floor of compare/crossval/tolerances.py (2°)
 
 
-def verdict(est: Estimate | None, expected: str, paper: float | None = None, floor: float = ZERO_FLOOR_DEG) -> str:
-    """The verdict vocabulary of the reproduction for one claim about an estimate (mean ± se over seeds).
+def effect(est: Estimate) -> dc.Difference:
+    """An estimate over seeds as the effect the decision rule tests: mean ± se on the seeds' dof (K − 1; a single
+    seed's own error keeps its blocks' or cycles' dof)."""
+    return dc.Difference(est.mean, est.se, est.degrees)
 
-    expected '>0' / '<0': reproduced when the sign holds at 2 se; not reproduced when the opposite sign holds
-    at 2 se, or when the estimate is within 2 se of zero and 2 se is smaller than ``paper`` (the paper's effect
-    size, when given: the runs could have seen it); inconclusive otherwise, with the smallest effect the runs
-    could have detected (2 se). With ``paper`` (the paper's value) a reproduced effect that differs from it by
-    more than 2 se is "reproduced but weaker/stronger (by how much)".
+
+def verdict(est: Estimate | None, expected: str, paper: float | None = None, floor: float = ZERO_FLOOR_DEG) -> str:
+    """The reproduction's word for one claim about an estimate (mean ± se over seeds), by the project's one
+    decision rule (:func:`compare.crossval.decision.claim_verdict`, Student-t on the seeds' dof).
+
+    expected '>0' / '<0': reproduced when the sign is shown one-sided at ALPHA_SIGN = 2.5 %; not reproduced when
+    the opposite sign is shown, when |effect| < ``floor`` is shown (TOST at 5 %), or, with ``paper`` (the paper's
+    value), when an effect as large as the paper's is excluded one-sided at 2.5 %; inconclusive otherwise, with
+    the smallest effect the runs could have shown (t_{0.975,ν} se). A reproduced effect that differs from the
+    paper's value at 5 % two-sided is "reproduced but weaker/stronger (by how much)".
     expected '=0' (an equivalence test against ``floor``, the size below which an effect does not matter, in
-    the estimate's unit): reproduced when |mean| + 2 se <= floor, not reproduced when |mean| − 2 se > floor,
-    inconclusive in between.
+    the estimate's unit): reproduced when |effect| < floor is shown (TOST at 5 %), not reproduced when
+    |effect| > floor is shown one-sided at 2.5 %, inconclusive in between.
     """
     if est is None or not math.isfinite(est.mean):
         return "not run"
-    se = est.se if math.isfinite(est.se) else math.nan
-    detect = f"smallest detectable effect 2 se = {2 * se:.2g}" if math.isfinite(se) else "1 seed: no error bar"
-    if not math.isfinite(se):
-        return f"inconclusive ({detect})"
+    d = effect(est)
+    if not d.usable:
+        return "inconclusive (1 seed: no error bar)"
+    word = dc.claim_verdict(d, expected, floor)
+    reach = dc.t_quantile(1 - dc.ALPHA_SIGN, d.dof) * d.se
     if expected == "=0":
-        if abs(est.mean) + 2 * se <= floor:
-            return f"reproduced (|value| + 2 se below {floor:g})"
-        if abs(est.mean) - 2 * se > floor:
-            return f"not reproduced (beyond {floor:g} at 2 se)"
-        return f"inconclusive (zero within {floor:g} neither shown nor excluded; 2 se = {2 * se:.2g})"
+        return {"reproduced": f"reproduced (|value| < {floor:g} shown, TOST at {dc.ALPHA_EQUIVALENCE:.0%})",
+                "not reproduced": f"not reproduced (beyond {floor:g}, one-sided {dc.ALPHA_SIGN:.1%})"}.get(
+            word, f"inconclusive (zero within {floor:g} neither shown nor excluded; t se = {reach:.2g})")
     sign = 1.0 if expected == ">0" else -1.0
-    if sign * est.mean - 2 * se > 0:
-        if paper is not None and abs(est.mean - paper) > 2 * se:
+    if word == "reproduced":
+        if paper is not None and dc.zero_p_value(dc.Difference(d.value - paper, d.se, d.dof)) <= 2 * dc.ALPHA_SIGN:
             word = "weaker" if abs(est.mean) < abs(paper) else "stronger"
             return f"reproduced but {word} (by {abs(est.mean - paper):.2g})"
         return "reproduced"
-    if sign * est.mean + 2 * se < 0 or (paper is not None and 2 * se < abs(paper)):
-        return "not reproduced"
-    return f"inconclusive ({detect})"
+    if word == "not reproduced":
+        return word
+    if paper is not None and dc.sign_p_value(dc.Difference(d.value - paper, d.se, d.dof), -sign) <= dc.ALPHA_SIGN:
+        return "not reproduced"  # an effect as large as the paper's is excluded
+    return f"inconclusive (smallest effect it could show: {reach:.2g})"
 
 
 def truncated(series: dict, last_step: int) -> dict:

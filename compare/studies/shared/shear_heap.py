@@ -47,7 +47,7 @@ def heap_section(ctx: Context, plan_runs: Runs, name: str, claim: str, paper_ste
         jam = (f"; {jam_wall} wall jammed in {100 * np.nanmean([jam_of(s, m['scene'], jam_wall) for m, s in runs[e]]):.0f} %"
                " of the intervals" if jam_wall else "")
         rows.append([label_of(e), str(len(runs[e])), fmt(at_paper, unit="°"), fmt(long, unit="°"), win,
-                     f"{drifting} of {len(windows)} seeds drift (> 2 se){jam}", fmt(second, unit="°"),
+                     f"{drifting} of {len(windows)} seeds drift (t at 5 %){jam}", fmt(second, unit="°"),
                      verdict(long, ">0")])
     fig1, fig2 = ctx.figure(f"{name}_configurations.png"), ctx.figure(f"{name}_theta.png")
     configurations([(f"{label_of(e)} (seed {runs[e][0][0]['seed']})", runs[e][0][0]["scene"],

@@ -1,7 +1,5 @@
-"""Helpers for the YADE tests (tests/test_yade_*.py): small explicit scenes and in-process runs.
-
-Everything here is ordinary library code so that the tests stay short; it imports YADE only when asked.
-"""
+"""YADE test helpers: tiny explicit physics scenes, in-process YADE runs, and the network and process checks of
+the YADE command-line tests. YADE is imported only when asked."""
 from __future__ import annotations
 
 import os
@@ -13,16 +11,18 @@ from reference.scenes.schema import resolve
 
 def yade_or_none():
     """The yade module in module mode, or None when YADE is not installed."""
-    from .yadeimport import YadeNotFound, import_yade
+    from yade_scenes.yadeimport import YadeNotFound, import_yade
     try:
         return import_yade(1)
     except (YadeNotFound, ImportError):
         return None
 
 
-def explicit_scene(pos, radius, vel=None, width=1.0, gravity=0.0, dt=1e-6, steps=1000, sample_every=1,
+def tiny_scene(pos, radius, vel=None, width=1.0, gravity=0.0, dt=1e-6, steps=1000, sample_every=1,
                    snapshot_every=None, contact=None, walls=None, options=None, name="explicit") -> dict:
-    """A resolved scene with an explicit particle list; pos/vel (N, 2) cm, cm/s; radius (N,) cm."""
+    """A resolved physics-test scene with an explicit particle list, no gravity and a tiny time step by default;
+    pos/vel (N, 2) cm, cm/s; radius (N,) cm. (:func:`tests.support.scenes.explicit_scene` keeps the schema's
+    defaults instead.)"""
     raw = {"name": name, "box": {"width": width, "n": len(radius)},
            "particles": {"radii": "explicit", "pos": [list(map(float, p)) for p in pos],
                          "radius": [float(a) for a in radius],
@@ -40,7 +40,7 @@ def explicit_scene(pos, radius, vel=None, width=1.0, gravity=0.0, dt=1e-6, steps
     return resolve(raw)
 
 
-def impact_scene(v0=20.0, a=0.1, dt=1e-6, steps=None, gn=0.0, kn=2e6, mu=0.2, **kw) -> dict:
+def falling_disc_scene(v0=20.0, a=0.1, dt=1e-6, steps=None, gn=0.0, kn=2e6, mu=0.2, **kw) -> dict:
     """One disc of radius a falling onto the bottom wall at speed v0 (no gravity), starting 20 steps away."""
     y0 = a + 20 * v0 * dt
     if steps is None:
@@ -48,13 +48,13 @@ def impact_scene(v0=20.0, a=0.1, dt=1e-6, steps=None, gn=0.0, kn=2e6, mu=0.2, **
         t_c = 2.9432752 * (5 * m * v0 ** 2 / (4 * kn)) ** 0.4 / v0
         steps = int(1.6 * t_c / dt) + 40
     contact = {"bottom": {"kn": kn, "gn": gn, "mu": mu}}
-    return explicit_scene([[0.5, y0]], [a], [[0.0, -v0]], dt=dt, steps=steps, contact=contact, name="impact", **kw)
+    return tiny_scene([[0.5, y0]], [a], [[0.0, -v0]], dt=dt, steps=steps, contact=contact, name="impact", **kw)
 
 
 def run_in_process(yade, scene: dict, law: str, out_dir, packing=None) -> tuple[dict, dict]:
     """Run ``scene`` with ``law`` here (no child process); returns (meta, series) of the complete run."""
     from reference.outputs import load_run
-    from .simulate import run_simulation
+    from yade_scenes.simulate import run_simulation
     run_simulation(yade, scene, packing or explicit_packing(scene), law, out_dir)
     return load_run(out_dir)
 
