@@ -18,7 +18,7 @@ from .laws import LAWS
 from .progress import Progress, settling_reporter
 from .outputs import RunIncomplete, read_meta, removed_on_error
 from .arguments import integer, output_path, seed_number
-from .commandline import EXIT_FAILED, EXIT_OK, OneLineParser, guarded, interrupt_on_sigterm, writable
+from .commandline import EXIT_FAILED, EXIT_OK, OneLineParser, guarded, hint, interrupt_on_sigterm, writable
 from .ownership import OutputRefused, check_file_output, writer_lock
 from .scenes import SceneError, catalogue_text, load_scene, parse_override, scene_hash
 from .scenes.schema import check_time_step, resolve
@@ -215,7 +215,7 @@ def summary_line(label: str, meta: dict, out: Path) -> str:
     """One line: steps, wall-clock, throughput, where the run is and how to read its observables."""
     return (f"{label}: {meta['steps_this_process']} steps in {meta['wall_clock_s']:.1f} s "
             f"({meta['particle_steps_per_s']:.0f} particle-steps/s) -> {out} "
-            f"(observables: python3 -m compare summary {out})")
+            f"(observables: {hint('compare', 'summary', out)})")
 
 
 def command_batch(args) -> int:
@@ -284,7 +284,7 @@ def how_to_continue(args) -> str:
     """How to go on after this command stopped (Ctrl-C, a full disk): '' when it left nothing to continue."""
     out = getattr(args, "resume", None) or getattr(args, "out", None)  # pack and batch have no --resume
     if args.command == "run" and out is not None and (Path(out) / "meta.json").exists():
-        return f"the run is kept; continue it with: python3 -m reference run --resume {out}"
+        return f"the run is kept; continue it with: {hint('reference', 'run', '--resume', out)}"
     if args.command == "batch":
         return "run the same command again: finished members are kept, the batch resumes from its checkpoint"
     return ""

@@ -32,6 +32,12 @@ PR_SET_PDEATHSIG = 1  # linux/prctl.h
 LOW_ROOM = 1 << 20  # bytes: a file system with less room left than this is full for a writer that gave up
 
 
+def hint(module: str, *args) -> str:
+    """A command line to suggest to the user, with the interpreter that runs this one (Debian's
+    ``/usr/bin/python3``: a bare ``python3`` may lack numpy): ``hint("compare", "summary", out)``."""
+    return " ".join([sys.executable or "/usr/bin/python3", "-m", module, *map(str, args)])
+
+
 class BadInput(ValueError):
     """Input that a command refuses before it writes anything: one line, exit status 2."""
 

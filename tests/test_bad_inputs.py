@@ -210,7 +210,7 @@ def interrupted_run(inputs: Path, tmp_path: Path) -> Path:
     proc.send_signal(signal.SIGINT)
     err = proc.communicate(timeout=60)[1]
     assert proc.returncode == 130 and err.strip().splitlines() == [
-        "interrupted; the run is kept; continue it with: python3 -m reference run --resume r"], err
+        f"interrupted; the run is kept; continue it with: {PYTHON} -m reference run --resume r"], err
     return out
 
 
@@ -267,7 +267,7 @@ grep -o '"status": "[a-z]*"' {disk / 'r' / 'meta.json'}
         pytest.skip(f"no private tmpfs here: {result.stderr.strip()}")
     err = (tmp_path / "err").read_text().strip().splitlines()
     assert "rc=2" in result.stdout and len(err) == 1 and "No space left on device" in err[0], (result.stdout, err)
-    assert "continue it with: python3 -m reference run --resume" in err[0]
+    assert f"continue it with: {PYTHON} -m reference run --resume" in err[0]
     assert "checkpoint.npz" in (tmp_path / "ls").read_text().split()
     assert json.loads((tmp_path / "meta.json").read_text())["status"] != "complete"
     assert "resumed=0" in result.stdout and '"status": "complete"' in result.stdout, result.stdout

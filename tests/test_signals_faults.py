@@ -206,8 +206,8 @@ def test_an_interrupted_batch_resumes(tmp_path, packing, signum):
 
 
 @pytest.mark.parametrize("engine, steps, line", [
-    ("reference", "40000", "interrupted; the run is kept; continue it with: python3 -m reference run --resume r"),
-    pytest.param("yade_scenes", "400000", "interrupted: r stays resumable (python3 -m yade_scenes run --resume r)",
+    ("reference", "40000", f"interrupted; the run is kept; continue it with: {PYTHON} -m reference run --resume r"),
+    pytest.param("yade_scenes", "400000", f"interrupted: r stays resumable ({PYTHON} -m yade_scenes run --resume r)",
                  marks=pytest.mark.yade),
 ], ids=["reference", "yade"])
 def test_sigterm_keeps_a_run_resumable(tmp_path, packing, engine, steps, line):

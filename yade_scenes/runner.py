@@ -21,7 +21,7 @@ import zipfile
 from collections import deque
 from pathlib import Path
 
-from reference.commandline import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, BadInput, child_dies_with_us
+from reference.commandline import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, BadInput, child_dies_with_us, hint
 from reference.outputs import RunIncomplete, load_run, read_meta, write_json_atomic
 from reference.ownership import OutputRefused, writer_lock
 from reference.packing import (PackingError, explicit_packing, file_hash, load_packing, make_packing,
@@ -304,14 +304,14 @@ def run_locked(args) -> int:
     except OSError as err:
         return unwritable(err, out)
     except RunKilled as err:
-        sys.stderr.write(f"{err}: {out} stays resumable (python3 -m yade_scenes run --resume {out})\n")
+        sys.stderr.write(f"{err}: {out} stays resumable ({hint('yade_scenes', 'run', '--resume', out)})\n")
         return EXIT_INTERRUPTED if isinstance(err, Interrupted) else EXIT_FAILED
     except RunFailed as err:
         sys.stderr.write(f"error: {err}\n")
         return EXIT_FAILED
     meta, _ = load_run(out)
     print(f"{label}: {meta['steps_done']} steps in {meta['wall_clock_s']:.1f} s ({meta['particle_steps_per_s']:.0f} "
-          f"particle-steps/s) -> {out} (observables: python3 -m compare summary {out})")
+          f"particle-steps/s) -> {out} (observables: {hint('compare', 'summary', out)})")
     return 0
 
 
@@ -319,7 +319,7 @@ def unwritable(err: OSError, out: Path | None) -> int:
     """One line for a file that could not be written (a full disk), saying how to go on; exit status 2."""
     where = f"{err.filename}: " if err.filename else ""
     if out is not None and (out / "meta.json").exists():
-        then = f"the run is kept; continue it with: python3 -m yade_scenes run --resume {out}"
+        then = f"the run is kept; continue it with: {hint('yade_scenes', 'run', '--resume', out)}"
     else:
         then = "choose a writable output"
     sys.stderr.write(f"error: {where}{err.strerror or err}; {then}\n")
