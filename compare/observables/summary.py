@@ -72,7 +72,8 @@ def heap_summary(series: dict, scene: dict, estimator: str, stroboscopic: bool) 
     d = diagnostics.drift(t, theta)
     out = {"estimator": estimator, "stroboscopic": stroboscopic, **estimate_dict(est, scene),
            "drift_deg_per_s": d.slope, "drift_se": d.se, "drift_significant": d.significant,
-           "state": "drifting" if d.significant else "no significant drift"}
+           "state": "drifting" if d.significant else "no significant drift" if d.n_blocks else
+           "window too short to tell (8 blocks of 10 τ needed)"}
     return out
 
 

@@ -21,6 +21,15 @@ def number(x, unit: str = "", digits: int = 3) -> str:
     return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}g}{unit}"
 
 
+def unit_of(name: str) -> str:
+    """The unit printed after a summary quantity (CGS): contacts per particle, erg, dyn."""
+    if name.startswith(("coordination", "c_")):
+        return " contacts/particle"
+    if name.startswith("kinetic_energy"):
+        return " erg"
+    return " dyn" if name.startswith(("F_", "fs_")) else ""
+
+
 def heap_line(label: str, h: dict) -> str:
     mode = "stroboscopic, " if h.get("stroboscopic") else ""
     return (f"  {label:<22} {number(h['mean'], '°')} ± {number(h['se'], '°', 2)} ({mode}{h['estimator']} surface, "
@@ -45,10 +54,10 @@ def text(path: str, s: dict) -> str:
                      f"{number(100 * w['jam_fraction'], ' %', 2)} of {w['n_intervals']} intervals")
     if "vibration" in s:
         v = s["vibration"]
-        lines.append("  cycles: " + ", ".join(f"{k} {number(e['mean'])} ± {number(e['se'], '', 2)}"
+        lines.append("  cycles: " + ", ".join(f"{k} {number(e['mean'])} ± {number(e['se'], unit_of(k), 2)}"
                                              for k, e in v.items()))
     m = s["means"]
-    lines.append("  means: " + ", ".join(f"{k} {number(m[k]['mean'])} ± {number(m[k]['se'], '', 2)}"
+    lines.append("  means: " + ", ".join(f"{k} {number(m[k]['mean'])} ± {number(m[k]['se'], unit_of(k), 2)}"
                                         for k in ("coordination", "kinetic_energy_per_disc", "F_left_y",
                                                   "F_right_y", "F_bottom_y")))
     return "\n".join(lines)
