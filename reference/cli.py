@@ -44,11 +44,16 @@ def resolve_scene(args) -> dict:
 
 def command_line_scene(name: str, sets: list[str], steps: int | None = None) -> dict:
     """Scene ``name`` (preset or .toml) with the ``KEY=VALUE`` texts of ``--set`` applied in order, then
-    ``--steps`` (run.steps) when given: the one order of every command line. Raises SceneError."""
+    ``--steps`` (run.steps) when given: the one order of every command line. What the run's length implied
+    for its transient (:func:`reference.scenes.windows_of_run`) is said on stderr. Raises SceneError."""
     overrides = dict(parse_override(text) for text in sets)
     if steps is not None:
         overrides["run.steps"] = steps
-    return load_scene(name, overrides)
+    notes = []
+    scene = load_scene(name, overrides, notes)
+    for note in notes:
+        print(f"note: {note}", file=sys.stderr)
+    return scene
 
 
 def obtain_packing(scene: dict, args, quiet: bool = False) -> dict:

@@ -59,9 +59,12 @@ def resolve_scene(name: str, sets: list[str], steps: int | None) -> dict:
         overrides = dict(parse_override(text) for text in sets)
         if steps is not None:
             overrides["run.steps"] = steps
-        scene = load_scene(name, overrides)
+        notes = []
+        scene = load_scene(name, overrides, notes)
     except SceneError as err:
         raise BadInput(str(err)) from None
+    for note in notes:  # what the run's length implied for its transient (reference.scenes.windows_of_run)
+        print(f"note: {note}", file=sys.stderr)
     if scene.get("schedule"):  # YADE's friction lives in each interaction's physics, set when it is created
         raise BadInput(f"'schedule.key' = '{scene['schedule']['key']}': a scheduled parameter is run by the "
                        "reference engine only")

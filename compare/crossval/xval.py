@@ -38,7 +38,8 @@ from compare.crossval.result import SeedBatch, XvalResult, XvalSettings
 from reference.commandline import BadInput
 from compare.execution.jobs import Job, execute
 from compare.measured import hook_cost
-from reference.scenes import load_scene
+from reference.scenes import TRANSIENT, given, load_scene
+from reference.scenes.schema import given_key
 
 TIER2_LAW, TIER2_INTEGRATOR = "lee1993", "gear5"
 
@@ -69,22 +70,44 @@ def log(msg: str) -> None:
 def settings(scene_name: str, quick: bool, seeds: int | list[int] | None, steps: int | None,
              overrides: dict) -> XvalSettings:
     """Resolved overrides, steps, seeds and transient of a cross-validation; ``seeds``: how many (1, 2, …) or
-    which."""
+    which.
+
+    Every change to the scene's protocol that the user did not ask for is logged, one line each: the --quick
+    settings, a transient cut to :data:`DEFAULT_TRANSIENT_FRACTION` of the run."""
     base = QUICK.get(scene_name, {"overrides": {}, "steps": 6000, "seeds": 2}) if quick else {"overrides": {}}
     over = {**base["overrides"], **overrides}
-    scene = load_scene(scene_name, over)  # raises SceneError on bad input
+    if quick:
+        log(quick_text(scene_name, base, overrides, steps, seeds))
+    notes = []
+    scene = load_scene(scene_name, over, notes)  # raises SceneError on bad input
+    for note in notes:
+        log(note)
     n_steps = steps or base.get("steps") or scene["run"]["steps"]
     transient = scene["observables"]["transient_steps"]
-    if "observables.transient_steps" not in over and transient == 0:
+    if ("observables.transient_steps" not in over and transient == 0) or transient >= n_steps:
+        why = "the scene has none" if transient == 0 else f"the scene's {transient} steps leave nothing of it"
         transient = int(DEFAULT_TRANSIENT_FRACTION * n_steps)
         over["observables.transient_steps"] = transient
-    elif transient >= n_steps:
-        transient = int(DEFAULT_TRANSIENT_FRACTION * n_steps)
-        over["observables.transient_steps"] = transient
+        log(f"transient cut to {transient} steps, the first {DEFAULT_TRANSIENT_FRACTION:.0%} of the {n_steps}-step "
+            f"run: {why}")
+    elif not given(over, TRANSIENT) and n_steps != scene["run"]["steps"]:
+        key = given_key(scene, TRANSIENT)  # the scene's transient as it gives it, not scaled with the run
+        over[f"observables.{key}"] = scene["observables"][key]
     load_scene(scene_name, {**over, "run.steps": n_steps})
     chosen = list(seeds) if isinstance(seeds, (list, tuple)) else \
         list(range(1, (seeds or base.get("seeds") or DEFAULT_SEEDS) + 1))
     return XvalSettings(over, n_steps, chosen, transient, scene["box"]["n"])
+
+
+def quick_text(scene_name: str, base: dict, overrides: dict, steps: int | None, seeds) -> str:
+    """The line that says what --quick changes in ``scene_name``: its overrides not given by the user, and
+    the steps and seeds unless given."""
+    changes = [f"{k} = {v}" for k, v in base["overrides"].items() if k not in overrides]
+    if not steps and base.get("steps"):
+        changes.append(f"{base['steps']} steps")
+    if not seeds and base.get("seeds"):
+        changes.append(f"{base['seeds']} seeds")
+    return f"--quick changes {scene_name}'s protocol: {', '.join(changes) or 'nothing'}"
 
 
 def run_sets(law: str, engine_table: bool = True) -> dict:
@@ -177,6 +200,9 @@ def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int 
     t_start = time.perf_counter()
     over = {**cfg.overrides, "run.steps": cfg.steps}
     skip = ("heap_angle",) if short_vibration(scene_name, cfg) else ()
+    if skip:
+        log(f"heap angle not compared: a run of {cfg.steps} steps is shorter than the {HEAP_CYCLES} cycles a "
+            "vibrated heap needs")
     seeds_now, batch, history, packings_s = list(cfg.seeds), len(cfg.seeds), [], 0.0
     while True:
         dirs, loaded, engine_cmp, tier2_cmp, batch_packings_s = run_and_compare(scene_name, law, seeds_now, over, root,

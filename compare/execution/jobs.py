@@ -30,7 +30,7 @@ from pathlib import Path
 from compare.measured import hook_cost
 from reference.commandline import child_dies_with_us
 from reference.outputs import RunIncomplete, read_meta
-from reference.scenes import load_scene
+from reference.scenes import load_scene, unordered
 
 PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable  # Debian's, with YADE
 ROOT = Path(__file__).resolve().parents[2]  # the project root, above compare/execution/
@@ -42,7 +42,8 @@ PACKING_KEYS = ("box", "particles", "contact", "gravity", "packing", "options")
 
 @dataclass(frozen=True)
 class Job:
-    """One run: ``engine`` is 'reference' or 'yade'; ``overrides`` a sorted tuple of (dotted key, JSON value)."""
+    """One run: ``engine`` is 'reference' or 'yade'; ``overrides`` a sorted tuple of (dotted key, JSON value),
+    those replaced by a later key of the same length dropped (:func:`reference.scenes.unordered`)."""
 
     engine: str
     law: str
@@ -54,7 +55,7 @@ class Job:
 
     @staticmethod
     def make(engine, law, scene, seed, overrides=None, integrator="gear5", label="base") -> "Job":
-        items = tuple(sorted((k, json.dumps(v)) for k, v in (overrides or {}).items()))
+        items = tuple(sorted((k, json.dumps(v)) for k, v in unordered(overrides or {}).items()))
         if engine == "yade":
             integrator = "leapfrog"
         return Job(engine, law, scene, int(seed), items, integrator, label)

@@ -21,7 +21,7 @@ WALL_AXIS = (0, 0, 1)                 # per wall: the coordinate that its plane 
 WALL_KIND = ("side", "side", "bottom")  # per wall: its contact parameter set
 
 __all__ = ["SceneError", "catalogue_text", "load_scene", "load_sweep", "list_presets", "list_sweeps", "apply_overrides",
-           "parse_override", "point_overrides", "scene_hash", "sweep_runs", "WALLS", "WALL_AXIS", "WALL_KIND"]
+           "parse_override", "point_overrides", "scene_hash", "sweep_runs", "unordered", "WALLS", "WALL_AXIS", "WALL_KIND"]
 
 
 def list_presets() -> dict[str, str]:
@@ -74,16 +74,78 @@ def raw_scene(name_or_path: str) -> dict:
     return read_toml(preset)
 
 
-def load_scene(name_or_path: str, overrides: dict | None = None) -> dict:
+def load_scene(name_or_path: str, overrides: dict | None = None, notes: list | None = None) -> dict:
     """Resolve a preset or scene file, after applying ``overrides`` (dotted key -> value), and check that a run
-    of it fits in memory (:func:`.schema.check_memory`). Errors name the scene."""
+    of it fits in memory (:func:`.schema.check_memory`). Errors name the scene.
+
+    Overrides that change the run's length but give no transient or window make those the run's own
+    (:func:`windows_of_run`); a line saying so is appended to ``notes`` (when given) for the caller to print."""
     raw = raw_scene(name_or_path)
+    overrides = overrides or {}
     try:
-        scene = resolve(apply_overrides(raw, overrides or {}))
+        implied, said = windows_of_run(raw, overrides)
+        scene = resolve(apply_overrides(raw, {**overrides, **implied}))
         check_memory(scene)
     except SceneError as err:
         raise SceneError(f"scene {name_or_path}: {err}") from None
+    if notes is not None:
+        notes += [f"scene {name_or_path}: {text}" for text in said]
     return scene
+
+
+RUN_LENGTH, TRANSIENT, WINDOW = LENGTH_GROUPS
+TRANSIENT_SHARE = 2  # a run whose length the overrides change keeps its first 1/TRANSIENT_SHARE as transient
+
+
+def given(overrides: dict, group: tuple) -> list[str]:
+    """The keys of ``overrides`` that give the length of :data:`LENGTH_GROUPS` ``group``."""
+    return [k for k in overrides if k in {f"{group[0]}.{key}" for key in group[1:]}]
+
+
+def windows_of_run(raw: dict, overrides: dict) -> tuple[dict, list[str]]:
+    """The transient and window that a change of the run's length implies, as overrides, and a line for each.
+
+    A scene's transient and window are chosen for its own run (the presets': a length of wall travel or
+    cycles), so when ``overrides`` change the run's length (run.steps, run.travel or run.cycles, to another
+    number of steps) without giving the transient, the transient becomes the first 1/:data:`TRANSIENT_SHARE`
+    of the run (as :func:`point_overrides` makes it for shortened sweeps), and a window not given either
+    reaches to the end of the run. Overrides that give them are used as they are (and refused if they do not
+    fit); a scene without a transient or window keeps none."""
+    if not given(overrides, RUN_LENGTH):
+        return {}, []
+    steps = run_steps(apply_overrides(raw, overrides))
+    before = run_steps(apply_overrides(raw, {k: v for k, v in overrides.items()
+                                            if k not in given(overrides, RUN_LENGTH)}))
+    if steps is None or steps == before:
+        return {}, []
+    how = "changed" if before is None else "shortened" if steps < before else "lengthened"
+    scene_obs = raw.get("observables", {}) if isinstance(raw.get("observables"), dict) else {}
+    implied, said = {}, []
+    share = "half" if TRANSIENT_SHARE == 2 else f"1/{TRANSIENT_SHARE} of"
+    for group, value, what in ((TRANSIENT, steps // TRANSIENT_SHARE, f"{steps // TRANSIENT_SHARE} steps ({share} "
+                                "the run)"), (WINDOW, 0, "to the end of the run")):
+        keys = [f"{group[0]}.{k}" for k in group[1:] if scene_obs.get(k)]
+        if given(overrides, group) or not keys:
+            continue
+        implied[f"{group[0]}.{group[1]}"] = value
+        was = ", ".join(f"{k} = {scene_obs[k.split('.')[1]]:g}" for k in keys)
+        name = group[1].split("_")[0]
+        said.append(f"{', '.join(given(overrides, RUN_LENGTH))} {how} the run to {steps} steps, so its {name} "
+                    f"is {what} instead of the scene's {was}; give {group[0]}.{name}_* to choose it")
+    return implied, said
+
+
+def run_steps(raw: dict) -> int | None:
+    """The steps of the run of scene table ``raw``, its transient and window left out; None if it does not
+    resolve (the caller's full resolution then says why)."""
+    probe = copy.deepcopy(raw)
+    if isinstance(probe.get("observables"), dict):
+        for key in TRANSIENT[1:] + WINDOW[1:]:
+            probe["observables"].pop(key, None)
+    try:
+        return resolve(probe)["run"]["steps"]
+    except SceneError:
+        return None
 
 
 def apply_overrides(raw: dict, overrides: dict) -> dict:
@@ -109,6 +171,17 @@ def apply_overrides(raw: dict, overrides: dict) -> dict:
                     node.pop(other, None)
         node[keys[-1]] = value
     return out
+
+
+def unordered(overrides: dict) -> dict:
+    """``overrides`` without the keys that a later key of the same length replaces when they are applied in
+    order (:func:`apply_overrides`: ``run.steps`` after ``run.travel`` replaces it), so that they mean the
+    same in any order (a job keeps its overrides sorted)."""
+    replaced = set()
+    for group in LENGTH_GROUPS:
+        keys = given(overrides, group)
+        replaced.update(keys[:-1])
+    return {k: v for k, v in overrides.items() if k not in replaced}
 
 
 def parse_override(text: str) -> tuple[str, object]:
@@ -194,8 +267,8 @@ def point_overrides(sweep: dict, point: int, steps: int = 0) -> dict:
     does not have."""
     overrides = {**sweep.get("set", {}), **sweep["points"][point].get("set", {})}
     if steps > 0:
-        overrides.update({"run.steps": steps, "observables.transient_steps": steps // 2})
-    return overrides
+        overrides.update({"run.steps": steps, "observables.transient_steps": steps // TRANSIENT_SHARE})
+    return unordered(overrides)
 
 
 def sweep_runs(sweep: dict, steps: int = 0) -> list[dict]:

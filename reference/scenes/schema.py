@@ -339,16 +339,39 @@ def check_scene(scene: dict) -> None:
     for name, w in scene["walls"].items():
         if w["motion"] == "sine" and w["frequency"] <= 0:
             raise SceneError(f"'walls.{name}.frequency' must be > 0 for motion = 'sine'")
-    run, obs = scene["run"], scene["observables"]
-    if obs["transient_steps"] >= run["steps"]:
-        raise SceneError(f"'observables.transient_steps' ({obs['transient_steps']}) leaves nothing of a "
-                         f"{run['steps']}-step run (run.steps)")
-    if obs["transient_steps"] + obs["window_steps"] > run["steps"]:
-        raise SceneError(f"'observables.window_steps' ({obs['window_steps']}) runs past the end of the run: "
-                         f"transient {obs['transient_steps']} + window > run.steps {run['steps']}")
+    check_windows(scene)
+    run = scene["run"]
     if run["snapshot_every"] % run["sample_every"]:
         raise SceneError("'run.snapshot_every' must be a multiple of 'run.sample_every'")
     check_time_step(scene)
+
+
+def given_key(scene: dict, group: tuple) -> str:
+    """The key a :data:`LENGTH_GROUPS` length is given by in a resolved scene: its travel or cycles key when
+    that is > 0, else its steps key."""
+    table, steps_key, travel_key, cycles_key = group
+    return next((k for k in (travel_key, cycles_key) if scene[table][k] > 0), steps_key)
+
+
+def length_text(scene: dict, group: tuple) -> str:
+    """A length as the scene gives it, "'observables.transient_travel' = 5 (500000 steps)" or
+    "'observables.transient_steps' = 3000": errors name the key to change, not the steps derived from it."""
+    table, steps_key = group[:2]
+    key, t = given_key(scene, group), scene[table]
+    return f"'{table}.{key}' = {t[key]:g}" + ("" if key == steps_key else f" ({t[steps_key]} steps)")
+
+
+def check_windows(scene: dict) -> None:
+    """The transient leaves some of the run, and the averaging window ends within it."""
+    run, obs = scene["run"], scene["observables"]
+    run_group, transient_group, window_group = LENGTH_GROUPS
+    key = given_key(scene, run_group)
+    of_run = f"the {run['steps']}-step run" + ("" if key == "steps" else f" ('run.{key}' = {run[key]:g})")
+    if obs["transient_steps"] >= run["steps"]:
+        raise SceneError(f"{length_text(scene, transient_group)} leaves nothing of {of_run}")
+    if obs["transient_steps"] + obs["window_steps"] > run["steps"]:
+        raise SceneError(f"{length_text(scene, window_group)} runs past the end of {of_run}: transient "
+                         f"{obs['transient_steps']} + window {obs['window_steps']} steps > {run['steps']}")
 
 
 # Time-step bound. ω_max is the fastest contact frequency: the linear shear springs sqrt(k_s/m_e), the Hertz
