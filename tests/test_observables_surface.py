@@ -199,8 +199,8 @@ def test_lengths_in_travel_and_cycles_resolve_to_steps():
 
 @pytest.mark.parametrize("overrides,key", [
     ({"run.travel": 4.0}, "run.travel"),                                      # no wall moves in vibrated-bottom
-    ({"run.steps": 1000}, "observables.transient_steps"),                     # transient outlives the run
-    ({"observables.window_cycles": 35.0}, "observables.window_steps"),        # window past the end
+    ({"run.steps": 1000, "observables.transient_steps": 2000}, "observables.transient_steps"),  # outlives the run
+    ({"observables.window_cycles": 35.0}, "observables.window_cycles"),       # window past the end: the key given
 ])
 def test_length_errors_name_the_key(overrides, key):
     with pytest.raises(SceneError, match=key.replace(".", r"\.")):
