@@ -93,13 +93,6 @@ def test_seed_mean_uses_seed_spread():
     assert math.isnan(stats.seed_mean([5.0]).se)
 
 
-def test_combined_se_and_z_score():
-    assert stats.combined_se(3.0, 4.0) == pytest.approx(5.0)
-    assert np.allclose(stats.combined_se(np.array([3.0, 5.0]), np.array([4.0, 12.0])), [5.0, 13.0])
-    a, b = stats.Estimate(10.0, 3.0, 5), stats.Estimate(0.0, 4.0, 5)
-    assert stats.z_score(a, b) == pytest.approx(2.0)
-
-
 def test_chi2_quantile_close_to_tabulated():
     for dof, q in [(1, 6.635), (5, 15.086), (10, 23.209), (16, 32.000)]:
         assert stats.chi2_quantile_99(dof) == pytest.approx(q, rel=0.01)

@@ -42,7 +42,6 @@ ALPHA_EQUIVALENCE = 0.05  # per row (and per table, by intersection–union): P(
 ALPHA_FAMILY = 0.01       # per table: P(some row "disagree" | every Δ = 0) ≤ 1 % (Holm)
 ALPHA_SIGN = 0.025        # one-sided, per claim of the reproduction: P("reproduced" | effect 0) ≤ 2.5 %
 POWER = 0.80              # the detectable difference is flagged with this probability
-VERDICTS = ("agree", "inconclusive", "disagree")
 
 
 @dataclass(frozen=True)
@@ -146,13 +145,6 @@ def detectable(se: float, dof: float, alpha_two_sided: float, power: float = POW
     if not (math.isfinite(se) and dof >= 1):
         return math.nan
     return (t_quantile(1.0 - alpha_two_sided / 2.0, dof) + t_quantile(power, dof)) * se
-
-
-def equivalence_reach(se: float, dof: float, alpha: float = ALPHA_EQUIVALENCE) -> float:
-    """The smallest floor an equivalence test with this error could pass (at d = 0): t_{1−α,ν} · se."""
-    if not (math.isfinite(se) and dof >= 1):
-        return math.nan
-    return t_quantile(1.0 - alpha, dof) * se
 
 
 @dataclass(frozen=True)

@@ -263,13 +263,3 @@ def seed_mean(values: Iterable[float | Estimate | None], own_floor: bool = False
 def scalar(x):
     """A 0-d result as a float, an array (a profile's bins) as it is."""
     return float(x) if np.ndim(x) == 0 else x
-
-
-def combined_se(a_se, b_se):
-    """Standard error of a difference of two independent estimates, √(a_se² + b_se²) (floats or arrays)."""
-    return np.hypot(a_se, b_se)
-
-
-def z_score(a: Estimate, b: Estimate) -> float:
-    """(a − b) in units of their combined standard error."""
-    return float((a.mean - b.mean) / combined_se(a.se, b.se))
