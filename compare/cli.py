@@ -76,9 +76,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="scene override for both engines (repeatable)")
     x.add_argument("--out", type=output_path, help="output directory (default: xval-SCENE-LAW)")
     x.add_argument("--power", action="store_true",
-                   help="add batches of seeds until every row is decided or the budget is spent")
+                   help="add seeds in rounds, sized from the runs so far, until every row is decided or the "
+                        "budget is spent")
     x.add_argument("--max-seeds", type=integer(1), default=16, help="--power: at most this many seeds (default 16)")
-    x.add_argument("--minutes", type=number(0, above_minimum=True), default=20.0, help="--power: stop adding seeds after this (default 20)")
+    x.add_argument("--minutes", type=number(0, above_minimum=True), default=20.0,
+                   help="--power: core-minutes the runs may take in all, the first seeds included (default 20)")
     xa = sub.add_parser("xval-all", help="tier 2 of every preset, both YADE laws: the table XVAL.md")
     xa.add_argument("--out", type=output_path, required=True, help="directory for packings and runs")
     xa.add_argument("--report-dir", type=output_path, default=Path("compare/reproduction"), help="where XVAL.md goes")
@@ -165,15 +167,20 @@ def command_demo(args) -> int:
 
 
 def command_xval_all(args) -> int:
-    from compare.crossval import report, xval
+    from compare.crossval import presets, xval_report
+    labels = [p.label for p in presets.PRESETS]
+    unknown = [label for label in args.only or [] if label not in labels]
+    if unknown:
+        raise BadInput(f"--only {unknown[0]!r} is not a preset label; labels: {'; '.join(labels)}")
     for directory, option in ((Path(args.out), "--out"), (Path(args.report_dir), "--report-dir")):
         writable(directory, f"{option} {directory}")  # before an hour of runs, not after the first preset
     command = f"/usr/bin/python3 -m compare xval-all --out {args.out} --report-dir {args.report_dir}"
     with writer_lock(args.out):
-        results = xval.cross_validate_all(args.out, only=args.only,
-                                          done=lambda rs: report.write_xval_table(rs, args.report_dir, command))
-    print(f"table: {report.write_xval_table(results, args.report_dir, command)}")
-    return xval_exit(results)
+        results = presets.cross_validate_all(args.out, only=args.only,
+                                             done=lambda rs: xval_report.write_xval_table(rs, args.report_dir, command))
+    print(f"table: {xval_report.write_xval_table(results, args.report_dir, command)}")
+    verdicts = {a.table.verdict for r in results for a in r.asked.answers.values() if a.table is not None}
+    return EXIT_OF[next((v for v in ("disagree", "inconclusive") if v in verdicts), "agree")]
 
 
 COMMANDS = {"runs": command_runs, "xval": command_xval, "xval-all": command_xval_all, "demo": command_demo}

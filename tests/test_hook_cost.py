@@ -66,9 +66,9 @@ def test_the_scheduler_weighs_a_hook_run_by_the_measured_slowdown():
         measured.hook_cost("asym-shear").slowdown)
 
 
-def test_xval_gives_the_measured_hook_speed_for_a_preset_it_does_not_run_with_the_hook():
-    from compare.crossval import xval
+def test_xval_all_caps_the_hook_by_its_measured_speed():
+    from compare.crossval import presets
     cost = measured.hook_cost("asym-shear")
-    note = xval.hook_cut("asym-shear", 4, 600000, 150)
-    assert f"~{cost.hook:.1e} particle-steps/s (native ~{cost.native:.1e}" in note
-    assert f"~{4 * 600000 * 150 / cost.hook / 60:.0f} CPU-min" in note
+    assert presets.hook_minutes("asym-shear", 4, 600000, 150) == pytest.approx(4 * 600000 * 150 / cost.hook / 60)
+    slow = next(p for p in presets.PRESETS if p.label == "asym-shear, v_s = 0.2")
+    assert f"~{600000 * 150 / cost.hook / 60:.0f} CPU-min a seed" in slow.note

@@ -307,36 +307,3 @@ def test_writer_rows_detect_a_planted_shift(ar1_runs, tmp_path):
     b = comparison.observe_bulk(shifted)
     assert comparison.compare_values("com_height", a["com_height"], b["com_height"], 1.0).verdict == "disagree"
     assert comparison.compare_values("packing(y)", a["packing(y)"], b["packing(y)"], 1.0).verdict == "disagree"
-
-
-# -- seeds chosen by power (compare xval --power), with the runs replaced by tables of known verdicts ----------
-def table(verdict):
-    row = comparison.Row("heap_angle", 20.0, 1.0, 20.0, 1.0, 0.0, 1.4, 4.0, verdict == "agree", "deg", "",
-                         verdict, 5.0, 2.0)
-    return comparison.Comparison("A", "B", [row], "", [])
-
-
-def fake_runs(decided_at):
-    """A stand-in for xval.run_and_compare whose rows are decided once ``decided_at`` seeds are reached."""
-    calls = []
-
-    def run_and_compare(scene, law, seeds, over, root, skip, parallel, engine_table=True):
-        calls.append(list(seeds))
-        c = table("agree" if len(seeds) >= decided_at else "inconclusive")
-        return {}, {"ref-c2c": [None], "yade": [None]}, c, c, 0.0
-    return run_and_compare, calls
-
-
-@pytest.mark.parametrize("decided_at, max_seeds, seeds_run", [(7, 16, [3, 6, 9]), (30, 10, [3, 6, 9]),
-                                                               (2, 16, [3])])
-def test_power_adds_batches_until_decided_or_budget(monkeypatch, tmp_path, decided_at, max_seeds, seeds_run):
-    from compare.crossval import report, xval
-    run_and_compare, calls = fake_runs(decided_at)
-    monkeypatch.setattr(xval, "run_and_compare", run_and_compare)
-    monkeypatch.setattr(comparison, "compare_trajectories", lambda a, b: None)
-    monkeypatch.setattr(report, "write_report", lambda result, out: out / "report.md")
-    r = xval.cross_validate("asym-shear", tmp_path / "x", "lee1993", seeds=3, quick=True,
-                            power={"max_seeds": max_seeds, "minutes": 60.0})
-    assert [len(c) for c in calls] == seeds_run and calls[-1] == list(range(1, seeds_run[-1] + 1))
-    assert r.settings.seeds == calls[-1] and [h.seeds for h in r.power] == seeds_run
-    assert r.power[-1].undecided == ([] if decided_at <= seeds_run[-1] else ["heap_angle"])

@@ -64,7 +64,9 @@ class Row:
     difference is not shown beyond zero); for a trajectory the tolerance. detectable: the |A − B| that the
     row's disagreement test flags with 80 % probability (at the strictest level Holm can give it); threshold:
     the physical threshold (floor) in the row's unit; dof: of se_c; paired: the difference was formed per
-    packing (``pairs`` pairs, Pearson ``correlation`` of the pairs when known).
+    packing (``pairs`` pairs, Pearson ``correlation`` of the pairs when known); test: what the table rule decided
+    the row on (:class:`compare.crossval.decision.RowTest`; None for a trajectory row), which
+    :mod:`compare.crossval.power` sizes seeds from.
     """
 
     name: str
@@ -85,6 +87,7 @@ class Row:
     paired: bool = False
     pairs: int = 0
     correlation: float | None = None
+    test: dc.RowTest | None = None
 
     def __post_init__(self):
         if not self.verdict:
@@ -275,7 +278,8 @@ def build_row(name: str, a: Value, b: Value, test: dc.RowTest, verdict: str, n_r
     if d.paired and d.correlation is not None:
         note += f"r = {d.correlation:.2f}; "
     return Row(name, *shown, d.value, d.se, bounds[k] if math.isfinite(bounds[k]) else math.nan,
-               verdict == "agree", a.unit, note, verdict, detect, test.floor, d.dof, d.paired, d.n, d.correlation)
+               verdict == "agree", a.unit, note, verdict, detect, test.floor, d.dof, d.paired, d.n, d.correlation,
+               test)
 
 
 def compare_values(name: str, a: Value, b: Value, weight: float) -> Row:
@@ -303,21 +307,27 @@ def differences(meta_a: dict, meta_b: dict) -> list[tuple[str, str]]:
 
     * 'model': the contact law (native ``hertz-mindlin`` is a different model than Eq. (1): radius-dependent
       kno, damping ∝ δ^¼, kso·sqrt(δ), truncated incremental shear, F_n clipped) or a law option;
-    * 'engine': the engine (YADE vs reference: summation order, first-order shear rotation) and the
-      integrator (Gear vs leapfrog: O(dt²) vs O(dt⁴)-class truncation errors);
+    * 'engine': the engine (YADE vs reference: summation order, first-order shear rotation), the
+      integrator (Gear vs leapfrog: O(dt²) vs O(dt⁴)-class truncation errors) and the time step, with the
+      step counts that keep the same times at it (run.steps, sampling, transient and window in steps);
     * 'scene': any other scene parameter (these runs are then not of the same system).
     """
     out = []
+    fa, fb = flatten(meta_a.get("scene", {})), flatten(meta_b.get("scene", {}))
     if meta_a.get("law") != meta_b.get("law"):
         out.append(("model", f"law {meta_a.get('law')} vs {meta_b.get('law')}"
                              + (" (native Hertz-Mindlin is a different model than Eq. 1)"
                                 if "hertz-mindlin" in (meta_a.get("law"), meta_b.get("law")) else "")))
-    fa, fb = flatten(meta_a.get("scene", {})), flatten(meta_b.get("scene", {}))
+    dt_ratio = time_step_ratio(fa, fb)
     for key in sorted(set(fa) | set(fb)):
         if key in IGNORED_SCENE_KEYS or fa.get(key) == fb.get(key):
             continue
         if key not in fa or key not in fb:
             out.append(("scene", f"{key} present on one side only (scene schema versions differ)"))
+            continue
+        if key == "run.dt" or (key in STEP_COUNT_KEYS and same_time(fa[key], fb[key], dt_ratio)):
+            out.append(("engine", f"{key}: {fa.get(key)!r} vs {fb.get(key)!r}"
+                                  + (" (the same time at the other dt)" if key != "run.dt" else "")))
             continue
         kind = "model" if key.startswith("options.") else "scene"
         out.append((kind, f"{key}: {fa.get(key)!r} vs {fb.get(key)!r}"))
@@ -327,6 +337,24 @@ def differences(meta_a: dict, meta_b: dict) -> list[tuple[str, str]]:
     if ia != ib:
         out.append(("engine", f"integrator {ia} vs {ib}"))
     return out
+
+
+STEP_COUNT_KEYS = ("run.steps", "run.sample_every", "run.snapshot_every", "observables.transient_steps",
+                   "observables.window_steps")
+
+
+def time_step_ratio(scene_a: dict, scene_b: dict) -> float:
+    """dt_b / dt_a of two flattened scenes (1 when either lacks run.dt)."""
+    dt_a, dt_b = scene_a.get("run.dt"), scene_b.get("run.dt")
+    return dt_b / dt_a if dt_a and dt_b else 1.0
+
+
+def same_time(steps_a, steps_b, dt_ratio: float) -> bool:
+    """Whether ``steps_a`` steps at dt_a last as long as ``steps_b`` at dt_b = dt_ratio · dt_a."""
+    try:
+        return dt_ratio != 1.0 and math.isclose(float(steps_a), float(steps_b) * dt_ratio, rel_tol=1e-9)
+    except (TypeError, ValueError):
+        return False
 
 
 def check_comparable(a: list[Run], b: list[Run]) -> None:
@@ -365,13 +393,15 @@ def shared_packings(a: list[Run], b: list[Run]) -> tuple[list[Run], list[Run], s
 
 
 def compare_sets(a: list[Run], b: list[Run], transient: int | None = None, only: list[str] | None = None,
-                 skip: tuple = ()) -> Comparison:
+                 skip: tuple = (), observed: dict | None = None) -> Comparison:
     """Compare two sets of runs (one or more seeds each) observable by observable (``only`` these, none of
     ``skip``): paired when they share packings (:func:`shared_packings`), the verdicts decided across the
-    table (:func:`compare.crossval.decision.table_verdicts`)."""
+    table (:func:`compare.crossval.decision.table_verdicts`). ``observed``: a cache of :func:`observe_all` by
+    run directory, for a caller that compares the same runs (read from disk, unchanged) in several tables."""
     check_comparable(a, b)
     a, b, pairing = shared_packings(a, b)
-    per_a, per_b = [observe_all(r, transient) for r in a], [observe_all(r, transient) for r in b]
+    per_a, per_b = [observe_cached(r, transient, observed) for r in a], [observe_cached(r, transient, observed)
+                                                                         for r in b]
     paired = pairing.startswith("paired")
     names = [k for k in per_a[0] if all(k in p for p in per_a + per_b) and (only is None or k in only)
              and k not in skip]
@@ -388,6 +418,16 @@ def compare_sets(a: list[Run], b: list[Run], transient: int | None = None, only:
         window += f"; phase averages over {va['c(phi)'].window_text}"
     return Comparison(set_label(a), set_label(b), rows, window, differences(a[0].meta, b[0].meta), va, vb,
                       pairing)
+
+
+def observe_cached(run: Run, transient: int | None, observed: dict | None) -> dict[str, Value]:
+    """:func:`observe_all` of ``run``, kept in ``observed`` (keyed by run directory and transient) when given."""
+    if observed is None:
+        return observe_all(run, transient)
+    key = (str(run.path), transient)
+    if key not in observed:
+        observed[key] = observe_all(run, transient)
+    return observed[key]
 
 
 def without_seeds(window: str) -> str:

@@ -7,10 +7,8 @@ from pathlib import Path
 
 from compare.crossval import figures
 from compare.crossval.comparison import RULE_TEXT, Comparison, VERDICT_TEXT, fmt, overall_text
-from compare.crossval.decision import ALPHA_EQUIVALENCE, ALPHA_FAMILY
 from compare.crossval.result import XvalResult
 from compare.crossval.tolerances import TRAJECTORY_HORIZON
-from reference.outputs import read_meta
 
 
 def markdown_table(c: Comparison) -> str:
@@ -58,10 +56,6 @@ def engine_section(c: Comparison | None) -> str:
     return markdown_table(c) + "\n\n" + classification(c)
 
 
-def engine_verdict(c: Comparison | None) -> str:
-    return "not run (tier 1 stands for it)" if c is None else f"{verdict_counts(c)}: **{overall_text(c)}**"
-
-
 def packing_text(packings: list[Path], seeds: list[int], out: Path) -> str:
     """The packing files, relative to the report's directory ``out``: one pattern ``DIR/DIGEST-s<seed>.npz`` when
     the seeds' files differ only in their seed, else every file."""
@@ -101,11 +95,18 @@ def write_report(result: XvalResult, out: Path) -> Path:
              "## Engine comparison (code-to-code: same law, both leapfrog)", "", engine_section(result.engine), "",
              "## Tier 2: reference Eq. (1) + Gear vs YADE", "", markdown_table(result.tier2), "",
              classification(result.tier2), ""]
+    if result.failed:
+        lines += ["## Runs that failed", "", "Left out with their packing's pair (the tables compare the packings "
+                  "that survived on both sides):", ""] + [f"- {f}" for f in result.failed] + [""]
     if result.power:
-        lines += ["## Seeds chosen by power", "", "| seeds per engine | minutes | rows still inconclusive |", "|---|---|---|"]
-        lines += [f"| {h.seeds} | {h.minutes:.1f} | {', '.join(h.undecided) or 'none'} |" for h in result.power]
+        lines += ["## Seeds chosen by power", "", "| round | seeds (engine, tier 2) | core-minutes of runs so far | "
+                  "minutes | rows still inconclusive |", "|---|---|---|---|---|"]
+        lines += [f"| {k} | {', '.join(str(n) for n in h.seeds.values())} | {h.core_minutes:.1f} | {h.minutes:.1f} | "
+                  f"{'; '.join(f'{q}: ' + (', '.join(v) or 'none') for q, v in h.undecided.items())} |"
+                  for k, h in enumerate(result.power, 1)]
         lines += ["", f"Every engine (reference lee1993+gear5, reference {law}+leapfrog, YADE {law}) ran the same "
-                  f"{len(cfg.seeds)} seeds from the same packings.", ""]
+                  f"seeds from the same packings; each round's seeds come from the runs so far "
+                  "(compare/crossval/power.py).", ""]
     if law == "hertz-mindlin":
         lines += ["The native Hertz-Mindlin law is a different model from Eq. (1) (radius-dependent kno, damping ∝ "
                   "δ^¼, kso·sqrt(δ), truncated incremental shear, F_n ≥ 0): differences in the tier-2 table beyond "
@@ -119,132 +120,5 @@ def write_report(result: XvalResult, out: Path) -> Path:
                   markdown_table(traj), ""]
     lines += ["## Figures", ""] + [f"![{p.stem}](figures/{p.name})" for p in figs] + [""]
     path = out / "report.md"
-    path.write_text("\n".join(lines))
-    return path
-
-
-# -- the tier-2 table of every preset (compare/reproduction/XVAL.md) -------------------------------------------
-MODEL_CAUSES = ("radius-dependent stiffness (kno ∝ sqrt(R*): ±20 % over the radii), damping ∝ δ^¼ (restitution "
-                "matched at 20 cm/s only), incremental truncated shear with kso·sqrt(δ) ≈ 5× Lee's k_s, F_n ≥ 0")
-# Which part of the native model is expected to act on which observable (the candidate mechanism behind a
-# tier-2 difference; the engine table rules out the engines, so what remains in tier 2 beyond it is the model;
-# which mechanism dominates is not separated by these runs).
-MECHANISMS = (
-    "⟨θ⟩ and the moving walls' vertical forces: the shear spring. Eq. (1) builds a contact's shear force as k_s "
-    "times the *total* tangential displacement since the contact began, capped at μ F_n; the native spring is "
-    "incremental, truncated at the cap (Cundall–Strack) and ~5× stiffer (kso·sqrt(δ) ≈ 5e4 dyn/cm at "
-    "δ = 3e-3 cm vs k_s = 1e4). A disc sliding along a moving wall therefore reaches the wall's Coulomb cap "
-    "μ_pw F_n after a fifth of the slip: the walls drag harder for the same normal force (the left wall's "
-    "F_y/F_x is the measure: with F_x alike, a larger |F_left_y| is a larger drag), and the bottom carries "
-    "what the drag pulls down (F_bottom_y + F_left_y + F_right_y = W on time average). For the heap, contacts "
-    "that reach the cap sooner and unload at once let the pile yield at a lower slope (the reproduction's "
-    "plateau at v_s = 0.2 is ~16° against 20–22°).",
-    "Kinetic energy and coordination: the normal damping and the shear law. The δ^¼ damping is matched to Lee's "
-    "restitution at 20 cm/s only (Lee's e grows with impact speed, Mindlin's does not), and the stiffer truncated "
-    "shear spring dissipates more of the drive's work at sliding contacts; a layer with less kinetic energy is "
-    "denser and holds more contacts, so the two rows move together. F_n ≥ 0 (no attraction) would act the other "
-    "way on the coordination (attraction keeps near-zero overlaps closed), so it is not what raises it; which of "
-    "damping and shear lowers the energy is not separated by these runs.",
-    "Centre-of-mass height and the packing profile: the normal stiffness. kno ∝ sqrt(R*) is Lee's k_n only for "
-    "the mean pair; small discs are softer, large ones stiffer (±20 %): overlaps, and so the packing fraction, "
-    "are expected to shift by a few 1e-4, far below the floors. A packing-profile row that disagrees (its worst "
-    "bin is named in the run's report) is the surface: a heap of another slope fills the top bins differently.",
-)
-
-
-PROTOCOL = (
-    "Protocols (compare/crossval/xval.py, ALL_PRESETS): power comes from seeds, not from longer windows. The seed spread of "
-    "a time mean is a property of the packing: at asym-shear, v_s = 10 (YADE hertz-mindlin against reference "
-    "Eq. (1)) se_c(⟨θ⟩) was 1.57° with 4 seeds over 3 cm of travel and 1.02° with 10 seeds over 21 cm, i.e. "
-    "2.3° per seed either way (F_left_y: 537 and 546 dyn per seed), so a 7× longer window bought nothing. Shear "
-    "presets therefore run at v_s = 10 cm/s (stationary, 12 000 steps for the scenes' 6 cm of travel, window the "
-    "last 3 cm) with as many seeds as the budget allows; sym-shear runs its own 1 cm/s over 3 cm with 6 seeds and "
-    "the vibrated presets the preset's 40 cycles in a 4 cm box with 7–10 seeds, each with both YADE laws. Floors "
-    "(compare/crossval/tolerances.py): ⟨θ⟩ 2°, coordination 0.1, mean wall forces 0.1 W, f_s(φ) per bin 0.1 W, f_s summaries 0.05 W, kinetic energy "
-    "10 % of the mean, centre-of-mass height 0.02 cm, packing fraction per bin 0.02.")
-
-
-def xval_rows(c: Comparison) -> list[str]:
-    """One markdown line per row: observable, A, B, A − B, se_c, equivalence bound, detectable, floor, verdict."""
-    return [f"| {r.name} [{r.unit}] | {fmt(r.a, 0)} | {fmt(r.b, 0)} | {fmt(r.difference, 0)} | "
-            f"{fmt(r.se_combined, 0)} | {fmt(r.bound, 0)} | {fmt(r.detectable, 0)} | {fmt(r.threshold, 0)} | "
-            f"{verdict_cell(r.verdict)} |"
-            for r in c.rows]
-
-
-def short(x: float) -> str:
-    return fmt(x, 0).strip()
-
-
-def native_distance(results: list[XvalResult]) -> list[str]:
-    """Where YADE's native law agrees with / differs from the reference Eq. (1), per preset (tier-2 rows)."""
-    lines = []
-    for r in results:
-        if r.law != "hertz-mindlin":
-            continue
-        c = r.tier2
-        bad = [row for row in c.rows if row.verdict == "disagree"]
-        text = "; ".join(f"{row.name} by {short(row.difference)} {row.unit} (± {short(row.se_combined)})"
-                         for row in bad) or "nothing"
-        open_ = ", ".join(f"{row.name} (bound {short(row.bound)} against {short(row.threshold)})"
-                          for row in c.rows if row.verdict == "inconclusive")
-        lines.append(f"- **{r.label}**: disagrees in {text}; agrees in {', '.join(c.names('agree')) or 'nothing'}; "
-                     f"undecided: {open_ or 'nothing'}.")
-    return lines
-
-
-def verdict_counts(c: Comparison) -> str:
-    """'a agree, i inconclusive, d disagree' of a table."""
-    return ", ".join(f"{len(c.names(v))} {v}" for v in ("agree", "inconclusive", "disagree"))
-
-
-def run_core_minutes(run_dirs) -> float:
-    """Core-minutes of finished runs: each run's wall-clock divided by the members of its vectorised batch
-    (YADE runs are batches of one)."""
-    total = 0.0
-    for d in run_dirs:
-        meta = read_meta(d)
-        total += float(meta.get("wall_clock_s") or 0.0) / max(int(meta.get("batch_size") or 1), 1)
-    return total / 60.0
-
-
-def write_xval_table(results: list[XvalResult], report_dir: Path, command: str) -> Path:
-    """Write REPORT_DIR/XVAL.md: per preset and YADE law the tier-2 rows, the engine verdict, seeds, wall-clock
-    and CPU minutes."""
-    report_dir = Path(report_dir)
-    report_dir.mkdir(parents=True, exist_ok=True)
-    total = sum(r.minutes for r in results)
-    cpu = sum(r.cpu_minutes for r in results)
-    dirs = {r.label: {d for ds in r.dirs.values() for d in ds} for r in results}
-    by_preset = {label: run_core_minutes(ds) for label, ds in dirs.items()}
-    lines = ["# Tier 2 on every preset: reference Eq. (1) + Gear against YADE (both laws)", "",
-             f"Generated by `{command}` ({total:.0f} min wall-clock on this 2-core machine, shared with other work"
-             f"; {cpu:.0f} CPU-minutes in this invocation, runs and analysis; runs found complete from an earlier "
-             f"invocation into the same --out are reused). The runs themselves took "
-             f"{sum(by_preset.values()):.0f} core-minutes (each run's share of its batch's wall-clock, from its "
-             "meta.json: " + "; ".join(f"{label}: {m:.0f}" for label, m in by_preset.items()) + "). "
-             "A = reference lee1993+gear5, "
-             "B = YADE. Verdicts (compare/crossval/decision.py, floors in compare/crossval/tolerances.py): *agree* "
-             f"when the equivalence test shows |A − B| below the floor (TOST at {ALPHA_EQUIVALENCE:.0%}: the bound "
-             "|A − B| + t se_c within it); *disagree* when |A − B| is beyond the floor and shown non-zero by a "
-             f"t-test at the level Holm's rule gives it, {ALPHA_FAMILY:.0%} family-wise per table; *inconclusive* "
-             "otherwise. Differences are paired per packing where both sides ran the same packings (se_c and dof "
-             "from the per-packing differences), else Welch; each table says which.", "", PROTOCOL, ""]
-    for r in results:
-        cfg = r.settings
-        lines += [f"## {r.label} — YADE {r.law}", "",
-                  f"{len(cfg.seeds)} seeds, {cfg.n} discs, {cfg.steps} steps; {r.note}; "
-                  f"window: {r.tier2.window}; {r.minutes:.1f} min, {r.cpu_minutes:.1f} CPU-min. "
-                  f"Engine table (same law, both leapfrog): {engine_verdict(r.engine)}. Differences "
-                  f"{r.tier2.pairing or 'unpaired'}.", "",
-                  "| observable | A | B | A − B | se_c | bound | detectable | floor | verdict |",
-                  "|---|---|---|---|---|---|---|---|---|"] + xval_rows(r.tier2) + [
-                  "", f"Tier 2 ({verdict_counts(r.tier2)}): **{overall_text(r.tier2)}**.", ""]
-    lines += ["## The native law's distance from Eq. (1)", "",
-              "From the tier-2 tables of YADE hertz-mindlin above (the engine tables separate the engines' own "
-              "differences from the model's):", ""] + native_distance(results) + [
-              "", f"The native model differs from Eq. (1) by: {MODEL_CAUSES}. Where each acts:", ""] + [
-              f"- {m}" for m in MECHANISMS] + [""]
-    path = report_dir / "XVAL.md"
     path.write_text("\n".join(lines))
     return path

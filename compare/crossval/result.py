@@ -1,5 +1,6 @@
 """What one cross-validation (:func:`compare.crossval.xval.cross_validate`) returns: :class:`XvalResult`, with its
-resolved :class:`XvalSettings` and, with ``power``, one :class:`SeedBatch` per batch of seeds.
+resolved :class:`XvalSettings` and, with ``power``, one :class:`compare.crossval.questions.Round` per round of
+seeds.
 
 Read by :mod:`compare.crossval.report` (``report.md``, ``XVAL.md``) and :mod:`compare.cli` (the printed tables,
 the exit status). Units: steps of the scene's dt, seconds and minutes of wall-clock unless a field says CPU.
@@ -7,7 +8,7 @@ the exit status). Units: steps of the scene's dt, seconds and minutes of wall-cl
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from compare.crossval.comparison import Comparison, Run
@@ -27,18 +28,6 @@ class XvalSettings:
     """Steps excluded from the time averages (observables.transient_steps)."""
     n: int
     """Discs per run (box.n)."""
-
-
-@dataclass(frozen=True)
-class SeedBatch:
-    """One batch of seeds of a cross-validation with ``power``: the state after it was compared."""
-
-    seeds: int
-    """Seeds per engine so far, this batch included."""
-    undecided: list[str]
-    """Rows still inconclusive in the engine or tier-2 table."""
-    minutes: float
-    """Wall-clock minutes from the start of the cross-validation to the end of this batch."""
 
 
 @dataclass
@@ -68,8 +57,8 @@ class XvalResult:
     """Whether the quick settings (:data:`compare.crossval.xval.QUICK`) were used."""
     packings: list[Path]
     """The packing file of each seed (order of ``settings.seeds``), shared by every engine."""
-    power: list[SeedBatch] | None = None
-    """One entry per batch of seeds when seeds were chosen by power; None otherwise."""
+    power: list | None = None
+    """One :class:`compare.crossval.questions.Round` per round when seeds were chosen by power; None otherwise."""
     packings_s: float = 0.0
     """Wall-clock seconds spent making the packings (0 when every packing existed already)."""
     runs_s: float = 0.0
@@ -78,15 +67,9 @@ class XvalResult:
     """Wall-clock seconds of the whole cross-validation, the report included (set once the report is written)."""
     report: Path | None = None
     """The report.md written."""
-    # set by compare.crossval.xval.cross_validate_all for the table of every preset (XVAL.md)
-    label: str = ""
-    """Preset label of :data:`compare.crossval.xval.ALL_PRESETS`."""
-    note: str = ""
-    """The preset's protocol note: what was cut and why."""
-    minutes: float = math.nan
-    """Wall-clock minutes of this (preset, law)."""
-    cpu_minutes: float = math.nan
-    """CPU minutes (user + system) of this process and its finished children during this (preset, law)."""
+    failed: list[str] = field(default_factory=list)
+    """The runs that failed, 'set-key seed N: message'; the tables compare the packings that survived in both
+    sides."""
 
     def tables(self) -> list[Comparison]:
         """The checked tables that exist: the engine table (when run) and tier 2."""

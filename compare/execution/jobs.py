@@ -183,14 +183,17 @@ def yade_command(job: Job, root: Path) -> list[str]:
 
 
 def pack_command(job: Job, root: Path) -> list[str]:
-    """The command that settles ``job``'s packing file."""
+    """The command that settles ``job``'s packing file, from the overrides that shape it only (those of
+    :data:`PACKING_KEYS`, the file's digest): runs that share the file settle it alike whichever of them makes
+    it, e.g. at the scene's own dt when one of them steps at half of it."""
     return [PYTHON, "-m", "reference", "pack", job.scene, "--seed", str(job.seed), "--out",
-            str(job.packing_file(root))] + set_options(job)
+            str(job.packing_file(root))] + set_options(job, PACKING_KEYS)
 
 
-def set_options(job: Job) -> list[str]:
-    """``--set KEY=VALUE`` for each of the job's overrides."""
-    return [word for key, value in job.override_dict.items() for word in ("--set", f"{key}={toml_value(value)}")]
+def set_options(job: Job, tables: tuple | None = None) -> list[str]:
+    """``--set KEY=VALUE`` for each of the job's overrides (only those of these scene ``tables`` when given)."""
+    return [word for key, value in job.override_dict.items() if tables is None or key.split(".")[0] in tables
+            for word in ("--set", f"{key}={toml_value(value)}")]
 
 
 def toml_value(value) -> str:

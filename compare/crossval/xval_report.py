@@ -1,0 +1,239 @@
+"""compare/reproduction/XVAL.md: every preset's questions (:mod:`compare.crossval.presets`) as tables, a summary
+matrix, the seeds each table needed and why it stopped, and a figure of the headline differences against their
+floors."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from compare.crossval import power
+from compare.crossval.comparison import RULE_TEXT, Comparison, fmt, overall_text
+from compare.crossval.decision import ALPHA_EQUIVALENCE, ALPHA_FAMILY, t_quantile
+from compare.crossval.presets import PresetResult
+from compare.crossval.questions import PRESET_SETS, Answer
+from compare.crossval.report import verdict_cell
+
+# The rows a table is read for (the mission's heap angle and phase-resolved wall forces; for the sheared presets the
+# mean wall forces); the summary counts every row.
+HEADLINE = ("heap_angle", "c(phi)", "f_s(phi)", "fs_net", "fs_cos", "F_left_x", "F_left_y", "F_right_x",
+            "F_right_y", "F_bottom_y")
+
+MODEL_CAUSES = ("radius-dependent stiffness (kno ∝ sqrt(R*): ±20 % over the radii), damping ∝ δ^¼ (restitution "
+                "matched at 20 cm/s only), incremental truncated shear with kso·sqrt(δ) ≈ 5× Lee's k_s, F_n ≥ 0")
+# Which part of the native model is expected to act on which observable: candidate mechanisms behind a law-table
+# difference (the engine table rules out the engines); which one dominates is not separated by these runs.
+MECHANISMS = (
+    "⟨θ⟩ and the moving walls' vertical forces: the shear spring. Eq. (1) builds a contact's shear force as k_s "
+    "times the *total* tangential displacement since the contact began, capped at μ F_n; the native spring is "
+    "incremental, truncated at the cap (Cundall–Strack) and ~5× stiffer (kso·sqrt(δ) ≈ 5e4 dyn/cm at "
+    "δ = 3e-3 cm vs k_s = 1e4). A disc sliding along a moving wall reaches the wall's Coulomb cap μ_pw F_n after a "
+    "fifth of the slip, so the walls drag harder for the same normal force, and the bottom carries what the drag "
+    "pulls down (F_bottom_y + F_left_y + F_right_y = W on time average).",
+    "Kinetic energy and coordination: the normal damping and the shear law. The δ^¼ damping is matched to Lee's "
+    "restitution at 20 cm/s only (Lee's e grows with impact speed, Mindlin's does not), and the stiffer truncated "
+    "shear spring dissipates more of the drive's work at sliding contacts; a layer with less kinetic energy is "
+    "denser and holds more contacts, so the two rows move together.",
+    "Centre-of-mass height and the packing profile: the normal stiffness. kno ∝ sqrt(R*) is Lee's k_n only for "
+    "the mean pair; small discs are softer, large ones stiffer (±20 %), which shifts the packing fraction by a few "
+    "1e-4, far below the floors; a packing-profile row that differs is the surface (a heap of another slope fills "
+    "the top bins differently).",
+)
+
+
+def counts(c: Comparison) -> str:
+    """'a agree, i inconclusive, d disagree' of a table."""
+    return ", ".join(f"{len(c.names(v))} {v}" for v in ("agree", "inconclusive", "disagree"))
+
+
+def needs_text(answer: Answer, name: str) -> str:
+    """The seeds an undecided row would need ('~N seeds', 'unbounded' when its |A − B| sits at the floor)."""
+    k = answer.needs.get(name)
+    if k is None:
+        return ""
+    return "no estimate (unreliable error)" if not math.isfinite(k) else f"~{math.ceil(k)} seeds"
+
+
+def question_section(answer: Answer) -> list[str]:
+    """One question's table with its seeds, pairing, failed runs and why its seeds stopped."""
+    q, c = answer.question, answer.table
+    a, b = PRESET_SETS[q.a].label, PRESET_SETS[q.b].label
+    head = [f"### {q.title}", "", f"A = {a}, B = {b}; seeds 1–{answer.seeds}."]
+    if c is None:
+        return head + ["", "No table: fewer than two complete runs on a side. " + "; ".join(answer.failed), ""]
+    lines = head + [f"Differences {c.pairing}; window: {c.window}."]
+    if answer.failed:
+        lines.append(f"Failed runs (left out with their pair): {'; '.join(answer.failed)}.")
+    if c.names("inconclusive"):
+        lines.append(f"Seeds stopped at {answer.seeds}: {answer.stop or 'no round left'}.")
+    lines += ["", "| observable | A | B | A − B | se_c | r | bound | detectable | floor | verdict | to decide |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in c.rows:
+        corr = f"{r.correlation:.2f}" if r.correlation is not None else "—"
+        lines.append(f"| {r.name} [{r.unit}] | {fmt(r.a, 0)} | {fmt(r.b, 0)} | {fmt(r.difference, 0)} | "
+                     f"{fmt(r.se_combined, 0)} | {corr} | {fmt(r.bound, 0)} | {fmt(r.detectable, 0)} | "
+                     f"{fmt(r.threshold, 0)} | {verdict_cell(r.verdict)} | {needs_text(answer, r.name)} |")
+    lines += ["", f"{counts(c)}: **{overall_text(c)}**.", ""]
+    return lines
+
+
+def row_of(c: Comparison | None, name: str):
+    return next((r for r in c.rows if r.name == name), None) if c is not None else None
+
+
+def summary_cell(answer: Answer) -> str:
+    """One cell of the summary matrix: the heap angle's and the phase profile's words, the counts, the seeds."""
+    c = answer.table
+    if c is None:
+        return "no table"
+    words = []
+    for name, short in (("heap_angle", "θ"), ("f_s(phi)", "f_s(φ)"), ("c(phi)", "c(φ)")):
+        r = row_of(c, name)
+        if r is not None:
+            words.append(f"{short} {verdict_cell(r.verdict)}")
+    tally = "/".join(str(len(c.names(v))) for v in ("agree", "inconclusive", "disagree"))
+    return f"{'; '.join(words)} ({tally}; {answer.seeds} seeds)"
+
+
+def summary(results: list[PresetResult]) -> list[str]:
+    """The matrix of presets × questions, and the shares the issue of a deciding tier 2 asks for."""
+    keys = list(results[0].asked.answers)
+    titles = {k: results[0].asked.answers[k].question.key for k in keys}
+    lines = ["| preset | " + " | ".join(titles[k] for k in keys) + " |", "|---|" + "---|" * len(keys)]
+    for res in results:
+        lines.append(f"| {res.label} | " + " | ".join(summary_cell(res.asked.answers[k]) for k in keys) + " |")
+    tables = [a.table for res in results for a in res.asked.answers.values() if a.table is not None]
+    rows = [r for c in tables for r in c.rows]
+    open_rows = [r for r in rows if r.verdict == "inconclusive"]
+    heap = [row_of(c, "heap_angle") for c in tables if row_of(c, "heap_angle") is not None]
+    profiles = [r for c in tables for r in c.rows if r.name in ("c(phi)", "f_s(phi)")]
+    decided = lambda rs: sum(r.verdict != "inconclusive" for r in rs)
+    lines += ["", "Cells: the heap angle's and the phase profiles' verdicts, then agree/inconclusive/disagree "
+              "rows and the seeds. "
+              f"Of {len(rows)} rows in {len(tables)} tables, {len(open_rows)} ({100 * len(open_rows) / max(len(rows), 1):.0f} %) "
+              f"are inconclusive; the heap angle is decided in {decided(heap)} of {len(heap)} tables, c(φ) and "
+              f"f_s(φ) in {decided(profiles)} of {len(profiles)} rows."]
+    return lines
+
+
+def time_step_findings(results: list[PresetResult]) -> list[str]:
+    """What the time-step and integrator tables say per preset: is the paper's dt converged for YADE's leapfrog?"""
+    lines = []
+    for res in results:
+        ans = res.asked.answers
+        words = []
+        for key, what in (("leapfrog-dt", "leapfrog dt vs dt/2"), ("gear-dt", "Gear dt vs dt/2"),
+                          ("integrator", "Gear vs leapfrog at dt"), ("integrator-half", "at dt/2")):
+            c = ans[key].table if key in ans else None
+            if c is None:
+                continue
+            heads = [row_of(c, n) for n in ("heap_angle", "f_s(phi)") if row_of(c, n) is not None]
+            words.append(f"{what}: " + ", ".join(f"{r.name} {r.verdict}" for r in heads) + f" ({counts(c)})")
+        lf = ans["leapfrog-dt"].table if "leapfrog-dt" in ans else None
+        bad = lf.names("disagree") if lf is not None else []
+        verdict = (f"leapfrog at the paper's dt differs from dt/2 in {', '.join(bad)}: YADE needs dt/2 there"
+                   if bad else "no row shows leapfrog at the paper's dt to differ from dt/2")
+        lines.append(f"- **{res.label}**: {'; '.join(words)}. {verdict}.")
+    return lines
+
+
+def native_distance(results: list[PresetResult]) -> list[str]:
+    """Where YADE's native law agrees with / differs from the reference Eq. (1), per preset (law tables)."""
+    lines = []
+    for res in results:
+        c = res.asked.answers["law"].table
+        if c is None:
+            continue
+        bad = "; ".join(f"{r.name} by {fmt(r.difference, 0).strip()} {r.unit} (± {fmt(r.se_combined, 0).strip()})"
+                        for r in c.rows if r.verdict == "disagree") or "nothing"
+        lines.append(f"- **{res.label}**: disagrees in {bad}; agrees in {', '.join(c.names('agree')) or 'nothing'}; "
+                     f"undecided: {', '.join(c.names('inconclusive')) or 'nothing'}.")
+    return lines
+
+
+def forest(results: list[PresetResult], path: Path) -> Path | None:
+    """Heap angle and the headline wall-force row of every table: A − B with its 90 % interval (the TOST's), in
+    units of the row's floor, against the ±1 band of 'agree'."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    entries = []
+    for res in results:
+        for a in res.asked.answers.values():
+            c = a.table
+            other = row_of(c, "f_s(phi)") or row_of(c, "F_left_y")
+            entries.append((f"{res.label}: {a.question.key}", row_of(c, "heap_angle"), other))
+    if not entries:
+        return None
+    fig, axes = plt.subplots(1, 2, figsize=(11, 0.28 * len(entries) + 1.5), sharey=True)
+    for ax, k, title in ((axes[0], 1, "⟨θ⟩"), (axes[1], 2, "f_s(φ) worst bin (vibrated) or F_left_y (sheared)")):
+        for y, entry in enumerate(entries):
+            r = entry[k]
+            if r is None or not math.isfinite(r.se_combined) or not r.threshold > 0:
+                continue
+            half = t_quantile(1 - ALPHA_EQUIVALENCE, r.dof) * r.se_combined if r.dof >= 1 else math.nan
+            colour = {"agree": "tab:green", "disagree": "tab:red"}.get(r.verdict, "tab:grey")
+            ax.errorbar(r.difference / r.threshold, y, xerr=half / r.threshold, fmt="o", color=colour, ms=3)
+        ax.axvspan(-1, 1, color="tab:green", alpha=0.08)
+        ax.axvline(0, color="k", lw=0.5)
+        ax.set_xlabel("(A − B) / floor, 90 % interval")
+        ax.set_title(title, fontsize=9)
+    axes[0].set_yticks(range(len(entries)))
+    axes[0].set_yticklabels([e[0] for e in entries], fontsize=7)
+    axes[0].invert_yaxis()
+    fig.suptitle("Tier 2: green inside the band = agree (TOST), red = disagree, grey = inconclusive", fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_xval_table(results: list[PresetResult], report_dir: Path, command: str) -> Path:
+    """Write REPORT_DIR/XVAL.md (and REPORT_DIR/figures/xval_forest.png) from the presets answered so far."""
+    report_dir = Path(report_dir)
+    report_dir.mkdir(parents=True, exist_ok=True)
+    core = {res.label: power.core_minutes([d for ds in res.asked.dirs.values() for d in ds]) for res in results}
+    figure = forest(results, report_dir / "figures" / "xval_forest.png")
+    lines = ["# Tier 2 on every preset: the engine, the law and the integrator, each with seeds sized by power", "",
+             f"Generated by `{command}` ({sum(r.minutes for r in results):.0f} min wall-clock on this 2-core machine; "
+             f"{sum(r.cpu_minutes for r in results):.0f} CPU-minutes in this invocation, runs and analysis; runs "
+             "found complete in --out are reused). The runs took "
+             f"{sum(core.values()):.0f} core-minutes (each run's share of its batch's wall-clock, from its meta.json: "
+             + "; ".join(f"{k}: {v:.0f}" for k, v in core.items()) + ").", "",
+             "Three questions per preset, each a table of two run sets from the same packings "
+             "(compare/crossval/questions.py): **engine** — the reference's Eq. (1) + leapfrog against YADE's "
+             "Eq. (1) (the hook), the same dynamics by tier 1, so these must agree; **law** — the same reference "
+             "against YADE's native Hertz–Mindlin; **integrator** — the reference's Eq. (1), Gear against "
+             "leapfrog at the paper's dt and at dt/2, and each integrator at dt against dt/2.", "",
+             f"Verdicts (compare/crossval/decision.py, floors in compare/crossval/tolerances.py): *agree* when the "
+             f"equivalence test shows |A − B| below the floor (TOST at {ALPHA_EQUIVALENCE:.0%}: the bound "
+             "|A − B| + t se_c within it); *disagree* when |A − B| is beyond the floor and shown non-zero by a "
+             f"t-test at the level Holm's rule gives it, {ALPHA_FAMILY:.0%} family-wise per table; *inconclusive* "
+             f"otherwise. {RULE_TEXT[0].upper() + RULE_TEXT[1:]}. Differences are paired per packing (se_c from the "
+             "per-packing differences, ν = pairs − 1; r: their correlation); a run that failed is left out with its "
+             "pair, and its table lists it.", "",
+             "Seeds by power (compare/crossval/power.py): each preset starts from a pilot and grows in rounds; a "
+             "row's seeds to decide are estimated from the runs so far (the seeds at which its TOST bound, or its "
+             "Holm-level t-test, would pass with 80 % probability were the present difference and spread the "
+             "truth), at most doubling per round, within the preset's budget of core-minutes and seeds "
+             "(compare/crossval/presets.py). 'to decide' gives that estimate for each undecided row.", "",
+             "## Summary", ""] + summary(results) + [""]
+    if figure is not None:
+        lines += [f"![headline differences against their floors](figures/{figure.name})", ""]
+    lines += ["## The time step and the integrator", ""] + time_step_findings(results) + [""]
+    lines += ["## The native law's distance from Eq. (1)", "", "From the law tables below:", ""] + \
+        native_distance(results) + ["", f"The native model differs from Eq. (1) by: {MODEL_CAUSES}. Where each is "
+                                    "expected to act:", ""] + [f"- {m}" for m in MECHANISMS] + [""]
+    for res in results:
+        p, cfg = res.preset, res.settings
+        lines += [f"## {p.label}", "", f"{cfg.n} discs, {cfg.steps} steps at the paper's dt; {p.note}; pilot "
+                  f"{p.pilot} seeds, budget {p.budget.core_minutes:g} core-minutes and at most "
+                  f"{p.budget.max_seeds} seeds" + (f" (caps: {', '.join(f'{k} {v}' for k, v in p.budget.caps.items())})"
+                                                   if p.budget.caps else "")
+                  + f"; the runs took {core[p.label]:.1f} core-minutes; this invocation {res.minutes:.1f} min."
+                  + ("" if res.heap_compared else " Heap angle not compared (too few cycles)."), ""]
+        for answer in res.asked.answers.values():
+            lines += question_section(answer)
+    path = report_dir / "XVAL.md"
+    path.write_text("\n".join(lines))
+    return path
