@@ -3,7 +3,8 @@
 * ``runs A B`` or ``runs --a DIR... --b DIR...``: compare two runs or two sets of runs (seeds) and print the table.
 * ``xval SCENE [--law L] [--seeds K] [--quick] [--steps N] [--out DIR]``: make packings, run the scene in the
   reference and in YADE from them, compare, print the tables and write a report with figures.
-* ``demo``: a quick cross-validation of the asymmetric-shear scene (a minute or two) and its table.
+* ``demo``: YADE against the reference on the vibrated bottom, seeds by power until the heap angle and the phase
+  profiles are decided (a few minutes; :mod:`compare.crossval.demo`).
 
 Exit status of ``runs`` and ``xval``: 0 every row agrees (each could have detected a difference of its floor),
 1 any row disagrees (or a run failed), 2 bad or incomplete input, 3 inconclusive (none disagrees, some rows'
@@ -87,9 +88,9 @@ def build_parser() -> argparse.ArgumentParser:
     xa.add_argument("--only", action="append", metavar="LABEL", help="only this preset label (repeatable)")
     for name, (_, add_arguments, text) in MODULE_COMMANDS.items():
         add_arguments(sub.add_parser(name, help=text))
-    d = sub.add_parser("demo", help="quick cross-validation of asym-shear and its table")
+    d = sub.add_parser("demo", help="decide in a few minutes whether YADE and the reference agree on the heap "
+                                    "angle and the phase-resolved wall forces (compare/crossval/demo.py)")
     d.add_argument("--out", type=output_path, help="output directory (default: a new temporary directory)")
-    d.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="lee1993")
     return p
 
 
@@ -156,14 +157,40 @@ def command_xval(args) -> int:
 
 
 def command_demo(args) -> int:
-    from compare.crossval import xval
+    import time
+    from compare.crossval import demo, power
     out = args.out or Path(tempfile.mkdtemp(prefix="compare-demo-"))
-    print(f"demo: asym-shear (quick: v_s = 10, 3 seeds, 12 000 steps) in the reference and in YADE ({args.law}) -> {out}",
-          file=sys.stderr)
+    t0 = time.perf_counter()
     with writer_lock(out):
-        result = xval.cross_validate("asym-shear", out, args.law, quick=True)
-    print_xval(result)
-    return xval_exit([result])
+        asked = demo.run_demo(out)
+    answer = asked.answer("engine")
+    if answer.table is None:
+        raise BadInput(f"the demo's runs failed: {'; '.join(answer.failed)}")
+    print(comparison.format_table(answer.table))
+    print(demo_lines(answer, power.core_minutes([d for ds in asked.dirs.values() for d in ds]),
+                     (time.perf_counter() - t0) / 60, len(asked.rounds)))
+    return EXIT_OF[answer.table.verdict]
+
+
+def demo_lines(answer, core_minutes: float, minutes: float, rounds: int) -> str:
+    """What the demo decided (each row's word with its bound or difference against the floor), what it could
+    have detected, and what it cost."""
+    said = []
+    for r in answer.table.rows:
+        if r.verdict == "agree":
+            said.append(f"{r.name}: agree (|A-B| + t se = {comparison.fmt(r.bound, 0).strip()} < floor "
+                        f"{comparison.fmt(r.threshold, 0).strip()} {r.unit})")
+        elif r.verdict == "disagree":
+            said.append(f"{r.name}: DISAGREE (A-B = {comparison.fmt(r.difference, 0).strip()} {r.unit}, beyond the "
+                        f"floor {comparison.fmt(r.threshold, 0).strip()})")
+        else:
+            said.append(f"{r.name}: undecided (needs ~{answer.needs.get(r.name, float('nan')):.0f} seeds)")
+    detect = ", ".join(f"{r.name} {comparison.fmt(r.detectable, 0).strip()} {r.unit}" for r in answer.table.rows)
+    failed = f"; {len(answer.failed)} run(s) failed and were left out with their pair" if answer.failed else ""
+    return ("\ndecided: " + "; ".join(said)
+            + f"\ncould have detected (80 % power, Holm level): {detect}"
+            + f"\ncost: {answer.seeds} seeds per engine in {rounds} round(s), {core_minutes:.1f} core-minutes of runs, "
+              f"{minutes:.1f} min wall-clock{failed}")
 
 
 def command_xval_all(args) -> int:

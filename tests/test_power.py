@@ -23,8 +23,10 @@ LOW, HIGH = 0.74, 0.90
 
 
 def pilot(delta, sigma, seeds=8):
-    """A pilot whose difference and spread are the truth: d = delta, se = sigma/√seeds."""
-    return dc.Difference(delta, sigma / math.sqrt(seeds), seeds - 1, True, seeds)
+    """A pilot whose planned difference and spread are the truth: se = sigma/√seeds, and d one se beyond delta
+    (the sizing plans for |d| − se, power.planned)."""
+    se = sigma / math.sqrt(seeds)
+    return dc.Difference(math.copysign(abs(delta) + se, delta or 1.0), se, seeds - 1, True, seeds)
 
 
 def share_agreeing(delta, sigma, floor, k, rng):
@@ -73,6 +75,13 @@ def test_a_profile_needs_its_worst_bin_to_agree_and_one_bin_to_disagree():
     assert power.seeds_to_decide(dc.RowTest((near, far), floor), 8, 1) == max(one(near), one(far)) == one(far)
     three = lambda *ds: power.seeds_to_decide(dc.RowTest(ds, floor), 8, 1)  # Holm's level shared by 3 bins
     assert three(near, beyond, way_beyond) == three(near, way_beyond, way_beyond) < three(near, beyond, beyond)
+
+
+def test_an_observed_difference_within_its_error_is_planned_as_none():
+    """|d| ≤ se plans for Δ = 0: the same seeds whether noise gave d = 0 or d = se."""
+    se = 4.0 / math.sqrt(8)
+    size = lambda d: power.seeds_to_decide(dc.RowTest((dc.Difference(d, se, 7, True, 8),), 2.0), 8, 1)
+    assert size(0.0) == size(se) == size(-0.5 * se) < size(1.5 * se)
 
 
 def test_rows_that_cannot_be_sized_say_so():

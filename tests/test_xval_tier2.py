@@ -45,7 +45,9 @@ def shifted(runs, key, delta, index=None):
 def shear(tmp_path_factory):
     require_yade()
     base = tmp_path_factory.mktemp("tier2-shear")
-    lee = xval.cross_validate("asym-shear", base / "lee1993", "lee1993", quick=True)
+    # the powered subset CI keeps: seeds by power from the quick pilot of 3, at most 8 within 1.5 core-minutes
+    lee = xval.cross_validate("asym-shear", base / "lee1993", "lee1993", quick=True,
+                              power={"max_seeds": 8, "minutes": 1.5})
     shutil.copytree(base / "lee1993" / "packings", base / "hertz-mindlin" / "packings")
     try:
         hm = xval.cross_validate("asym-shear", base / "hertz-mindlin", "hertz-mindlin", quick=True)
@@ -85,6 +87,17 @@ def test_heap_angle_check_can_fail(shear, law):
     moved = dataclasses.replace(b, mean=b.mean + away * shift)
     weight = comparison.total_weight(r.runs["yade"][0])
     assert comparison.compare_values("heap_angle", c.values_a["heap_angle"], moved, weight).verdict == "disagree"
+
+
+def test_seeds_by_power_grow_in_rounds_within_the_budget(shear):
+    """The powered lee1993 set: rounds start at the pilot's 3 seeds, at most double and never pass 8; every run of
+    the last round is in the result, and the report lists the rounds."""
+    r = shear["lee1993"]
+    rounds = [max(h.seeds.values()) for h in r.power]
+    assert rounds[0] == 3 and all(a < b <= min(2 * a, 8) for a, b in zip(rounds, rounds[1:]))
+    assert len(r.runs["yade"]) + len(r.failed) >= rounds[-1]
+    assert r.settings.seeds == list(range(1, rounds[-1] + 1))
+    assert "## Seeds chosen by power" in Path(r.report).read_text()
 
 
 def test_code_to_code_engine_table_does_not_disagree(shear):

@@ -1,19 +1,23 @@
 """Seeds sized by power: how many seeds a table's undecided rows need, and what they cost.
 
 From the runs so far (K seeds), each row of a table (:class:`compare.crossval.decision.RowTest`) has a difference
-d and a standard error se that shrinks as 1/√K (paired: s_d/√K; Welch: both sides' seed spreads, each /√K). If d
-and the spread were the truth (Δ = d), the row's verdict at K' seeds would come with these probabilities (the
-estimate's error read as Student's t with K' − 1 dof, se' = se·√(K/K')):
+d and a standard error se that shrinks as 1/√K (paired: s_d/√K; Welch: both sides' seed spreads, each /√K). The
+difference planned for is the observed one shrunk by its standard error, Δ = max(|d| − se, 0) (:func:`planned`):
+an observed |d| overstates a true difference near zero by about one se, and planning for it would chase seeds
+that noise alone asked for (the first rounds would size an equivalence for Δ = |d| ≈ se and need many times the
+seeds it does at Δ = 0); as the seeds grow, se shrinks and Δ tends to |d|. With that Δ and the spread as the
+truth, the row's verdict at K' seeds comes with these probabilities (the estimate's error read as Student's t
+with K' − 1 dof, se' = se·√(K/K')):
 
-* *agree* (:func:`agree_probability`): the TOST bound passes on both sides,
+* *agree* (:func:`agree_probability`, when Δ < the floor δ): the TOST bound passes on both sides,
   P = F((δ − |Δ|)/se' − t_{1−α}) − F((−δ − |Δ|)/se' + t_{1−α}), α = :data:`~compare.crossval.decision.
   ALPHA_EQUIVALENCE`; every bin of a profile must pass, so a profile needs the most seeds of its bins;
-* *disagree* (:func:`disagree_probability`): the t-test at the strictest level Holm can give the row
+* *disagree* (:func:`disagree_probability`, when Δ ≥ δ): the t-test at the strictest level Holm can give the row
   (:data:`~compare.crossval.decision.ALPHA_FAMILY` / (rows · bins)) flags it, P = 1 − F(t_{1−α/2} − |Δ|/se');
   one bin beyond the floor suffices, so a profile needs the fewest seeds of those bins.
 
 :func:`seeds_to_decide` is the smallest K' at which that probability reaches :data:`~compare.crossval.decision.
-POWER` (agree when |d| < δ, disagree otherwise). It is an estimate: the pilot's spread is itself noisy (with 6 seeds
+POWER`. It is an estimate: the pilot's spread is itself noisy (with 6 seeds
 its se is ~30 % off), so a sizing runs in rounds — at most doubling the seeds per round, re-estimating after each
 (:func:`next_seeds`) — and a row whose |d| sits at its floor needs seeds without bound: it is reported with the
 seeds it would need, not chased. tests/test_power.py measures how often a row sized this way is decided.
@@ -81,13 +85,18 @@ def seeds_to_decide(test: dc.RowTest, seeds_now: int, n_rows: int, power: float 
     if not test.reliable or not test.differences or any(not d.usable for d in test.differences):
         return UNBOUNDED
     bins = len(test.differences)
-    beyond = [d for d in test.differences if abs(d.value) >= test.floor]
+    beyond = [d for d in test.differences if planned(d) >= test.floor]
     if beyond:
         alpha = alpha_family / (n_rows * bins)
-        return min(seeds_for(lambda se, dof, d=d: disagree_probability(d.value, se, dof, alpha), seeds_now, d.se,
+        return min(seeds_for(lambda se, dof, d=d: disagree_probability(planned(d), se, dof, alpha), seeds_now, d.se,
                              power) for d in beyond)
-    return max(seeds_for(lambda se, dof, d=d: agree_probability(d.value, se, dof, test.floor, alpha_equivalence),
+    return max(seeds_for(lambda se, dof, d=d: agree_probability(planned(d), se, dof, test.floor, alpha_equivalence),
                          seeds_now, d.se, power) for d in test.differences)
+
+
+def planned(d: dc.Difference) -> float:
+    """The difference a sizing plans for: the observed |d| shrunk by its standard error, never below zero."""
+    return max(abs(d.value) - d.se, 0.0)
 
 
 def next_seeds(seeds_now: int, needed: Sequence[float], most: int) -> int:

@@ -22,6 +22,7 @@ of :data:`PRESET_SETS`:
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,12 +53,14 @@ class RunSet:
 
 @dataclass(frozen=True)
 class Question:
-    """The table of run set ``a`` against run set ``b`` (keys of the run sets it is asked with)."""
+    """The table of run set ``a`` against run set ``b`` (keys of the run sets it is asked with); ``rows``: only
+    these observables (None: every one both sides have)."""
 
     key: str
     title: str
     a: str
     b: str
+    rows: tuple | None = None
 
 
 PRESET_SETS = {s.key: s for s in (
@@ -110,7 +113,7 @@ class Answer:
 @dataclass(frozen=True)
 class Round:
     """One round of :func:`ask`: the seeds of each question, its rows still undecided, the core-minutes of every
-    run so far and the wall-clock minutes since the start."""
+    run so far (NaN without a budget) and the wall-clock minutes since the start."""
 
     seeds: dict
     undecided: dict
@@ -187,7 +190,7 @@ def ask(scene_name: str, sets: dict, questions, over: dict, root: Path, first_se
         dirs = {k: [j.run_dir(root) for j in js if j not in failed] for k, js in jobs.items()}
         runs = {k: comparison.load_runs(v) if v else [] for k, v in dirs.items()}
         tables = {q.key: question_table(q, runs, seeds[q.key], skip, observed) for q in questions}
-        spent = power.core_minutes([d for ds in dirs.values() for d in ds])
+        spent = power.core_minutes([d for ds in dirs.values() for d in ds]) if budget else math.nan
         rounds.append(Round(dict(seeds), {k: t.names("inconclusive") if t else [] for k, t in tables.items()},
                             spent, (time.perf_counter() - t0) / 60))
         if budget is None:
@@ -229,7 +232,7 @@ def question_table(q: Question, runs: dict, seeds: int, skip: tuple, observed: d
     b = [r for r in runs[q.b] if int(r.meta.get("seed", 0)) <= seeds]
     if len(a) < 2 or len(b) < 2:
         return None
-    return comparison.compare_sets(a, b, skip=skip, observed=observed)
+    return comparison.compare_sets(a, b, only=list(q.rows) if q.rows else None, skip=skip, observed=observed)
 
 
 def failures(q: Question, jobs: dict, failed: dict) -> list[str]:

@@ -1,0 +1,70 @@
+"""XVAL.md from answered presets (compare/crossval/xval_report.py), with tables of known verdicts in place of runs."""
+import math
+
+from compare.cli import main
+from compare.crossval import comparison, xval_report
+from compare.crossval import decision as dc
+from compare.crossval.presets import PRESETS, PresetResult
+from compare.crossval.questions import PRESET_QUESTIONS, Answer, Asked
+from compare.crossval.result import XvalSettings
+
+
+def row(name, verdict, difference=0.0):
+    test = dc.RowTest((dc.Difference(difference, 1.0, 9, True, 10),), 2.0)
+    return comparison.Row(name, 20.0, 1.0, 20.0 - difference, 1.0, difference, 1.0, 3.0, verdict == "agree", "deg",
+                          "", verdict, 4.0, 2.0, 9.0, True, 10, 0.3, test)
+
+
+def result(verdicts: dict) -> PresetResult:
+    """A preset whose question tables hold a heap-angle row and an f_s(φ) row with the given verdicts
+    (question key -> (heap verdict, profile verdict))."""
+    answers = {}
+    for q in PRESET_QUESTIONS:
+        heap, profile = verdicts.get(q.key, ("agree", "agree"))
+        rows = [row("heap_angle", heap, 3.0 if heap == "disagree" else 0.0), row("f_s(phi)", profile)]
+        table = comparison.Comparison("A", "B", rows, "steps 0-10", [], pairing="paired on 10 packings")
+        needs = {r.name: 37.2 for r in rows if r.verdict == "inconclusive"}
+        answers[q.key] = Answer(q, table, 10, ["yade-hm seed 3: overlap"] if q.key == "law" else [], needs,
+                                "the budget of core-minutes is spent" if needs else "every row decided")
+    asked = Asked(answers, [], {}, {}, {})
+    return PresetResult(PRESETS[3], XvalSettings({}, 40000, list(range(1, 11)), 10000, 240), asked, True, 1.0, 2.0)
+
+
+def test_the_summary_counts_what_is_decided():
+    res = result({"engine": ("agree", "inconclusive"), "leapfrog-dt": ("disagree", "agree")})
+    text = "\n".join(xval_report.summary([res]))
+    assert "Of 12 rows in 6 tables, 1 (8 %) are inconclusive" in text
+    assert "the heap angle is decided in 6 of 6 tables, c(φ) and f_s(φ) in 5 of 6 rows" in text
+
+
+def test_a_question_lists_its_failed_runs_seeds_to_decide_and_why_it_stopped():
+    res = result({"law": ("inconclusive", "agree")})
+    text = "\n".join(xval_report.question_section(res.asked.answers["law"]))
+    assert "Failed runs (left out with their pair): yade-hm seed 3: overlap." in text
+    assert "Seeds stopped at 10: the budget of core-minutes is spent." in text
+    assert "| inconclusive | ~38 seeds |" in text
+
+
+def test_a_leapfrog_time_step_difference_says_yade_needs_half_of_it():
+    assert "YADE needs dt/2" in xval_report.time_step_findings([result({"leapfrog-dt": ("disagree", "agree")})])[0]
+    assert "no row shows leapfrog" in xval_report.time_step_findings([result({})])[0]
+
+
+def test_the_report_and_its_figure_are_written(tmp_path):
+    path = xval_report.write_xval_table([result({"law": ("disagree", "disagree")})], tmp_path, "cmd")
+    text = path.read_text()
+    assert (tmp_path / "figures" / "xval_forest.png").stat().st_size > 0
+    assert "## vibrated-bottom" in text and "### law:" in text and "**DISAGREE**" in text
+    assert "disagrees in heap_angle by 3 deg" in text
+
+
+def test_needs_text_says_when_there_is_no_estimate():
+    a = Answer(PRESET_QUESTIONS[0], None, 4, needs={"heap_angle": math.inf})
+    assert xval_report.needs_text(a, "heap_angle") == "no estimate (unreliable error)"
+
+
+def test_xval_all_refuses_an_unknown_preset_label(tmp_path, capsys):
+    assert main(["xval-all", "--out", str(tmp_path / "x"), "--only", "asym-shear"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "not a preset label" in err and "asym-shear, v_s = 10" in err
+    assert not (tmp_path / "x").exists()
