@@ -16,8 +16,9 @@ setup:
 	  fi; \
 	fi
 
-# The demo prints the comparison; its exit status 3 (inconclusive: more seeds would decide some rows) is a
-# verdict, not a failure of the demo. 1 (disagree) and 2 (bad input) still fail.
+# The demo grows its seeds until its rows are decided and prints the table, what it decided and what it cost
+# (compare/crossval/demo.py). Exit 3 (a row still inconclusive when its budget is spent) is a verdict, not a
+# failure of the demo; 1 (disagree) and 2 (bad input) fail.
 demo: setup
 	$(PY) -m compare demo || [ $$? -eq 3 ]
 

@@ -84,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="--power: core-minutes the runs may take in all, the first seeds included (default 20)")
     xa = sub.add_parser("xval-all", help="tier 2 of every preset, both YADE laws: the table XVAL.md")
     xa.add_argument("--out", type=output_path, required=True, help="directory for packings and runs")
-    xa.add_argument("--report-dir", type=output_path, default=Path("compare/reproduction"), help="where XVAL.md goes")
+    xa.add_argument("--report-dir", type=output_path, default=Path("compare/reproduction"), help="where XVAL.md and its figure go (default compare/reproduction)")
     xa.add_argument("--only", action="append", metavar="LABEL", help="only this preset label (repeatable)")
     for name, (_, add_arguments, text) in MODULE_COMMANDS.items():
         add_arguments(sub.add_parser(name, help=text))
@@ -186,7 +186,8 @@ def demo_lines(answer, core_minutes: float, minutes: float, rounds: int) -> str:
         else:
             said.append(f"{r.name}: undecided (needs ~{answer.needs.get(r.name, float('nan')):.0f} seeds)")
     detect = ", ".join(f"{r.name} {comparison.fmt(r.detectable, 0).strip()} {r.unit}" for r in answer.table.rows)
-    failed = f"; {len(answer.failed)} run(s) failed and were left out with their pair" if answer.failed else ""
+    failed = (f"\nleft out with their pair ({len(answer.failed)} failed run(s)): " + "; ".join(answer.failed)
+              if answer.failed else "")
     return ("\ndecided: " + "; ".join(said)
             + f"\ncould have detected (80 % power, Holm level): {detect}"
             + f"\ncost: {answer.seeds} seeds per engine in {rounds} round(s), {core_minutes:.1f} core-minutes of runs, "

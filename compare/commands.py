@@ -40,7 +40,8 @@ def bench(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--only", help=f"comma-separated groups to run (default all): {','.join(BENCH_GROUPS)}")
     parser.add_argument("--scenes", help=f"comma-separated scenes (default {','.join(SCENES)})")
     parser.add_argument("--repeat", type=integer(1), help="repetitions per timed case (the median is reported)")
-    parser.add_argument("--scale", type=number(0, above_minimum=True), default=1.0, help="multiply every step count by this factor")
+    parser.add_argument("--scale", type=number(0, above_minimum=True), default=1.0,
+                        help="multiply every step count by this factor (default 1)")
     parser.add_argument("--packings", type=output_path, help="packing cache directory (default OUT/packings)")
     parser.add_argument("--packing-mode", choices=("settled", "lattice"),
                         help="settled: reference.packing.make_packing (full default); lattice: "
@@ -52,7 +53,8 @@ def sweep(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("sources", nargs="+", metavar="TABLE",
                         help="yade-batch table(s) (yade_scenes/batch/*.table), or sweep name(s) / .toml file(s), "
                              "converted to tables in OUT/tables")
-    parser.add_argument("--engine", choices=ENGINES, required=True)
+    parser.add_argument("--engine", choices=ENGINES, required=True,
+                        help="which engine runs the table's jobs: " + " | ".join(ENGINES))
     parser.add_argument("--law", choices=("lee1993", "hertz-mindlin"),
                         help="contact law (default: the table's 'law' column; for a sweep TOML lee1993 with the "
                              "reference, hertz-mindlin with YADE)")

@@ -90,9 +90,11 @@ def build_parser() -> argparse.ArgumentParser:
                        '"members": [{"scene": S, "overrides": {...}, "seed": K, "packing": FILE, "out": DIR}]}')
     batch.add_argument("--quiet", action="store_true", help="no progress output")
     pack = sub.add_parser("pack", help="make a settled packing file")
-    pack.add_argument("scene")
-    pack.add_argument("--seed", type=seed_number, default=DEFAULT_SEED)
-    pack.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    pack.add_argument("scene", help="preset name (see 'list') or path to a .toml scene file")
+    pack.add_argument("--seed", type=seed_number, default=DEFAULT_SEED,
+                      help=f"seed of the random packing (default {DEFAULT_SEED})")
+    pack.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                      help="scene override, e.g. box.n=300 (repeatable; default none)")
     pack.add_argument("--out", type=output_path, required=True, help="packing file to write (.npz)")
     pack.add_argument("--force", action="store_true", help="replace an existing packing file (only a packing "
                       "file: anything else is refused)")

@@ -66,9 +66,11 @@ def parser() -> argparse.ArgumentParser:
     table.add_argument("--out", type=output_path, required=True, help="table file to write")
     table.add_argument("--force", action="store_true", help="replace an existing table (only one this command "
                        "wrote; anything else is refused)")
-    table.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="hertz-mindlin")
+    table.add_argument("--law", choices=("hertz-mindlin", "lee1993"), default="hertz-mindlin",
+                       help="YADE's contact law for every job: hertz-mindlin (native) | lee1993 (the exact Eq. (1) "
+                            "hook); default hertz-mindlin")
     table.add_argument("--steps", type=integer(0), default=0, help="driven steps per job (default: the sweep's)")
-    table.add_argument("--out-root", type=output_path, default="runs/yade", help="root of the jobs' run directories")
+    table.add_argument("--out-root", type=output_path, default="runs/yade", help="root of the jobs' run directories (default runs/yade)")
     table.add_argument("--seeds", type=seed_number, nargs="*", help="keep only these seeds")
     table.add_argument("--points", type=integer(0), nargs="*", help="keep only these point indices")
 
