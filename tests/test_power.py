@@ -194,3 +194,15 @@ def test_ask_grows_the_seeds_in_rounds_until_the_rows_are_decided(monkeypatch, t
     assert all(b <= 2 * a for a, b in zip(grown, grown[1:]))
     assert asked.answer("engine").stop == "every row decided" and asked.rounds[-1].undecided == {"engine": []}
     assert len(asked.dirs["ref-lf"]) == len(asked.dirs["yade-hm"]) == grown[-1]
+
+
+def test_runs_already_there_cost_nothing(monkeypatch):
+    """Seeds an earlier invocation ran (ready) are reused even when no budget is left."""
+    q1 = Question("one", "", "a", "b")
+    dirs = {"a": ["x"] * 8, "b": ["x"] * 8}
+    monkeypatch.setattr(power, "core_minutes", lambda ds: 1.0 * len(ds))
+    tables = {"one": fake_table(1.4)}
+    new, _, _ = questions.plan((q1,), {"one": 8}, tables, Budget(16.0, 48), dirs, 16.0, {"a": 16, "b": 12})
+    assert new == {"one": 12}  # free up to the 12 both sets hold; a 13th would cost
+    new, _, _ = questions.plan((q1,), {"one": 8}, tables, Budget(16.0, 48), dirs, 16.0, {"a": 16, "b": 16})
+    assert new == {"one": 16}

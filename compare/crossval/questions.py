@@ -196,7 +196,8 @@ def ask(scene_name: str, sets: dict, questions, over: dict, root: Path, first_se
         if budget is None:
             answers = {q.key: Answer(q, tables[q.key], seeds[q.key], failures(q, jobs, failed)) for q in questions}
             return Asked(answers, rounds, dirs, runs, failed, packings_s)
-        new, needs, stops = plan(questions, seeds, tables, budget, dirs, spent)
+        ready = {k: ready_seeds(sets[k], scene_name, over, root, budget.max_seeds, failed) for k in jobs}
+        new, needs, stops = plan(questions, seeds, tables, budget, dirs, spent, ready)
         if new == seeds:
             answers = {q.key: Answer(q, tables[q.key], seeds[q.key], failures(q, jobs, failed), needs[q.key],
                                      stops[q.key]) for q in questions}
@@ -240,14 +241,26 @@ def failures(q: Question, jobs: dict, failed: dict) -> list[str]:
     return [f"{key} seed {j.seed}: {failed[j]}" for key in (q.a, q.b) for j in jobs[key] if j in failed]
 
 
-def plan(questions, seeds: dict, tables: dict, budget: Budget, dirs: dict, spent: float):
+def ready_seeds(run_set: RunSet, scene_name: str, over: dict, root: Path, most: int, failed: dict) -> int:
+    """How many of seeds 1, 2, … of ``run_set`` (up to ``most``) are there already: complete, or failed in this
+    invocation — runs an earlier invocation into the same root left, which a round reuses at no cost."""
+    for job in set_jobs(run_set, scene_name, most, over):
+        if job not in failed and not job.done(root):
+            return job.seed - 1
+    return most
+
+
+def plan(questions, seeds: dict, tables: dict, budget: Budget, dirs: dict, spent: float, ready: dict | None = None):
     """The next round's seeds per question, with each undecided row's seeds needed and why a question stops.
 
     Questions are served in order: each gets the seeds its undecided rows need (:func:`compare.crossval.power.
     next_seeds`: rows needing more than the question may have are not chased) as far as the budget left allows,
-    a set's cost per seed being what its finished runs took."""
+    a set's cost per seed being what its finished runs took; seeds whose runs exist already (``ready``: set key ->
+    seeds 1..n there, :func:`ready_seeds`) cost nothing."""
     per_seed = {k: power.core_minutes(ds) / len(ds) for k, ds in dirs.items() if ds}
     granted = seeds_per_set(questions, seeds)
+    for key, n in (ready or {}).items():
+        granted[key] = max(granted.get(key, 0), n)
     left = budget.core_minutes - spent
     new, needs, stops = dict(seeds), {}, {}
     for q in questions:
