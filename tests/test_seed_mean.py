@@ -91,11 +91,21 @@ def test_vibration_cycles_are_the_summary_over_the_analysis_window():
     series = vibrated_series()
     scene = {"run": {"dt": 5e-4}, "walls": {"bottom": {"motion": "sine", "frequency": 20.0}},
              "observables": {"transient_steps": 150, "window_steps": 0}}
-    f, first = summary.analysis_cycles(series, scene)
+    f, first, window = summary.analysis_cycles(series, scene)
     assert (f, first) == (20.0, 2)  # step 150 = 1.5 cycles: the first complete cycle is cycle 2
+    assert len(window["step"]) == len(series["step"])  # the window runs to the end
     cycles = summary.vibration_cycles(series, scene)
     direct = phase.vibration_summary(series, 20.0, n_last=None, first=2)
     for key in ("c_down_minus_up", "fs_net", "fs_cos"):
         assert cycles[key] == direct[key]
     assert list(cycles["fs_profile"].cycles) == [2, 3, 4, 5]
     assert np.array_equal(cycles["c_profile"].mean, phase.coordination_profile(series, 20.0, None, 2).mean)
+
+
+def test_phase_averages_stop_where_the_window_does():
+    """A window of 2 cycles after the transient: its phase averages hold cycles 2 and 3, not the run's 4 and 5."""
+    series = vibrated_series()
+    scene = {"run": {"dt": 5e-4}, "walls": {"bottom": {"motion": "sine", "frequency": 20.0}},
+             "observables": {"transient_steps": 150, "window_steps": 250}}  # to step 400: cycles 2 and 3 complete
+    cycles = summary.vibration_cycles(series, scene)
+    assert list(cycles["fs_profile"].cycles) == [2, 3] and list(cycles["c_profile"].cycles) == [2, 3]

@@ -21,7 +21,7 @@ import numpy as np
 from reference.scenes.drive import describe_steps, drive_frequency, window_text
 
 from . import diagnostics, heap, phase, stats
-from .windows import analysis_window, first_cycle
+from .windows import analysis_window, first_cycle, series_until
 
 WALL_COMPONENTS = (("F_left_x", 0, 0), ("F_left_y", 0, 1), ("F_right_x", 1, 0), ("F_right_y", 1, 1),
                    ("F_bottom_y", 2, 1))
@@ -111,19 +111,20 @@ def series_means(series: dict, scene: dict, weight: float) -> dict:
     return result
 
 
-def analysis_cycles(series: dict, scene: dict) -> tuple[float, int]:
-    """(drive frequency f in Hz, index floor(f t) of the first complete cycle of the analysis window): every phase
-    average of a vibrated run is over the complete cycles from that one on to the end of the run."""
-    first, _ = analysis_window(scene, int(series["step"][-1]))
-    return drive_frequency(scene), first_cycle(scene, first)
+def analysis_cycles(series: dict, scene: dict) -> tuple[float, int, dict]:
+    """(drive frequency f in Hz, index floor(f t) of the first complete cycle of the analysis window, the series
+    cut at the window's end): every phase average of a vibrated run is over the complete cycles from that one on
+    to the end of the window (:func:`compare.observables.windows.series_until`)."""
+    first, last = analysis_window(scene, int(series["step"][-1]))
+    return drive_frequency(scene), first_cycle(scene, first), series_until(series, last)
 
 
 def vibration_cycles(series: dict, scene: dict) -> dict:
     """*The* cycle summaries of one vibrated run: :func:`compare.observables.phase.vibration_summary` over the
     cycles of :func:`analysis_cycles` (c_down − c_up, fs_net, fs_cos, ... as Estimates over cycles, and the
     profiles c_profile, fs_profile they rest on). Raises ValueError when no complete cycle is left."""
-    f, first = analysis_cycles(series, scene)
-    return phase.vibration_summary(series, f, n_last=None, first=first)
+    f, first, window = analysis_cycles(series, scene)
+    return phase.vibration_summary(window, f, n_last=None, first=first)
 
 
 def vibration_cycle_summary(series: dict, scene: dict) -> dict:

@@ -9,7 +9,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from reference.outputs import SERIES_SHAPES
 from reference.scenes.drive import drive_frequency
+
+SAMPLED = tuple(k for k, dims in SERIES_SHAPES.items() if dims[0] == "T")  # the arrays with one row per sample
 
 
 def analysis_window(scene: dict, last_step: int, transient: int | None = None) -> tuple[int, int]:
@@ -30,3 +35,10 @@ def analysis_window(scene: dict, last_step: int, transient: int | None = None) -
 def first_cycle(scene: dict, step: int) -> int:
     """Index floor(f t) of the first complete drive cycle at or after ``step``."""
     return math.ceil(step * scene["run"]["dt"] * drive_frequency(scene) - 1e-9)
+
+
+def series_until(series: dict, last: int) -> dict:
+    """A shallow copy of ``series`` whose sampled arrays (:data:`SAMPLED`, (T, ...)) stop at step ``last``: what a
+    phase average over "the complete cycles of the window" may see when the window ends before the run does."""
+    n = int(np.searchsorted(np.asarray(series["step"]), last, side="right"))
+    return {k: (v[:n] if k in SAMPLED else v) for k, v in series.items()}

@@ -39,10 +39,10 @@ def per_run(meta: dict, series: dict) -> dict:
     phase summaries and profiles."""
     scene, dt = meta["scene"], meta["dt"]
     first, last = analysis_window(scene, int(series["step"][-1]))
-    f, cycle0 = summary.analysis_cycles(series, scene)
+    f, cycle0, window = summary.analysis_cycles(series, scene)
     cycles = int(series["step"][-1] * dt * f + 1e-9)
     summary_ = summary.vibration_cycles(series, scene)
-    abs_fs = phase.phase_profile(series["t"], series["phase"], np.abs(phase.shear_force(series)), f, None, cycle0)
+    abs_fs = phase.phase_profile(window["t"], window["phase"], np.abs(phase.shear_force(window)), f, None, cycle0)
     k, per_cycle = min(FLOW_CYCLES, cycles - 1), round(1 / (f * dt))
     end = int(np.searchsorted(series["snap_step"], min(CONFIG_CYCLES, cycles) * per_cycle))
     flow = snapshot_flow(series, dt, f, k_cycles=k, end=min(end, len(series["snap_step"]) - 1)) if k >= 1 else None
