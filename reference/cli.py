@@ -84,6 +84,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", type=output_path, metavar="DIR", help="continue the killed or failed run in DIR from "
                      "its last checkpoint (scene, law, integrator and packing are read from DIR/meta.json)")
     run.add_argument("--quiet", action="store_true", help="no progress output")
+    run.add_argument("--ledger", action="store_true", help="also record the energy ledger (lee1993 only; steps "
+                     "about a quarter slower)")
     batch = sub.add_parser("batch", help="run several systems (seeds, sweep points) together in one vectorised "
                            "step, from a JSON spec; finished members are skipped, a killed batch resumes")
     batch.add_argument("spec", type=Path, help='JSON: {"law": ..., "integrator": ..., "checkpoint": FILE, '
@@ -146,6 +148,8 @@ def command_run(args) -> int:
     if args.scene is None or args.out is None:
         raise SceneError("run needs a SCENE and --out DIR (or --resume DIR)")
     args.law, args.integrator = args.law or DEFAULT_LAW, args.integrator or DEFAULT_INTEGRATOR
+    if args.ledger and args.law != "lee1993":
+        raise SceneError(f"--ledger needs the lee1993 law, not {args.law}")
     scene = resolve_scene(args)
     with writer_lock(args.out):  # checked again under the lock: a second writer may have started meanwhile
         return start_run(scene, args)
@@ -176,7 +180,8 @@ def drive_run(scene: dict, start: dict, args) -> int:
     bar = Progress(scene["run"]["steps"], label, enabled=not args.quiet)
     try:
         meta = engine.run(scene, start["radius"], start["pos"], start["vel"], args.out, args.law, args.integrator,
-                          args.seed, packing.packing_info(start), bar.update, resume=args.resume is not None)
+                          args.seed, packing.packing_info(start), bar.update, resume=args.resume is not None,
+                          ledger=args.ledger)
     finally:
         bar.close()
     print(summary_line(label, meta, args.out))

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import walls
+from . import energy, walls
 from .forces import BatchMismatch, BlowUp, ForceField
 from .integrators import INTEGRATORS
 from .outputs import Recorder, write_npz_atomic
@@ -37,18 +37,22 @@ class Simulation:
     """B ≥ 1 independent systems advancing together under one law and one integrator.
 
     ``scenes`` is one resolved scene or a list of B; ``system`` (N,) gives each disc's system (all 0 by
-    default). t = 0 is the start of the driven phase.
+    default). t = 0 is the start of the driven phase. ``ledger``: keep the energy ledger
+    (:mod:`reference.energy`; lee1993 only), ``self.ledger`` (None without one).
     """
 
-    def __init__(self, scenes, radius, pos, vel, law="lee1993", integrator="gear5", system=None):
+    def __init__(self, scenes, radius, pos, vel, law="lee1993", integrator="gear5", system=None, ledger=False):
         if integrator not in INTEGRATORS:
             raise ValueError(f"unknown integrator '{integrator}' (choose from {', '.join(INTEGRATORS)})")
-        self.field = ForceField(scenes, radius, law, system)
+        self.field = ForceField(scenes, radius, law, system, ledger)
         self.scene, self.scenes = self.field.scene, self.field.scenes
         pos, vel = np.asarray(pos, float), np.asarray(vel, float)
         self.histories = self.field.no_histories()
         self.evaluation = self.evaluate_at(pos, vel, 0.0)
         self.integrator = INTEGRATORS[integrator](self.field, pos, vel, self.scene["gravity"], self.evaluation.force)
+        self.ledger = energy.Ledger(self.field.n_systems, self.field.dt) if ledger else None
+        if ledger:
+            self.ledger.start(self.evaluation.sums, self.evaluation.wall_vel)
         self.step_count = 0
         self.max_overlap_ratio = np.zeros(self.field.n_systems)  # per system: largest overlap / smaller radius
         # seen at the samples
@@ -68,13 +72,36 @@ class Simulation:
             self.field.set_step(self.step_count)
             self.evaluation = self.integrator.step(self.t, self.histories)
             self.histories = self.evaluation.histories
+            if self.ledger is not None:
+                self.ledger.add(self.evaluation.sums, self.evaluation.wall_vel)
             self.step_count += 1
+
+    def restore_ledger(self, state: dict | None) -> None:
+        """Continue the energy ledger of a checkpoint (:meth:`reference.energy.Ledger.state`); None: the
+        checkpoint kept none, and the run goes on without one (its series so far have no ledger)."""
+        self.field.ledger = state is not None
+        self.ledger = None if state is None else energy.Ledger(self.field.n_systems, self.field.dt)
+        if state is not None:
+            self.ledger.restore(state)
 
     def kinetic_energy(self) -> np.ndarray:
         """Kinetic energy of each system, (B,), erg."""
         v = self.integrator.vel
         e = 0.5 * self.field.mass * (v[:, 0] ** 2 + v[:, 1] ** 2)
         return np.bincount(self.field.system, e, self.field.n_systems)
+
+    def energy_terms(self) -> list[dict]:
+        """The ledger's terms of each system now (see :mod:`reference.energy`), one dict of the
+        :data:`reference.outputs.LEDGER_KEYS` per system, erg: state terms (floats) and cumulative ones
+        (``wall_work`` (3,), ``tangential_work`` (2,): below the cap, at the cap)."""
+        f, total = self.field, self.ledger.total
+        potential = energy.potential_energy(f.mass, self.integrator.pos[:, 1], self.scene["gravity"], f.system,
+                                            f.n_systems)
+        stored = self.evaluation.stored_energy
+        return [{"potential_energy": float(potential[b]), "normal_elastic_energy": float(stored[b, 0]),
+                 "tangential_elastic_energy": float(stored[b, 1]), "damping_dissipation": float(total[b, 0]),
+                 "tangential_work": total[b, 1:3].copy(), "wall_work": total[b, 3:6].copy()}
+                for b in range(f.n_systems)]
 
     def check(self) -> None:
         """Raise :class:`BlowUp`, naming the systems, on non-finite positions or an overlap beyond the bound."""
@@ -91,11 +118,13 @@ class Simulation:
     def sample(self, recorders: list[Recorder], slices: list[slice]) -> None:
         """One sample of every system into its recorder; ``slices`` select each system's discs."""
         ev, t = self.evaluation, self.t
-        wall_pos, energy = self.field.wall_positions(t), self.kinetic_energy()
+        wall_pos, kinetic = self.field.wall_positions(t), self.kinetic_energy()
+        ledger = self.energy_terms() if self.ledger is not None else [None] * len(recorders)
         for b, (recorder, part) in enumerate(zip(recorders, slices)):
             recorder.sample(self.step_count, t, walls.phase(self.scenes[b], t), wall_pos[b], ev.wall_force[b],
-                            int(ev.n_contacts[b]), float(energy[b]),
-                            self.field.schedules.value(b, max(self.step_count - 1, 0)))  # that of the forces
+                            int(ev.n_contacts[b]), float(kinetic[b]),
+                            self.field.schedules.value(b, max(self.step_count - 1, 0)),  # that of the forces
+                            ledger[b])
 
     def snapshot(self, recorders: list[Recorder], slices: list[slice]) -> None:
         for recorder, part in zip(recorders, slices):
@@ -119,15 +148,16 @@ class Member:
 
 
 def run(scene: dict, radius, pos, vel, out_dir, law="lee1993", integrator="gear5", seed=None,
-        packing_info=None, progress=None, resume: bool = False) -> dict:
+        packing_info=None, progress=None, resume: bool = False, ledger: bool = False) -> dict:
     """Run ``scene['run']['steps']`` driven steps of one system and write its run directory; returns its meta.
 
     Every ``run.checkpoint_every`` steps the whole state (integrator, contact histories, series so far) is
     written atomically to ``checkpoint.npz`` in the run directory; with ``resume`` the run continues from it
-    and the series are bit-identical to an uninterrupted run. ``progress(done, total)`` is called per sample.
+    and the series are bit-identical to an uninterrupted run. ``progress(done, total)`` is called per sample;
+    ``ledger`` as for :func:`run_batch`.
     """
     member = Member(scene, radius, pos, vel, Path(out_dir), seed, packing_info)
-    return run_batch([member], law, integrator, progress, Path(out_dir) / CHECKPOINT, resume)[0]
+    return run_batch([member], law, integrator, progress, Path(out_dir) / CHECKPOINT, resume, ledger)[0]
 
 
 class MembersFailed(BlowUp):
@@ -139,7 +169,7 @@ class MembersFailed(BlowUp):
 
 
 def run_batch(members: list[Member], law="lee1993", integrator="gear5", progress=None, checkpoint=None,
-              resume=False) -> list[dict]:
+              resume=False, ledger: bool = False) -> list[dict]:
     """Advance B systems together in one vectorised step and write one complete run directory each.
 
     Each system's series equal those of running it alone, bit for bit (the arithmetic per contact is the
@@ -148,7 +178,10 @@ def run_batch(members: list[Member], law="lee1993", integrator="gear5", progress
     kept in memory only). A member that blows up fails alone: it is marked failed with the reason, its part
     of the last checkpoint is written to its own run directory (``checkpoint.npz``, for ``--resume``), and the
     others continue from that checkpoint (or from their start) without it. Returns the metas; raises
-    :class:`MembersFailed` at the end when any member failed.
+    :class:`MembersFailed` at the end when any member failed. ``ledger``: record the energy ledger
+    (:mod:`reference.energy`, lee1993 only) in the series; off unless asked, since it costs about a quarter of
+    a step (measured on asym-shear, 150 discs alone or 8 x 150 batched, and vibrated-bottom, 800 discs). A
+    resumed run keeps the ledger of its checkpoint.
     """
     for key in RUN_SHARED:
         if len({m.scene["run"][key] for m in members}) > 1:
@@ -159,9 +192,11 @@ def run_batch(members: list[Member], law="lee1993", integrator="gear5", progress
         last["state"], resumed = load_checkpoint(checkpoint), True
     active, metas, failures = list(range(len(members))), [None] * len(members), []
     while active:
-        sim, recorders, slices = assemble([members[k] for k in active], law, integrator, len(members))
+        sim, recorders, slices = assemble([members[k] for k in active], law, integrator, len(members), ledger)
         if last["state"] is not None:
             restore_checkpoint(sim, recorders, last["state"])
+            for r in recorders:
+                r.meta["energy_ledger"] = sim.ledger is not None
         for r in recorders:
             if failures:
                 r.meta["continued_without_failed_members_from_step"] = sim.step_count
@@ -196,14 +231,14 @@ def run_batch(members: list[Member], law="lee1993", integrator="gear5", progress
     return metas
 
 
-def assemble(members: list[Member], law: str, integrator: str, batch_size: int):
+def assemble(members: list[Member], law: str, integrator: str, batch_size: int, ledger: bool = False):
     """The Simulation of these members (their starting states), a Recorder each and the slice of each's discs."""
     counts = np.array([len(m.radius) for m in members])
     starts = np.concatenate(([0], np.cumsum(counts)))
     slices = [slice(a, b) for a, b in zip(starts[:-1], starts[1:])]
     sim = Simulation([m.scene for m in members], np.concatenate([m.radius for m in members]),
                      np.concatenate([m.pos for m in members]), np.concatenate([m.vel for m in members]),
-                     law, integrator, np.repeat(np.arange(len(members)), counts))
+                     law, integrator, np.repeat(np.arange(len(members)), counts), ledger)
     recorders = [Recorder(m.out_dir, member_meta(m, sim, law, batch_size), m.radius) for m in members]
     return sim, recorders, slices
 
@@ -223,7 +258,7 @@ def member_meta(member: Member, sim: Simulation, law: str, batch_size: int) -> d
     return {"engine": ENGINE, "engine_version": engine_version(), "law": law, "options": scene["options"],
             "integrator": sim.integrator.metadata(), "scene": scene, "seed": member.seed,
             "steps": scene["run"]["steps"], "dt": scene["run"]["dt"], "packing": member.packing_info or {},
-            "batch_size": batch_size}
+            "batch_size": batch_size, "energy_ledger": sim.ledger is not None}
 
 
 def drive(sim, recorders, slices, progress, checkpoint, last: dict) -> None:
@@ -253,8 +288,11 @@ def drive(sim, recorders, slices, progress, checkpoint, last: dict) -> None:
 
 
 def checkpoint_state(sim: Simulation, recorders: list[Recorder]) -> dict:
-    """The full state as a flat dict of arrays: integrator (int_*), contacts (ff_*), series of member b (m{b}_*)."""
+    """The full state as a flat dict of arrays: integrator (int_*), contacts (ff_*), energy ledger (led_*, (B, 9)
+    each), series of member b (m{b}_*)."""
+    ledger = {} if sim.ledger is None else sim.ledger.state()
     return {**{f"int_{k}": v.copy() for k, v in sim.integrator.state().items()},
+            **{f"led_{k}": v for k, v in ledger.items()},
             **{f"ff_{k}": np.array(v, copy=True) for k, v in sim.field.state(sim.histories).items()},
             **{f"m{b}_{k}": v for b, r in enumerate(recorders) for k, v in r.state().items()},
             "step_count": np.array(sim.step_count), "max_overlap_ratio": sim.max_overlap_ratio.copy(),
@@ -269,6 +307,7 @@ def select_members(state: dict, keep: list[int]) -> dict:
     out = {f"int_{k[4:]}": v[..., discs, :] for k, v in state.items() if k.startswith("int_")}  # discs: axis -2
     ff = ForceField.select_state({k[3:]: v for k, v in state.items() if k.startswith("ff_")}, discs)
     out.update({f"ff_{k}": v for k, v in ff.items()})
+    out.update({k: v[keep] for k, v in state.items() if k.startswith("led_")})
     for new, b in enumerate(keep):
         prefix = f"m{b}_"
         out.update({f"m{new}_{k[len(prefix):]}": v for k, v in state.items() if k.startswith(prefix)})
@@ -297,6 +336,7 @@ def load_checkpoint(path: Path) -> dict:
 def restore_checkpoint(sim: Simulation, recorders: list[Recorder], state: dict) -> None:
     sim.integrator.restore({k[4:]: v for k, v in state.items() if k.startswith("int_")})
     sim.histories = sim.field.restore({k[3:]: v for k, v in state.items() if k.startswith("ff_")})
+    sim.restore_ledger({k[4:]: v for k, v in state.items() if k.startswith("led_")} or None)
     for b, r in enumerate(recorders):
         prefix = f"m{b}_"
         r.restore({k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)})

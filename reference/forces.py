@@ -19,7 +19,7 @@ from functools import cached_property
 
 import numpy as np
 
-from . import walls
+from . import energy, walls
 from .contacts import NeighbourList
 from .laws import HISTORY_SHAPE, LAWS
 from .mapping import mindlin_contact_parameters
@@ -72,17 +72,44 @@ class Evaluation:
     ``wall_force`` (B, 3, 2) dyn, force of each wall on the particles of each system; ``n_contacts`` (B,)
     particle–particle contacts; ``max_overlap_ratio`` (B,), the largest overlap / smaller radius of the
     contacts of each system (0 where it has none).
+
+    With a ledger (``ledger`` not None: the law's ``terms``, the contacts' |overlap| and systems, the walls'
+    velocities (B, 3, 2) and the contact powers of :func:`reference.energy.contact_powers`): ``sums`` (9 B,),
+    :func:`reference.energy.power_sums`, ``wall_vel`` and ``stored_energy`` (B, 2) erg, normal and tangential
+    elastic.
     """
 
     def __init__(self, force: np.ndarray, histories: Histories, candidates: Candidates, overlap: np.ndarray,
-                 touching: np.ndarray, contacts: ContactSet, weights: np.ndarray):
+                 touching: np.ndarray, contacts: ContactSet, weights: np.ndarray, ledger: dict | None = None):
         self.force, self.histories = force, histories
         self._candidates, self._overlap, self._touching = candidates, overlap, touching
-        self._contacts, self._weights = contacts, weights
+        self._contacts, self._weights, self._ledger = contacts, weights, ledger
+
+    @property
+    def wall_vel(self) -> np.ndarray:
+        """The walls' velocities (B, 3, 2) that this evaluation used (with a ledger)."""
+        return self._ledger["wall_vel"]
+
+    @cached_property
+    def stored_energy(self) -> np.ndarray:
+        led = self._ledger
+        return energy.stored_energies(led["overlap"], led["terms"], self._contacts.params["ks"], led["system"],
+                                      self._candidates.n_systems)
 
     @cached_property
     def wall_force(self) -> np.ndarray:
-        return self._contacts.wall_force(self._weights, self._candidates.n_systems)
+        b = self._candidates.n_systems
+        if self._ledger is not None:  # the same sums, in the same order
+            return self.sums[3 * b:].reshape(b, 3, 2)
+        return self._contacts.wall_force(self._weights, b)
+
+    @cached_property
+    def sums(self) -> np.ndarray:
+        """The ledger's per-system sums, :func:`reference.energy.power_sums`."""
+        led, contacts = self._ledger, self._contacts
+        fx, fy = contacts.wall_weights(self._weights)
+        return energy.power_sums(led["damping"], led["tangential"], led["terms"]["sliding"], led["system"], fx, fy,
+                                 contacts.wall_slot, self._candidates.n_systems)
 
     @cached_property
     def n_contacts(self) -> np.ndarray:
@@ -130,12 +157,17 @@ def shared_value(scenes: list[dict], path: tuple) -> object:
 class ForceField:
     """Contact forces of B ≥ 1 systems of discs, each in the box of its own resolved scene."""
 
-    def __init__(self, scenes: dict | list[dict], radius: np.ndarray, law: str = "lee1993", system=None):
+    def __init__(self, scenes: dict | list[dict], radius: np.ndarray, law: str = "lee1993", system=None,
+                 ledger: bool = False):
+        """``ledger``: every evaluation also gives the energy ledger's powers and stored energies (lee1993 only)."""
         if law not in LAWS:
             raise ValueError(f"unknown law '{law}' (choose from {', '.join(LAWS)})")
         self.scenes = [scenes] if isinstance(scenes, dict) else list(scenes)
         self.scene = self.scenes[0]
         self.law_name, self.law, self.history_shape = law, LAWS[law], HISTORY_SHAPE[law]
+        if ledger and law != "lee1993":
+            raise ValueError(f"the energy ledger needs the lee1993 law, not '{law}'")
+        self.ledger = ledger
         self.radius = np.asarray(radius, float)
         self.n, self.n_systems = len(self.radius), len(self.scenes)
         self.system = np.zeros(self.n, np.int64) if system is None else np.asarray(system, np.int64)
@@ -248,15 +280,28 @@ class ForceField:
                                      wall_vel)
         # |overlap|: the touching ones as they are, and for any others a value that pow computes at full speed
         # (it is slow at 0 and below); what the law makes of it is multiplied by 0
-        fn, fs, new = self.law(np.abs(chosen.pick(overlap)), vn, vs, contacts.m_e,
-                               chosen.pick(c.histories(pair_history, histories.wall)), contacts.params, self.dt,
-                               **self.law_options, **self.normal_arg(contacts.nx, contacts.ny))
-        weights = contacts.force_weights(chosen.weighted(fn), chosen.weighted(fs))
+        size = np.abs(chosen.pick(overlap))
+        terms = {} if self.ledger else None
+        fn, fs, new = self.law(size, vn, vs, contacts.m_e, chosen.pick(c.histories(pair_history, histories.wall)),
+                               contacts.params, self.dt, **self.law_options,
+                               **self.normal_arg(contacts.nx, contacts.ny), **({} if terms is None else {"terms": terms}))
+        fn, fs = chosen.weighted(fn), chosen.weighted(fs)
+        ledger = None if terms is None else self.ledger_of(chosen, terms, fn, fs, vn, vs, size, wall_vel)
+        weights = contacts.force_weights(fn, fs)  # overwrites vn, vs (scratch): the ledger has read them
         # one scatter for every contact and both components: +f on i, -f on j, +f on the disc at a wall
         force = np.bincount(contacts.scatter, weights, 2 * self.n).reshape(self.n, 2)
         new = chosen.spread(chosen.only_touching(new))  # +0 where apart, as a new contact
         return Evaluation(force, Histories(self.pair_keys, new[:c.m], c.wall_histories(new[c.m:])), c, overlap,
-                          touching, contacts, weights)
+                          touching, contacts, weights, ledger)
+
+    def ledger_of(self, chosen: Selection, terms: dict, fn, fs, vn, vs, size, wall_vel) -> dict:
+        """What an :class:`Evaluation` needs for the energy ledger, from the law's ``terms`` (made 0 where apart,
+        like fn and fs) and the selected contacts' velocities and |overlap| (C',); wall_vel (B, 3, 2)."""
+        for key in ("elastic", "friction"):
+            chosen.weighted(terms[key])
+        damping, tangential = energy.contact_powers(fn, fs, vn, vs, terms, chosen.contacts.params["gs"])
+        return {"terms": terms, "overlap": size, "system": chosen.pick(self.candidates.system), "wall_vel": wall_vel,
+                "damping": damping, "tangential": tangential}
 
     def update_neighbours(self, pos: np.ndarray) -> None:
         """Rebuild the neighbour list and the candidates when a disc has moved too far; raise :class:`BlowUp`
@@ -386,11 +431,17 @@ class ContactSet:
             sign(a[m:], b[m:], out=out[start + 2 * m:start + length])
         return out
 
+    def wall_weights(self, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The x and y components of the wall contacts' forces on their discs, (K,) each, dyn, in
+        :meth:`force_weights`."""
+        length = 2 * self.m + self.k
+        return weights[2 * self.m:length], weights[length + 2 * self.m:]
+
     def wall_force(self, weights: np.ndarray, n_systems: int) -> np.ndarray:
         """Force of each wall on the particles of each of the B systems, (B, 3, 2), dyn, from
         :meth:`force_weights`."""
-        length, bins = 2 * self.m + self.k, 3 * n_systems
-        fx, fy = weights[2 * self.m:length], weights[length + 2 * self.m:]
+        bins = 3 * n_systems
+        fx, fy = self.wall_weights(weights)
         return np.column_stack((np.bincount(self.wall_slot, fx, bins),
                                 np.bincount(self.wall_slot, fy, bins))).reshape(n_systems, 3, 2)
 
@@ -464,6 +515,7 @@ class Candidates:
         axis = walls.AXIS[wall]
         self.radius_sum = field.radius[i] + field.radius[j]
         self.pair_system, self.wall_system = field.system[i], field.system[disc]
+        self.system = np.concatenate((self.pair_system, self.wall_system))          # (C,)
         self.wall_flat = disc * 3 + wall                                            # a row of (N, 3) arrays
         wall_slot = self.wall_system * 3 + wall                                     # a row of (B, 3) arrays
         self.wall_gather, self.wall_point = 2 * disc + axis, 2 * wall_slot + axis

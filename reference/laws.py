@@ -22,20 +22,27 @@ from __future__ import annotations
 import numpy as np
 
 
-def lee1993(overlap, vn, vs, m_e, history, p, dt, normal="literal", shear_history="total"):
+def lee1993(overlap, vn, vs, m_e, history, p, dt, normal="literal", shear_history="total", terms=None):
     """Eq. (1) of Lee (1993) for M contacts.
 
     overlap, vn, vs, m_e, history: (M,) arrays (cm, cm/s, cm/s, g, cm); p: dict of (M,) or scalar
     ``kn, ks, gn, gs, mu``; dt: time step (s). ``history`` is ds before this step; ds grows by vs·dt.
-    Returns ``fn, fs, new_history``, each (M,).
+    Returns ``fn, fs, new_history``, each (M,). ``terms``: a dict that, when given, receives the parts of the
+    force that the energy ledger (:mod:`reference.energy`) needs, (M,) each: ``elastic`` k_n δ^{3/2} (dyn),
+    ``friction`` the spring-or-Coulomb part of fs, -sign(ds) min(k_s |ds|, μ |F_n|) (dyn), and ``sliding``
+    (bool) where it is at the cap, k_s |ds| > μ |F_n| (where the truncated history is cut back).
     """
-    fn = p["kn"] * overlap ** 1.5 - p["gn"] * m_e * vn
+    elastic = p["kn"] * overlap ** 1.5
+    fn = elastic - p["gn"] * m_e * vn
     if normal == "clamped":
         fn = np.maximum(fn, 0.0)
     ds = history + vs * dt
     cap = p["mu"] * np.abs(fn)
     spring = p["ks"] * np.abs(ds)
-    fs = -p["gs"] * m_e * vs - np.sign(ds) * np.minimum(spring, cap)
+    friction = np.sign(ds) * np.minimum(spring, cap)
+    fs = -p["gs"] * m_e * vs - friction
+    if terms is not None:
+        terms.update(elastic=elastic, friction=-friction, sliding=spring > cap)
     if shear_history == "truncated":
         ds = np.where(spring > cap, np.sign(ds) * cap / np.where(p["ks"] > 0, p["ks"], 1.0), ds)
     return fn, fs, ds

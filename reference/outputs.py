@@ -9,7 +9,12 @@ Series (T samples): ``t`` (T,), ``step`` (T,), ``phase`` (T,) NaN without vibrat
 ``wall_force`` (T, 3, 2) force of each wall (left, right, bottom) on the particles, ``coordination`` (T,)
 particle–particle contacts per particle, ``n_contacts`` (T,) particle–particle contacts, ``kinetic_energy`` (T,)
 erg; in a run whose scene has a ``schedule`` also ``schedule_value`` (T,), the scheduled parameter that
-the sample's forces were computed with. Snapshots (S): ``snap_step`` (S,), ``snap_pos`` (S, N, 2), ``snap_vel`` (S, N, 2);
+the sample's forces were computed with; in a run with an energy ledger (:mod:`reference.energy`) also, in erg,
+``potential_energy`` (T,) Σ m g y, ``normal_elastic_energy`` (T,), ``tangential_elastic_energy`` (T,),
+``damping_dissipation`` (T,) cumulative (≥ 0: taken out), ``wall_work`` (T, 3) cumulative work of each wall on the
+particles (positive: fed in) and ``tangential_work`` (T, 2) cumulative work of the tangential spring-or-Coulomb
+force below the cap and at the cap (negative: taken out); E_kin + E_pot + E_n - Σ wall_work + D - Σ
+tangential_work is then constant up to the integration error. Snapshots (S): ``snap_step`` (S,), ``snap_pos`` (S, N, 2), ``snap_vel`` (S, N, 2);
 and ``radius`` (N,). The writer records raw series and snapshots only: every observable (the heap angle
 included) is computed from them in ``compare/observables/``. Standard library and numpy only, so that YADE's
 Python imports it too.
@@ -34,6 +39,8 @@ PROJECT_VERSION = "0.2.0"  # 0.2: no heap_angle series (computed from the snapsh
 SERIES_KEYS = ("t", "step", "phase", "wall_pos", "wall_force", "coordination", "n_contacts",
                "kinetic_energy")
 SNAPSHOT_KEYS = ("snap_step", "snap_pos", "snap_vel")
+LEDGER_KEYS = ("potential_energy", "normal_elastic_energy", "tangential_elastic_energy", "damping_dissipation",
+               "wall_work", "tangential_work")  # optional: runs of engines without a ledger lack them
 REQUIRED_META = ("engine", "engine_version", "law", "options", "integrator", "scene", "seed", "steps", "dt",
                  "wall_clock_s", "particle_steps_per_s", "status")
 
@@ -86,6 +93,7 @@ class Recorder:
                      "python": platform.python_version(), "numpy": np.__version__, "status": "running"}
         self.series = {key: [] for key in SERIES_KEYS}
         self.scheduled = []  # schedule_value per sample (runs with a schedule only)
+        self.ledger = {key: [] for key in LEDGER_KEYS}  # per sample (runs with an energy ledger only)
         self.snaps = {key: [] for key in SNAPSHOT_KEYS}
         self.started = time.perf_counter()
         self.first_step = 0  # the step this process started from (a resumed run's checkpoint step)
@@ -104,9 +112,11 @@ class Recorder:
         self.started = time.perf_counter()
 
     def sample(self, step: int, t: float, phase: float, wall_pos: np.ndarray, wall_force: np.ndarray,
-               n_contacts: int, kinetic_energy: float, schedule_value: float | None = None) -> None:
+               n_contacts: int, kinetic_energy: float, schedule_value: float | None = None,
+               ledger: dict | None = None) -> None:
         """Record one sample; wall_pos and wall_force (3, 2) in cm and dyn, kinetic_energy in erg;
-        ``schedule_value`` the scheduled parameter of the forces (None without a schedule)."""
+        ``schedule_value`` the scheduled parameter of the forces (None without a schedule); ``ledger`` the
+        :data:`LEDGER_KEYS` of the sample, erg (None without a ledger)."""
         values = dict(t=t, step=step, phase=phase, wall_pos=np.array(wall_pos, float),
                       wall_force=np.array(wall_force, float), coordination=2.0 * n_contacts / len(self.radius),
                       n_contacts=n_contacts, kinetic_energy=kinetic_energy)
@@ -114,6 +124,9 @@ class Recorder:
             self.series[key].append(value)
         if schedule_value is not None:
             self.scheduled.append(schedule_value)
+        if ledger is not None:
+            for key in LEDGER_KEYS:
+                self.ledger[key].append(np.array(ledger[key], float))
 
     def snapshot(self, step: int, pos: np.ndarray, vel: np.ndarray) -> None:
         """Record positions and velocities, each (N, 2)."""
@@ -134,6 +147,7 @@ class Recorder:
         out["radius"] = self.radius
         if self.scheduled:
             out["schedule_value"] = np.asarray(self.scheduled, float)
+        out.update({key: np.asarray(v, float) for key, v in self.ledger.items() if v})
         return out
 
     def state(self) -> dict:
@@ -147,6 +161,7 @@ class Recorder:
         for key in SNAPSHOT_KEYS:
             self.snaps[key] = list(state[f"rec_{key}"])
         self.scheduled = list(state.get("rec_schedule_value", []))
+        self.ledger = {key: list(state.get(f"rec_{key}", [])) for key in LEDGER_KEYS}
 
     def finish(self, steps_done: int, extra: dict | None = None) -> dict:
         """Write ``series.npz`` then mark the run complete; returns the final meta. ``wall_clock_s`` and
@@ -248,14 +263,17 @@ def load_run(run_dir: str | os.PathLike) -> tuple[dict, dict]:
 # Shape of every array of series.npz in the module docstring's letters: T samples, S snapshots, N discs.
 SERIES_SHAPES = {"t": ("T",), "step": ("T",), "phase": ("T",), "wall_pos": ("T", 3, 2), "wall_force": ("T", 3, 2),
                  "coordination": ("T",), "n_contacts": ("T",), "kinetic_energy": ("T",), "schedule_value": ("T",),
+                 "potential_energy": ("T",), "normal_elastic_energy": ("T",), "tangential_elastic_energy": ("T",),
+                 "damping_dissipation": ("T",), "wall_work": ("T", 3), "tangential_work": ("T", 2),
                  "snap_step": ("S",), "snap_pos": ("S", "N", 2), "snap_vel": ("S", "N", 2), "radius": ("N",)}
 WHAT = {"T": "samples", "S": "snapshots", "N": "discs"}
 
 
 def check_series(path, series: dict) -> None:
     """Raise :class:`RunIncomplete` naming ``path`` and the array unless ``series`` holds every array of the
-    module docstring (``schedule_value`` optional) with the shape of :data:`SERIES_SHAPES`, one T, S and N for
-    all, at least one sample, one snapshot and one disc, of real numeric dtype, with radii finite and > 0."""
+    module docstring (``schedule_value`` and :data:`LEDGER_KEYS` optional) with the shape of
+    :data:`SERIES_SHAPES`, one T, S and N for all, at least one sample, one snapshot and one disc, of real
+    numeric dtype, with radii finite and > 0."""
     missing = [k for k in SERIES_KEYS + SNAPSHOT_KEYS + ("radius",) if k not in series]
     if missing:
         raise RunIncomplete(f"{path.parent}: series.npz lacks {', '.join(missing)}; run it again")
