@@ -209,3 +209,24 @@ def test_window_totals_report_each_terms_change_over_the_window():
     assert np.array_equal(ledger_reader.closure_residual(series), np.zeros(5))
     with pytest.raises(ValueError, match="fewer than two samples"):
         ledger_reader.window_totals(series, 450)
+
+
+def test_the_run_command_records_the_ledger_and_the_summary_shows_it(tmp_path):
+    import json
+    import subprocess
+    import sys
+    out = tmp_path / "run"
+    subprocess.run([sys.executable, "-m", "reference", "run", "asym-shear", "--quiet", "--steps", "2000", "--set",
+                    "observables.transient_steps=1000", "--set", "box.n=30", "--ledger", "--out", str(out)],
+                   check=True, capture_output=True)
+    res = subprocess.run([sys.executable, "-m", "compare", "summary", str(out), "--json"], capture_output=True,
+                         text=True, check=True)
+    e = json.loads(res.stdout)[str(out)]["energy"]
+    assert set(ledger_reader.TERMS) <= set(e)
+    assert e["wall_left"] != 0.0 and e["wall_right"] != 0.0  # the sheared sidewalls do work
+    text = subprocess.run([sys.executable, "-m", "compare", "summary", str(out)], capture_output=True, text=True,
+                          check=True).stdout
+    assert "energy over the window:" in text
+    bad = subprocess.run([sys.executable, "-m", "reference", "run", "asym-shear", "--law", "hertz-mindlin",
+                          "--ledger", "--out", str(tmp_path / "mindlin")], capture_output=True, text=True)
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr and "--ledger needs the lee1993 law" in bad.stderr

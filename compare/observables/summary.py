@@ -11,8 +11,8 @@ time average of θ over the snapshots of the window, both with the scene's surfa
 standard error. :func:`vibration_cycles` is *the* cycle summary of a vibrated run (likewise): c(φ), f_s(φ) and
 the numbers behind the paper's vibration claims over the complete cycles of the window. :func:`summarize` adds
 the other estimator, the drift of θ, the wall columns' carried and jam fractions, the stroboscopic surface, the
-mean coordination, kinetic energy and wall forces, and for vibrated scenes the cycle summaries of c(φ) and
-f_s(φ). Everything :func:`summarize` returns is JSON-ready (floats, lists, dicts).
+mean coordination, kinetic energy and wall forces, for vibrated scenes the cycle summaries of c(φ) and
+f_s(φ), and for a run with an energy ledger each term's change over the window (:mod:`.energy`). Everything :func:`summarize` returns is JSON-ready (floats, lists, dicts).
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ import numpy as np
 
 from reference.scenes.drive import describe_steps, drive_frequency, window_text
 
-from . import diagnostics, heap, phase, stats
+from . import diagnostics, energy, heap, phase, stats
 from .windows import analysis_window, first_cycle
 
 WALL_COMPONENTS = (("F_left_x", 0, 0), ("F_left_y", 0, 1), ("F_right_x", 1, 0), ("F_right_y", 1, 1),
@@ -153,4 +153,6 @@ def summarize(meta: dict, series: dict, weight: float) -> dict:
         out["walls"] = {name: {"carried_fraction": c.carried_fraction, "jam_fraction": c.jam_fraction,
                                "n_intervals": c.n_intervals} for name, c in columns.items()}
     out["means"] = series_means(series, scene, weight)
+    if energy.has_ledger(series):
+        out["energy"] = energy.window_totals(series, first, last)
     return out

@@ -3,7 +3,8 @@
 For each complete run directory: the analysis window (steps, seconds, cm of wall travel or cycles), ⟨θ⟩ with
 the scene's surface estimator and with the other one, the drift of θ and whether it is significant, the wall
 columns' carried and jam fractions (sheared scenes), the stroboscopic material surface (vibrated scenes), and
-the window means of coordination, kinetic energy and wall forces (:mod:`compare.observables.summary`).
+the window means of coordination, kinetic energy and wall forces, and what each term of the energy ledger gained
+over the window, for a run that has one (:mod:`compare.observables.summary`).
 ``--json`` prints one JSON object keyed by run directory. Exit 0; 2 when a run is missing or not complete.
 """
 from __future__ import annotations
@@ -60,6 +61,9 @@ def text(path: str, s: dict) -> str:
     lines.append("  means: " + ", ".join(f"{k} {number(m[k]['mean'])} ± {number(m[k]['se'], unit_of(k), 2)}"
                                         for k in ("coordination", "kinetic_energy_per_disc", "F_left_y",
                                                   "F_right_y", "F_bottom_y")))
+    if "energy" in s:
+        e = s["energy"]
+        lines.append("  energy over the window: " + ", ".join(f"{k} {number(e[k], ' erg')}" for k in e))
     return "\n".join(lines)
 
 
