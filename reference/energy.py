@@ -70,7 +70,8 @@ def stored_energies(overlap, terms: dict, ks, system, n_systems: int) -> np.ndar
     """Normal and tangential elastic energy per system, (B, 2), erg: Σ 0.4 k_n δ^{3/2} δ and Σ f_t² / (2 k_s).
 
     overlap (M,) cm (any value where a contact does not touch: its forces are 0); ``terms``: the law's
-    ``elastic`` and ``friction`` (M,), 0 where a contact does not touch; ks (M,) or a scalar, dyn/cm (a contact with k_s = 0 stores nothing); system (M,).
+    ``elastic`` and ``friction`` (M,), 0 where a contact does not touch; ks (M,) or a scalar, dyn/cm (a contact
+    with k_s = 0 stores nothing); system (M,).
     """
     friction = terms["friction"]
     tangential = np.divide(friction * friction, 2.0 * np.asarray(ks, float), out=np.zeros(len(friction)),

@@ -282,9 +282,10 @@ class ForceField:
         # (it is slow at 0 and below); what the law makes of it is multiplied by 0
         size = np.abs(chosen.pick(overlap))
         terms = {} if self.ledger else None
+        asked = {} if terms is None else {"terms": terms}
         fn, fs, new = self.law(size, vn, vs, contacts.m_e, chosen.pick(c.histories(pair_history, histories.wall)),
                                contacts.params, self.dt, **self.law_options,
-                               **self.normal_arg(contacts.nx, contacts.ny), **({} if terms is None else {"terms": terms}))
+                               **self.normal_arg(contacts.nx, contacts.ny), **asked)
         fn, fs = chosen.weighted(fn), chosen.weighted(fs)
         ledger = None if terms is None else self.ledger_of(chosen, terms, fn, fs, vn, vs, size, wall_vel)
         weights = contacts.force_weights(fn, fs)  # overwrites vn, vs (scratch): the ledger has read them

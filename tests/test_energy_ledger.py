@@ -1,4 +1,5 @@
-"""Tier 0: the energy ledger of the reference engine (reference/energy.py) and its reader (compare/observables/energy.py).
+"""Tier 0: the energy ledger of the reference engine (reference/energy.py) and its reader
+(compare/observables/energy.py).
 
 Scenes are one or two discs with explicit starts (deterministic: no random numbers), gear5, written through the
 run writer and read back. Tolerances:

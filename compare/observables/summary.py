@@ -12,7 +12,8 @@ standard error. :func:`vibration_cycles` is *the* cycle summary of a vibrated ru
 the numbers behind the paper's vibration claims over the complete cycles of the window. :func:`summarize` adds
 the other estimator, the drift of θ, the wall columns' carried and jam fractions, the stroboscopic surface, the
 mean coordination, kinetic energy and wall forces, for vibrated scenes the cycle summaries of c(φ) and
-f_s(φ), and for a run with an energy ledger each term's change over the window (:mod:`.energy`). Everything :func:`summarize` returns is JSON-ready (floats, lists, dicts).
+f_s(φ), and for a run with an energy ledger each term's change over the window (:mod:`.energy`). Everything
+:func:`summarize` returns is JSON-ready (floats, lists, dicts).
 """
 from __future__ import annotations
 
