@@ -47,7 +47,9 @@ def test_a_question_lists_its_failed_runs_seeds_to_decide_and_why_it_stopped():
 
 def test_a_leapfrog_time_step_difference_says_yade_needs_half_of_it():
     assert "YADE needs dt/2" in xval_report.time_step_findings([result({"leapfrog-dt": ("disagree", "agree")})])[0]
-    assert "no row shows leapfrog" in xval_report.time_step_findings([result({})])[0]
+    assert "is converged for heap_angle, f_s(phi)" in xval_report.time_step_findings([result({})])[0]
+    open_ = xval_report.time_step_findings([result({"leapfrog-dt": ("inconclusive", "inconclusive")})])[0]
+    assert "No row shows leapfrog" in open_ and "undecided: heap_angle, f_s(phi)" in open_
 
 
 def test_the_report_and_its_figure_are_written(tmp_path):

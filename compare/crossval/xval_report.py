@@ -128,12 +128,24 @@ def time_step_findings(results: list[PresetResult]) -> list[str]:
                 continue
             heads = [row_of(c, n) for n in ("heap_angle", "f_s(phi)") if row_of(c, n) is not None]
             words.append(f"{what}: " + ", ".join(f"{r.name} {r.verdict}" for r in heads) + f" ({counts(c)})")
-        lf = ans["leapfrog-dt"].table if "leapfrog-dt" in ans else None
-        bad = lf.names("disagree") if lf is not None else []
-        verdict = (f"leapfrog at the paper's dt differs from dt/2 in {', '.join(bad)}: YADE needs dt/2 there"
-                   if bad else "no row shows leapfrog at the paper's dt to differ from dt/2")
-        lines.append(f"- **{res.label}**: {'; '.join(words)}. {verdict}.")
+        lines.append(f"- **{res.label}**: {'; '.join(words)}. {leapfrog_verdict(ans.get('leapfrog-dt'))}.")
     return lines
+
+
+def leapfrog_verdict(answer: Answer | None) -> str:
+    """What the leapfrog dt-vs-dt/2 table says for YADE (which steps with leapfrog at the paper's dt)."""
+    c = answer.table if answer is not None else None
+    if c is None:
+        return "Leapfrog at dt against dt/2 not compared"
+    bad = c.names("disagree")
+    if bad:
+        return f"Leapfrog at the paper's dt differs from dt/2 in {', '.join(bad)}: YADE needs dt/2 there"
+    heads = [n for n in ("heap_angle", "f_s(phi)", "c(phi)") if row_of(c, n) is not None]
+    converged = [n for n in heads if row_of(c, n).verdict == "agree"]
+    open_ = [n for n in heads if row_of(c, n).verdict != "agree"]
+    text = (f"Leapfrog at the paper's dt is converged for {', '.join(converged)} (equivalent to dt/2)"
+            if converged else "No row shows leapfrog at the paper's dt to differ from dt/2")
+    return text + (f"; undecided: {', '.join(open_)}" if open_ else "")
 
 
 def native_distance(results: list[PresetResult]) -> list[str]:
