@@ -193,14 +193,13 @@ def ask(scene_name: str, sets: dict, questions, over: dict, root: Path, first_se
         spent = power.core_minutes([d for ds in dirs.values() for d in ds]) if budget else math.nan
         rounds.append(Round(dict(seeds), {k: t.names("inconclusive") if t else [] for k, t in tables.items()},
                             spent, (time.perf_counter() - t0) / 60))
-        if budget is None:
-            answers = {q.key: Answer(q, tables[q.key], seeds[q.key], failures(q, jobs, failed)) for q in questions}
-            return Asked(answers, rounds, dirs, runs, failed, packings_s)
-        ready = {k: ready_seeds(sets[k], scene_name, over, root, budget.max_seeds, failed) for k in jobs}
-        new, needs, stops = plan(questions, seeds, tables, budget, dirs, spent, ready)
+        new, needs, stops = seeds, {}, {}
+        if budget is not None:
+            ready = {k: ready_seeds(sets[k], scene_name, over, root, budget.max_seeds, failed) for k in jobs}
+            new, needs, stops = plan(questions, seeds, tables, budget, dirs, spent, ready)
         if new == seeds:
-            answers = {q.key: Answer(q, tables[q.key], seeds[q.key], failures(q, jobs, failed), needs[q.key],
-                                     stops[q.key]) for q in questions}
+            answers = {q.key: Answer(q, tables[q.key], seeds[q.key], failures(q, jobs, failed),
+                                     needs.get(q.key, {}), stops.get(q.key, "")) for q in questions}
             return Asked(answers, rounds, dirs, runs, failed, packings_s)
         if progress:
             progress("seeds by power: " + ", ".join(f"{k} {seeds[k]}->{new[k]}" for k in new if new[k] != seeds[k]))
