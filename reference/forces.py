@@ -111,6 +111,24 @@ class Evaluation:
         return energy.power_sums(led["damping"], led["tangential"], led["terms"]["sliding"], led["system"], fx, fy,
                                  contacts.wall_slot, self._candidates.n_systems)
 
+    def contact_records(self) -> dict:
+        """The touching contacts one by one, (C,) each, for a field with a ledger and ``keep_contacts`` set:
+        ``disc`` the disc i; ``other`` the disc j of a pair, -1 at a wall; ``wall`` 0, 1, 2 (left, right,
+        bottom), -1 for a pair; ``overlap`` cm; ``fn``, ``fs`` (the applied forces along n and s), ``elastic``
+        k_n δ^{3/2} and ``friction`` f_t, dyn; ``sliding`` (at the Coulomb cap); ``vn``, ``vs`` cm/s; the
+        ledger's contact powers ``damping`` (taken out) and ``tangential`` (f_t v_s), erg/s."""
+        led, contacts, n = self._ledger, self._contacts, self._candidates.n
+        # a Selection that ran the law on every candidate left those apart in, with zero forces
+        keep = self._touching if len(self._touching) == len(contacts.m_e) else np.ones(len(contacts.m_e), bool)
+        is_wall = np.arange(len(keep)) >= contacts.m
+        far = contacts.gather[2] // 2  # the disc j, or n + 3 * system + wall
+        values = {"disc": contacts.gather[0] // 2, "other": np.where(is_wall, -1, far),
+                  "wall": np.where(is_wall, (far - n) % 3, -1), "overlap": led["overlap"],
+                  "elastic": led["terms"]["elastic"], "friction": led["terms"]["friction"],
+                  "sliding": led["terms"]["sliding"], "damping": led["damping"], "tangential": led["tangential"],
+                  **{k: led[k] for k in ("fn", "fs", "vn", "vs")}}
+        return {k: np.asarray(v)[keep] for k, v in values.items()}
+
     @cached_property
     def n_contacts(self) -> np.ndarray:
         c = self._candidates
@@ -168,6 +186,7 @@ class ForceField:
         if ledger and law != "lee1993":
             raise ValueError(f"the energy ledger needs the lee1993 law, not '{law}'")
         self.ledger = ledger
+        self.keep_contacts = False  # with a ledger: each evaluation keeps its contacts' forces and velocities
         self.radius = np.asarray(radius, float)
         self.n, self.n_systems = len(self.radius), len(self.scenes)
         self.system = np.zeros(self.n, np.int64) if system is None else np.asarray(system, np.int64)
@@ -301,8 +320,9 @@ class ForceField:
         for key in ("elastic", "friction"):
             chosen.weighted(terms[key])
         damping, tangential = energy.contact_powers(fn, fs, vn, vs, terms, chosen.contacts.params["gs"])
+        kept = {"fn": fn, "fs": fs, "vn": vn.copy(), "vs": vs.copy()} if self.keep_contacts else {}
         return {"terms": terms, "overlap": size, "system": chosen.pick(self.candidates.system), "wall_vel": wall_vel,
-                "damping": damping, "tangential": tangential}
+                "damping": damping, "tangential": tangential, **kept}
 
     def update_neighbours(self, pos: np.ndarray) -> None:
         """Rebuild the neighbour list and the candidates when a disc has moved too far; raise :class:`BlowUp`
