@@ -38,13 +38,18 @@ class Simulation:
 
     ``scenes`` is one resolved scene or a list of B; ``system`` (N,) gives each disc's system (all 0 by
     default). t = 0 is the start of the driven phase. ``ledger``: keep the energy ledger
-    (:mod:`reference.energy`; lee1993 only), ``self.ledger`` (None without one).
+    (:mod:`reference.energy`; lee1993 only), ``self.ledger`` (None without one). ``wall_motion``: a
+    :class:`reference.walls.WallMotion` (or one with its methods) to move the walls instead of the scenes' own
+    (a diagnostic's drive that the scene schema cannot express); None: the scenes'.
     """
 
-    def __init__(self, scenes, radius, pos, vel, law="lee1993", integrator="gear5", system=None, ledger=False):
+    def __init__(self, scenes, radius, pos, vel, law="lee1993", integrator="gear5", system=None, ledger=False,
+                 wall_motion=None):
         if integrator not in INTEGRATORS:
             raise ValueError(f"unknown integrator '{integrator}' (choose from {', '.join(INTEGRATORS)})")
         self.field = ForceField(scenes, radius, law, system, ledger)
+        if wall_motion is not None:
+            self.field.wall_motion = wall_motion
         self.scene, self.scenes = self.field.scene, self.field.scenes
         pos, vel = np.asarray(pos, float), np.asarray(vel, float)
         self.histories = self.field.no_histories()

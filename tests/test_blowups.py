@@ -98,3 +98,16 @@ def test_contact_keys_name_pairs_and_walls():
     assert len(set(keys.tolist())) == 3
     assert [contact_work.describe_key(k, 10) for k in keys] == ["disc 3 - disc 7", "disc 3 - bottom wall",
                                                                   "disc 0 - disc 1"]
+
+
+def test_phased_walls_start_the_plate_from_rest_and_phase_zero_is_the_scenes_sine():
+    scene = tiny_scene([[0.5, 0.2]], [0.1], walls={"bottom": {"motion": "sine", "amplitude": [0.0, 0.2],
+                                                              "frequency": 10.0}})
+    from_rest, plain = blowup_trace.PhasedWalls([scene], -math.pi / 2), blowup_trace.walls.WallMotion([scene])
+    assert np.array_equal(from_rest.positions(0.0), plain.rest) and np.abs(from_rest.velocities(0.0)).max() < 1e-12
+    assert from_rest.positions(0.05)[0, 2, 1] == pytest.approx(0.4)  # half a cycle: 2 A above the rest plane
+    assert from_rest.normal_reach()[0, 2] == pytest.approx(0.4)
+    same = blowup_trace.PhasedWalls([scene], 0.0)
+    for t in (0.0, 0.013, 0.07):
+        assert np.allclose(same.positions(t), plain.positions(t), rtol=0, atol=1e-15)
+        assert np.allclose(same.velocities(t), plain.velocities(t), rtol=0, atol=1e-12)

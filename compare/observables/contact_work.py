@@ -17,6 +17,9 @@ Per contact, over the steps of the window (rectangle rule, dt × the power of ea
   E_n = (2/5) k_n δ^{5/2} at the contact's first and last step in the window: what the force put into the
   motion beyond the energy its spring gave back. A passive friction law has friction_gain ≤ 0; an exact
   integration has normal_gain = 0, so a positive one is energy the time stepping made at that contact.
+
+The ledger's powers are those of each step's evaluation (for Gear, at the predicted state); what the time
+stepping itself adds shows as the ledger's closure residual. :func:`disc_gain` finds the discs that hold it.
 """
 from __future__ import annotations
 
@@ -120,3 +123,18 @@ def positive_friction_share(table: dict, window_first: int, window_last: int) ->
     return {"lives": int(whole.sum()), "share_of_contacts": float(positive.mean()) if len(work) else float("nan"),
             "share_of_time": float(time[positive].sum() / time.sum()) if len(work) else float("nan"),
             "gain": float(work[positive].sum()), "loss": float(-work[~positive].sum())}
+
+
+def disc_power(force, mass, gravity: float, vel_before, vel_after) -> np.ndarray:
+    """Power of the contact forces and gravity on each disc over one step, (N,), erg/s: (F + m g) · v̄, with
+    force (N, 2) dyn of the step's evaluation, mass (N,) g, gravity g cm/s² (pointing down) and v̄ the mean of
+    the velocities (N, 2, cm/s) before and after the step."""
+    v = 0.5 * (vel_before + vel_after)
+    return force[:, 0] * v[:, 0] + (force[:, 1] - mass * gravity) * v[:, 1]
+
+
+def disc_gain(kinetic_first, kinetic_last, powers, dt: float) -> np.ndarray:
+    """Kinetic energy each disc gained beyond the work done on it over a window, (N,), erg: ΔE_kin - dt Σ P,
+    from its kinetic energy (N,) at the window's ends and the :func:`disc_power` of each step (S, N). 0 up to
+    the integration error; a disc the time stepping feeds has a large positive gain."""
+    return kinetic_last - kinetic_first - dt * np.sum(powers, axis=0)

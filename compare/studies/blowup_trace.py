@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections import deque
 
 import numpy as np
 
 from compare.observables import contact_work
-from reference import engine, packing
+from reference import engine, packing, walls
 from reference.cli import command_line_scene
 from reference.forces import BlowUp
 
@@ -25,10 +26,32 @@ LEDGER_TERMS = ("kinetic", "potential", "normal_elastic", "tangential_elastic", 
                 "slide_work", "wall_left", "wall_right", "wall_bottom")
 
 
-def start(scene: dict, start_state: dict, integrator: str) -> engine.Simulation:
-    """A Simulation of the scene from a packing (radius, pos, vel), with the ledger and the contact records on."""
+class PhasedWalls(walls.WallMotion):
+    """The scene's wall motions with every sine started at phase φ0: d(t) = A [sin(ωt + φ0) - sin φ0], so that
+    each vibrating wall starts from its rest plane with velocity A ω cos φ0 (φ0 = -π/2: at rest, accelerating
+    towards the box at A ω²). The scene schema has no phase; this is the drive such an option would give."""
+
+    def __init__(self, scenes: list[dict], phase: float):
+        super().__init__(scenes)
+        self.phase = phase
+
+    def normal_reach(self) -> np.ndarray:
+        return (1.0 + abs(math.sin(self.phase))) * super().normal_reach()
+
+    def positions(self, t: float) -> np.ndarray:
+        return self.rest + self.velocity * t + self.amplitude * (np.sin(self.omega * t + self.phase)
+                                                                 - math.sin(self.phase))
+
+    def velocities(self, t: float) -> np.ndarray:
+        return self.velocity + self.amplitude * self.omega * np.cos(self.omega * t + self.phase)
+
+
+def start(scene: dict, start_state: dict, integrator: str, phase: float | None = None) -> engine.Simulation:
+    """A Simulation of the scene from a packing (radius, pos, vel), with the ledger and the contact records on;
+    ``phase``: start the vibrating walls at this phase (:class:`PhasedWalls`, rad; None: the scene's sine)."""
+    motion = None if phase is None else PhasedWalls([scene], phase)
     sim = engine.Simulation(scene, start_state["radius"], start_state["pos"], start_state["vel"], "lee1993",
-                            integrator, ledger=True)
+                            integrator, ledger=True, wall_motion=motion)
     sim.field.keep_contacts = True
     sim.evaluation = sim.evaluate_at(sim.integrator.pos, sim.integrator.vel, 0.0)  # records for step 0
     return sim
@@ -56,16 +79,20 @@ def drive(sim: engine.Simulation, steps: int, window: int, ks: tuple) -> dict:
     """Step until ``steps`` or a blow-up, one step at a time, keeping the last ``window`` steps' contact
     records and a ledger sample every :data:`SAMPLE_EVERY` steps, checking for a blow-up every
     ``run.sample_every`` steps as :func:`reference.engine.drive` does; ks: the (particle, side, bottom) k_s, dyn/cm.
-    Returns ``failure`` (the message, None if it survived), ``samples``, and the window's ``steps``, ``keys``,
-    ``records`` and ``ks`` (per step)."""
+    Returns ``failure`` (the message, None if it survived), ``samples``, the window's ``steps``, ``keys``,
+    ``records`` and ``ks`` (per step), and each disc's ``disc_gain`` (N,) over the window, erg."""
     kept = deque(maxlen=window)
     samples, n, check_every = [ledger_sample(sim)], sim.field.n, sim.scene["run"]["sample_every"]
     failure = None
+    mass, gravity = sim.field.mass, sim.scene["gravity"]
     while sim.step_count < steps:
+        before = sim.integrator.vel.copy()
         sim.advance(1)
-        rec = sim.evaluation.contact_records()
+        rec, vel = sim.evaluation.contact_records(), sim.integrator.vel
         kept.append((sim.step_count, contact_work.contact_keys(rec["disc"], rec["other"], rec["wall"], n), rec,
-                     contact_work.contact_stiffness(rec, *ks)))
+                     contact_work.contact_stiffness(rec, *ks),
+                     contact_work.disc_power(sim.evaluation.force, mass, gravity, before, vel),
+                     0.5 * mass * (before * before).sum(axis=1), 0.5 * mass * (vel * vel).sum(axis=1)))
         if sim.step_count % check_every == 0:  # where the engine's run loop checks: at its samples
             try:
                 sim.check()
@@ -75,9 +102,10 @@ def drive(sim: engine.Simulation, steps: int, window: int, ks: tuple) -> dict:
             samples.append(ledger_sample(sim))
         if failure:
             break
-    steps_, keys, records, stiffness = zip(*kept)
+    steps_, keys, records, stiffness, powers, kinetic_before, kinetic_after = zip(*kept)
     return {"failure": failure, "samples": samples, "steps": list(steps_), "keys": list(keys),
-            "records": list(records), "ks": list(stiffness)}
+            "records": list(records), "ks": list(stiffness),
+            "disc_gain": contact_work.disc_gain(kinetic_before[0], kinetic_after[-1], np.array(powers), sim.field.dt)}
 
 
 def window_terms(samples: list[dict], steps: int) -> dict:
@@ -94,6 +122,15 @@ def disc_context(sim: engine.Simulation, disc: int) -> dict:
     pos, vel = sim.integrator.pos[disc], sim.integrator.vel[disc]
     return {"disc": disc, "radius": float(sim.field.radius[disc]), "x": float(pos[0]), "y": float(pos[1]),
             "speed": float(np.hypot(*vel))}
+
+
+def disc_contacts(table: dict, disc: int, n: int) -> list[dict]:
+    """The contacts of one disc in a window table: name, steps touching and at the cap, and the works (erg)."""
+    mine = np.flatnonzero(table["key"] // (n + 3) == disc)
+    mine = np.union1d(mine, np.flatnonzero(table["key"] % (n + 3) == disc))
+    return [{"contact": contact_work.describe_key(table["key"][i], n), "touching": int(table["touching"][i]),
+             "at_cap": int(table["at_cap"][i]), "stick": float(table["stick"][i]), "slide": float(table["slide"][i]),
+             "cap_feed": float(table["cap_feed"][i]), "max_overlap": float(table["max_overlap"][i])} for i in mine]
 
 
 def report(sim: engine.Simulation, result: dict, count: int = 5) -> dict:
@@ -113,6 +150,9 @@ def report(sim: engine.Simulation, result: dict, count: int = 5) -> dict:
             "window_totals": {name: float(table[name].sum()) for name in
                               (*contact_work.SUMS, "friction_gain", "normal_gain")},
             "feeders": feeders,
+            "gaining_discs": [dict(disc_context(sim, int(d)), gain=float(result["disc_gain"][d]),
+                                   contacts=disc_contacts(table, int(d), n))
+                              for d in np.argsort(-result["disc_gain"])[:count]],
             "positive_friction": contact_work.positive_friction_share(table, steps[0], steps[-1]),
             "kinetic_max": max(s["kinetic"] for s in result["samples"])}
 
@@ -125,13 +165,16 @@ def main(argv=None) -> int:
     parser.add_argument("--integrator", default="gear5", choices=("gear5", "leapfrog"))
     parser.add_argument("--steps", type=int, help="steps to run (default: the scene's run.steps)")
     parser.add_argument("--window", type=int, default=500, help="steps of per-contact records kept (default 500)")
+    parser.add_argument("--phase", type=float, help="start the vibrating walls at this phase, rad (-1.5708: "
+                        "from rest; default: the scene's sine, at its peak velocity)")
     parser.add_argument("--out", required=True, help="JSON file of the findings")
     args = parser.parse_args(argv)
     scene = command_line_scene(args.scene, args.overrides, args.steps)
-    sim = start(scene, packing.load_packing(args.packing, scene), args.integrator)
+    sim = start(scene, packing.load_packing(args.packing, scene), args.integrator, args.phase)
     ks = tuple(scene["contact"][kind]["ks"] for kind in ("particle", "side", "bottom"))
     result = drive(sim, scene["run"]["steps"], args.window, ks)
     found = {"scene": args.scene, "set": args.overrides, "packing": args.packing, "integrator": args.integrator,
+             "phase": args.phase,
              "dt": scene["run"]["dt"], "options": scene["options"], **report(sim, result)}
     with open(args.out, "w") as out:
         json.dump(found, out, indent=1)
