@@ -111,3 +111,30 @@ def test_phased_walls_start_the_plate_from_rest_and_phase_zero_is_the_scenes_sin
     for t in (0.0, 0.013, 0.07):
         assert np.allclose(same.positions(t), plain.positions(t), rtol=0, atol=1e-15)
         assert np.allclose(same.velocities(t), plain.velocities(t), rtol=0, atol=1e-12)
+
+
+def stuck_disc_speed(a: float, steps: int) -> float:
+    """Largest |v_x| (cm/s) over the last 4 of ``steps`` Gear steps (dt = 5e-5) of a disc of radius a held on the
+    bottom by a stiff tangential spring far below its cap (k_s = 1e6, μ = 1e4), launched along it at 1 cm/s."""
+    scene = tiny_scene([[0.5, resting_height(a)]], [a], [[1.0, 0.0]], width=1.0, dt=5e-5, gravity=G, steps=steps,
+                       contact={"bottom": {"mu": 1e4, "kn": KN, "ks": 1e6}})
+    sim = blowup_trace.start(scene, scene["particles"], "gear5")
+    sim.advance(steps - 4)
+    speeds = []
+    for _ in range(4):
+        sim.advance(1)
+        speeds.append(abs(sim.integrator.vel[0, 0]))
+    return max(speeds)
+
+
+def test_the_shear_spring_amplification_predicts_the_engines_stuck_contact():
+    """Below the predicted bound (ω dt = 0.40 for a = 0.1) the stuck spring does not grow; above it (ω dt = 0.67
+    for a = 0.06) the engine's stuck disc grows by the predicted factor per step (a mode that flips sign every
+    step, until the Coulomb cap bounds its force)."""
+    threshold = blowup_trace.shear_spring_threshold()
+    assert 0.5 < threshold < 0.65
+    assert stuck_disc_speed(0.1, 30) < 1.05
+    omega_dt = 5e-5 * math.sqrt(1e6 / (0.5 * math.pi * 0.06 ** 2))
+    factor = blowup_trace.shear_spring_amplification(omega_dt)
+    assert omega_dt > threshold and factor > 1.1
+    assert stuck_disc_speed(0.06, 30) / stuck_disc_speed(0.06, 20) == pytest.approx(factor ** 10, rel=0.2)

@@ -20,6 +20,7 @@ from compare.observables import contact_work
 from reference import engine, packing, walls
 from reference.cli import command_line_scene
 from reference.forces import BlowUp
+from reference.integrators import GEAR_CORRECTOR, PASCAL
 
 SAMPLE_EVERY = 25  # steps between ledger samples (the presets' sample_every)
 LEDGER_TERMS = ("kinetic", "potential", "normal_elastic", "tangential_elastic", "damping", "stick_work",
@@ -44,6 +45,29 @@ class PhasedWalls(walls.WallMotion):
 
     def velocities(self, t: float) -> np.ndarray:
         return self.velocity + self.amplitude * self.omega * np.cos(self.omega * t + self.phase)
+
+
+def shear_spring_amplification(omega_dt: float) -> float:
+    """Growth factor per step (largest |eigenvalue|) of a stuck lee1993 tangential spring under the reference's
+    Gear step, ω dt = sqrt(k_s / m_e) dt: the step predicts the scaled derivatives, adds v_pred dt to ds, takes
+    the force -k_s ds and corrects (:class:`reference.integrators.Gear5` with :func:`reference.laws.lee1993`).
+    Above 1 the contact's oscillation grows every step until the Coulomb cap bounds the force."""
+    square = omega_dt * omega_dt
+
+    def step(state: np.ndarray) -> np.ndarray:  # state: the 6 scaled derivatives (dt = 1), then ds
+        predicted = PASCAL @ state[:6]
+        ds = state[6] + predicted[1]
+        return np.concatenate((predicted + GEAR_CORRECTOR * (-0.5 * square * ds - predicted[2]), [ds]))
+
+    return float(np.abs(np.linalg.eigvals(np.column_stack([step(e) for e in np.eye(7)]))).max())
+
+
+def shear_spring_threshold(low: float = 0.1, high: float = 2.0) -> float:
+    """The largest ω dt at which :func:`shear_spring_amplification` stays 1 (to 1e-9), by bisection."""
+    for _ in range(50):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if shear_spring_amplification(middle) <= 1 + 1e-9 else (low, middle)
+    return low
 
 
 def start(scene: dict, start_state: dict, integrator: str, phase: float | None = None) -> engine.Simulation:
@@ -139,7 +163,7 @@ def report(sim: engine.Simulation, result: dict, count: int = 5) -> dict:
     lives in the window whose tangential work was positive."""
     n, steps = sim.field.n, result["steps"]
     table = contact_work.window_table(steps, result["keys"], result["records"], result["ks"], sim.field.dt)
-    feeders = {by: contact_work.top_feeders(table, n, count, by) for by in ("cap_feed", "friction_gain", "normal_gain")}
+    feeders = {by: contact_work.top_feeders(table, n, count, by) for by in ("cap_feed", "friction_gain", "normal_gain", "max_overlap")}
     for rows in feeders.values():
         for row in rows:
             disc = int(row["contact"].split()[1])
