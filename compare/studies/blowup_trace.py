@@ -22,6 +22,8 @@ from reference.cli import command_line_scene
 from reference.forces import BlowUp
 from reference.integrators import GEAR_CORRECTOR, PASCAL
 
+# the rows of a window table that the contacts are ranked by
+RANKINGS = ("cap_feed", "friction_gain", "normal_gain", "max_overlap")
 SAMPLE_EVERY = 25  # steps between ledger samples (the presets' sample_every)
 LEDGER_TERMS = ("kinetic", "potential", "normal_elastic", "tangential_elastic", "damping", "stick_work",
                 "slide_work", "wall_left", "wall_right", "wall_bottom")
@@ -159,11 +161,12 @@ def disc_contacts(table: dict, disc: int, n: int) -> list[dict]:
 
 def report(sim: engine.Simulation, result: dict, count: int = 5) -> dict:
     """The findings of :func:`drive`: ledger terms over the last 100 steps and the whole window, the contacts
-    that fed the most (by friction gain and by normal gain) with their discs, and the share of complete contact
-    lives in the window whose tangential work was positive."""
+    that fed the most (by :data:`RANKINGS`) and the discs that gained the most beyond the work done on them,
+    with where they are, and the share of complete contact lives in the window whose tangential work was
+    positive."""
     n, steps = sim.field.n, result["steps"]
     table = contact_work.window_table(steps, result["keys"], result["records"], result["ks"], sim.field.dt)
-    feeders = {by: contact_work.top_feeders(table, n, count, by) for by in ("cap_feed", "friction_gain", "normal_gain", "max_overlap")}
+    feeders = {by: contact_work.top_feeders(table, n, count, by) for by in RANKINGS}
     for rows in feeders.values():
         for row in rows:
             disc = int(row["contact"].split()[1])
