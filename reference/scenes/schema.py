@@ -380,7 +380,11 @@ def check_windows(scene: dict) -> None:
 # much earlier: on an undamped spring its energy grows by ×1.14 over 200 periods at ω dt = 0.4, ×38 at 0.6
 # and ×3e10 at 0.8 (measured, c0 = 3/16). We refuse ω dt > 1 and warn beyond 0.35. The paper's sidewall
 # k_s = 1e6 of Fig. 2 gives ω dt ≈ 0.8 for the smallest discs (0.4 for the mean one): the limit the paper
-# itself mentions; there only the Coulomb cap and sliding keep the tangential springs bounded.
+# itself mentions; there only the Coulomb cap and sliding keep the tangential springs bounded. A stuck Eq. (1)
+# shear spring grows under Gear from ω dt = 0.572 on (×1.31 per step at 0.69: compare/studies/BLOWUPS.md), which
+# every disc with a < 0.070 cm reaches at those sidewalls at dt = 5e-5: the vibrated runs that blow up there are
+# this, not the total-ds friction (dt = 2.5e-5 or leapfrog survive on the same packings). The presets keep the
+# paper's dt; the warning says so.
 HERTZ_REFERENCE_OVERLAP = 0.02
 TIME_STEP_REFUSE, TIME_STEP_WARN = 1.0, 0.35
 
