@@ -206,3 +206,10 @@ def test_runs_already_there_cost_nothing(monkeypatch):
     assert new == {"one": 12}  # free up to the 12 both sets hold; a 13th would cost
     new, _, _ = questions.plan((q1,), {"one": 8}, tables, Budget(16.0, 48), dirs, 16.0, {"a": 16, "b": 16})
     assert new == {"one": 16}
+
+
+def test_a_failed_run_is_named_by_its_reason_not_its_paths():
+    message = ("exit 1; log /r/logs/98.retry.log: run failed: 1 of 1 members failed: /r/runs/ref-lf-s14-98: "
+               "overlap of 0.90 radii at step 22125 (bound 0.9); reduce run.dt or check the stiffnesses")
+    assert questions.failure_reason(message) == "overlap of 0.90 radii at step 22125 (bound 0.9)"
+    assert questions.failure_reason("exit 2; bad input") == "exit 2; bad input"

@@ -236,8 +236,19 @@ def question_table(q: Question, runs: dict, seeds: int, skip: tuple, observed: d
 
 
 def failures(q: Question, jobs: dict, failed: dict) -> list[str]:
-    """The failed runs of either side of ``q``: 'set-key seed N: message'."""
-    return [f"{key} seed {j.seed}: {failed[j]}" for key in (q.a, q.b) for j in jobs[key] if j in failed]
+    """The failed runs of either side of ``q``: 'set-key seed N: why' (:func:`failure_reason`)."""
+    return [f"{key} seed {j.seed}: {failure_reason(failed[j])}" for key in (q.a, q.b) for j in jobs[key]
+            if j in failed]
+
+
+def failure_reason(message: str) -> str:
+    """What went wrong in a failed run's message, without the log and run-directory paths around it: the text
+    after its last ': ' that names the failure (an overlap, positions beyond bounds), else the message."""
+    parts = message.split(": ")
+    for k in range(len(parts) - 1, -1, -1):
+        if parts[k].startswith(("overlap", "positions", "non-finite")):
+            return ": ".join(parts[k:]).split("; reduce")[0]
+    return message
 
 
 def ready_seeds(run_set: RunSet, scene_name: str, over: dict, root: Path, most: int, failed: dict) -> int:

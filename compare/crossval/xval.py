@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 
 from compare.crossval import comparison
-from compare.crossval.questions import Budget, Question, RunSet, ask, set_jobs
+from compare.crossval.questions import Budget, Question, RunSet, ask, failure_reason, set_jobs
 from compare.crossval.result import XvalResult, XvalSettings
 from reference.commandline import BadInput
 from reference.scenes import TRANSIENT, given, load_scene
@@ -177,7 +177,7 @@ def cross_validate(scene_name: str, out: Path, law: str = "lee1993", seeds: int 
     packings = [j.packing_file(root) for j in set_jobs(sets["yade"], scene_name, len(cfg.seeds), over)]
     result = XvalResult(scene_name, law, cfg, asked.dirs, asked.runs, engine_cmp, asked.answer("tier2").table,
                         traj, quick, packings, asked.rounds if power else None, packings_s=asked.packings_s,
-                        runs_s=t_runs - asked.packings_s, failed=[f"{j.label} seed {j.seed}: {m}"
+                        runs_s=t_runs - asked.packings_s, failed=[f"{j.label} seed {j.seed}: {failure_reason(m)}"
                                                                for j, m in asked.failed.items()])
     from compare.crossval import report  # late import: matplotlib only when a report is written
     result.report = report.write_report(result, out)
