@@ -160,8 +160,11 @@ def command_demo(args) -> int:
     import time
     from compare.crossval import demo, power
     out = args.out or Path(tempfile.mkdtemp(prefix="compare-demo-"))
+    if out.exists() and not out.is_dir():
+        raise BadInput(f"--out {out} is a file; give a directory for the demo's runs")
     t0 = time.perf_counter()
     with writer_lock(out):
+        writable(out, f"--out {out}")
         asked = demo.run_demo(out)
     answer = asked.answer("engine")
     if answer.table is None:

@@ -70,3 +70,11 @@ def test_xval_all_refuses_an_unknown_preset_label(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "not a preset label" in err and "asym-shear, v_s = 10" in err
     assert not (tmp_path / "x").exists()
+
+
+def test_demo_refuses_a_file_as_its_output(tmp_path, capsys):
+    target = tmp_path / "afile"
+    target.write_text("mine")
+    assert main(["demo", "--out", str(target)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "is a file" in err and target.read_text() == "mine"

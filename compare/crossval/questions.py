@@ -180,7 +180,7 @@ def ask(scene_name: str, sets: dict, questions, over: dict, root: Path, first_se
     t0 = time.perf_counter()
     seeds = {q.key: min(first_seeds, budget.most(q)) if budget else first_seeds for q in questions}
     failed: dict = {}
-    rounds, observed, packings_s = [], {}, 0.0
+    rounds, observed, loaded, packings_s = [], {}, {}, 0.0
     while True:
         jobs = {k: set_jobs(sets[k], scene_name, n, over) for k, n in seeds_per_set(questions, seeds).items()}
         clock = PackingClock(progress)
@@ -188,7 +188,7 @@ def ask(scene_name: str, sets: dict, questions, over: dict, root: Path, first_se
         packings_s += clock.seconds
         failed.update({o.job: o.message for o in outcome.failed})
         dirs = {k: [j.run_dir(root) for j in js if j not in failed] for k, js in jobs.items()}
-        runs = {k: comparison.load_runs(v) if v else [] for k, v in dirs.items()}
+        runs = {k: load_once(v, loaded) for k, v in dirs.items()}
         tables = {q.key: question_table(q, runs, seeds[q.key], skip, observed) for q in questions}
         spent = power.core_minutes([d for ds in dirs.values() for d in ds]) if budget else math.nan
         rounds.append(Round(dict(seeds), {k: t.names("inconclusive") if t else [] for k, t in tables.items()},
@@ -204,6 +204,14 @@ def ask(scene_name: str, sets: dict, questions, over: dict, root: Path, first_se
         if progress:
             progress("seeds by power: " + ", ".join(f"{k} {seeds[k]}->{new[k]}" for k in new if new[k] != seeds[k]))
         seeds = new
+
+
+def load_once(run_dirs: list, loaded: dict) -> list:
+    """The complete runs of ``run_dirs``, each read from disk once per :func:`ask` (``loaded``: path -> Run)."""
+    new = [d for d in run_dirs if d not in loaded]
+    if new:
+        loaded.update(zip(new, comparison.load_runs(new)))
+    return [loaded[d] for d in run_dirs]
 
 
 PACKING_READY = "packing ready"  # how compare.execution.jobs.execute tells its progress of each packing
