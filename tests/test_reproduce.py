@@ -29,9 +29,14 @@ def test_restart_skips_finished_runs_and_a_diverging_member_fails_alone(tmp_path
     assert all(j.done(tmp_path) for j in good)
     assert read_meta(bad.run_dir(tmp_path))["status"] == "failed"
     stamps = [(j.run_dir(tmp_path) / "meta.json").stat().st_mtime_ns for j in good]
-    again = execute(good, tmp_path)
-    assert [o.message for o in again.outcomes] == ["already complete"] * 2
+    bad_stamp = (bad.run_dir(tmp_path) / "meta.json").stat().st_mtime_ns
+    again = execute(good + [bad], tmp_path)
+    assert [o.message for o in again.outcomes[:2]] == ["already complete"] * 2
     assert stamps == [(j.run_dir(tmp_path) / "meta.json").stat().st_mtime_ns for j in good]
+    # the blow-up is deterministic: reported again from its run directory, not run again
+    assert again.tasks_run == 0 and [o.job for o in again.failed] == [bad]
+    assert "blew up in an earlier run" in again.failed[0].message and "BlowUp: " in again.failed[0].message
+    assert (bad.run_dir(tmp_path) / "meta.json").stat().st_mtime_ns == bad_stamp
 
 
 def test_both_engines_share_the_packing_of_a_scene_point(tmp_path):

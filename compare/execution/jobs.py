@@ -7,7 +7,8 @@ file for the same (scene parameters, seed). Reference jobs that can share a vect
 
 Execution: :func:`execute` makes the missing packings, then runs the subprocess tasks of :func:`tasks` —
 reference batches (``python3 -m reference batch``) and YADE runs (``python3 -m yade_scenes run``) — ``workers``
-at a time; a failed job is retried once, and failures are reported without losing the other jobs. No child
+at a time; a failed job is retried once, and failures are reported without losing the other jobs; a job that blew up
+in an earlier invocation is reported failed again without running (a blow-up is deterministic). No child
 outlives this process, and a Ctrl-C or SIGTERM stops them all at once, their runs resumable (:class:`Children`).
 The sweep executors (:mod:`compare.execution.executors`) run the same tasks elsewhere (dask, yade-batch).
 """
@@ -38,6 +39,7 @@ MAX_BATCH_PARTICLES = 6000
 ENGINES = ("reference", "yade")  # the engine names a run directory's meta.json records
 # Scene parts that shape the settled packing (walls are fixed while settling; run length does not matter).
 PACKING_KEYS = ("box", "particles", "contact", "gravity", "packing", "options")
+BLOWUP = "BlowUp"  # how both engines' meta.json "error" starts when a run blew up (reference.outputs)
 
 
 @dataclass(frozen=True)
@@ -92,6 +94,17 @@ class Job:
             return read_meta(self.run_dir(root)).get("status") == "complete"
         except RunIncomplete:
             return False
+
+    def earlier_blowup(self, root: Path) -> str:
+        """The error an earlier run of this job recorded when it blew up, '' if it did not: runs are
+        bit-reproducible (solo or batched, resumed or not), so a second try would spend the same steps to fail
+        at the same one. Any other failure (killed, disk full) is retried."""
+        try:
+            meta = read_meta(self.run_dir(root))
+        except RunIncomplete:
+            return ""
+        error = str(meta.get("error", ""))
+        return error if meta.get("status") == "failed" and error.startswith(BLOWUP) else ""
 
 
 @dataclass
@@ -156,10 +169,16 @@ def tasks(todo: list[Job], root: Path, batch_size: int | None = None) -> list[tu
 
 
 def split_done(jobs: list[Job], root: Path) -> tuple[list[Job], Report]:
-    """(the distinct jobs not done yet, a Report of those already complete)."""
+    """(the distinct jobs still to run, a Report of those already complete and of those that blew up in an
+    earlier invocation: :meth:`Job.earlier_blowup`, reported failed again without running)."""
     unique = list(dict.fromkeys(jobs))
-    todo = [j for j in unique if not j.done(root)]
-    return todo, Report([Outcome(j, True, 0, "already complete") for j in unique if j not in todo])
+    blown = {j: j.earlier_blowup(root) for j in unique if not j.done(root)}
+    blown = {j: error for j, error in blown.items() if error}
+    todo = [j for j in unique if not j.done(root) and j not in blown]
+    report = Report([Outcome(j, True, 0, "already complete") for j in unique if j.done(root)])
+    report.outcomes += [Outcome(j, False, 0, f"blew up in an earlier run, kept (remove {j.run_dir(root)} to run it "
+                                             f"again): {error}") for j, error in blown.items()]
+    return todo, report
 
 
 def batch_command(batch: list[Job], root: Path) -> list[str]:
@@ -323,7 +342,8 @@ def tail(path: Path, lines: int = 5) -> str:
 
 def execute(jobs: list[Job], root: Path, workers: int = 2, progress=None, batch_size: int | None = None) -> Report:
     """Run every job that is not done yet, ``workers`` tasks at a time (reference batches of at most
-    ``batch_size`` runs when given); returns a :class:`Report` (finished jobs count as ok). ``progress(text)``
+    ``batch_size`` runs when given); returns a :class:`Report` (finished jobs count as ok, jobs that blew up in an
+    earlier invocation as failed, not run again: :func:`split_done`). ``progress(text)``
     is told of each packing and task."""
     root = Path(root).absolute()  # the children run in the project's root: a relative root would land there
     todo, report = split_done(jobs, root)
