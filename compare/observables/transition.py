@@ -110,6 +110,9 @@ class Rise:
     ``jump_delta_chi2`` = min χ² over w ≤ h minus the best χ² (0 when the best fit is a jump). A jump is
     excluded at 3σ when it exceeds 9 (w is one extra parameter); ``width_low``..``width_high``: the widths with
     χ² within 4 of the best (95 %). x0, width, height: the best fit; chi2: its χ²; spacing: h.
+    ``x0_low``..``x0_high``: the onsets with χ² (minimised over the width) within 1 of the best (68 %);
+    ``plateau`` ± ``plateau_se``: b + R, the level at the end of the rise, its error from the weighted fit at the
+    best (x₀, w) (conditional on them, so a little short).
     """
 
     x0: float
@@ -120,10 +123,22 @@ class Rise:
     width_high: float
     jump_delta_chi2: float
     spacing: float
+    x0_low: float = math.nan
+    x0_high: float = math.nan
+    plateau: float = math.nan
+    plateau_se: float = math.nan
 
     @property
     def jump_excluded(self) -> bool:
         return self.jump_delta_chi2 > 9.0
+
+    def estimates(self) -> dict[str, tuple[float, float]]:
+        """What the finite-size fits read of the rise, each (value, standard error): 'onset' x₀ (half the 68 %
+        interval), 'log_width' ln w (a quarter of the 95 % interval of ln w: the width's error is close to
+        proportional to it) and 'plateau' b + R."""
+        return {"onset": (self.x0, 0.5 * (self.x0_high - self.x0_low)),
+                "log_width": (math.log(self.width), 0.25 * math.log(self.width_high / self.width_low)),
+                "plateau": (self.plateau, self.plateau_se)}
 
 
 def weighted_fit(design: np.ndarray, y: np.ndarray, se: np.ndarray) -> tuple[np.ndarray, float]:
@@ -134,9 +149,26 @@ def weighted_fit(design: np.ndarray, y: np.ndarray, se: np.ndarray) -> tuple[np.
     return p, float(np.sum((a @ p - b) ** 2))
 
 
-def rise_design(x: np.ndarray, x0: float, width: float) -> np.ndarray:
-    """Columns (1, clip((x − x0)/width, 0, 1), max(x − x0 − width, 0)) of the rise model, (n, 3)."""
-    return np.column_stack((np.ones_like(x), np.clip((x - x0) / width, 0.0, 1.0), np.maximum(x - x0 - width, 0.0)))
+def rise_design(x: np.ndarray, x0, width) -> np.ndarray:
+    """Columns (1, clip((x − x0)/width, 0, 1), max(x − x0 − width, 0)) of the rise model: (n, 3) for scalar x0 and
+    width, (..., n, 3) for arrays of them (broadcast together)."""
+    x0, width = np.asarray(x0, float)[..., None], np.asarray(width, float)[..., None]
+    ramp = np.clip((x - x0) / width, 0.0, 1.0)
+    return np.stack((np.ones_like(ramp), ramp, np.maximum(x - x0 - width, 0.0)), axis=-1)
+
+
+def grid_chi2(x: np.ndarray, y: np.ndarray, se: np.ndarray, x0: np.ndarray, width: np.ndarray) -> np.ndarray:
+    """χ² of the weighted least-squares rise fit at every (x0, width) of two broadcast grids, all at once: the
+    normal equations with a ridge of 1e-12 × their trace (a design whose ramp misses every point is
+    rank-deficient; the ridge then picks the minimum-norm solution, whose χ² is that of any other, and moves a
+    well-posed one by ~1e-12 relative). x, y, se (n,); result of the grids' shape."""
+    a = rise_design(x, x0, width) / se[:, None]           # (..., n, 3)
+    b = y / se
+    at = np.swapaxes(a, -1, -2)
+    normal = at @ a
+    ridge = 1e-12 * np.trace(normal, axis1=-2, axis2=-1)[..., None, None] * np.eye(3)
+    p = np.linalg.solve(normal + ridge, (at @ b)[..., None])
+    return np.sum(((a @ p)[..., 0] - b) ** 2, axis=-1)
 
 
 def rise_fit(x, y, se, starts: int = 300, widths: int = 120) -> Rise:
@@ -147,19 +179,18 @@ def rise_fit(x, y, se, starts: int = 300, widths: int = 120) -> Rise:
     span = float(x[-1] - x[0])
     width_grid = np.geomspace(h / 20, span, widths)
     start_grid = np.linspace(x[0] - h, x[-1], starts)
-    profile = np.empty(len(width_grid))
-    best = None
-    for k, w in enumerate(width_grid):
-        fits = [(weighted_fit(rise_design(x, x0, w), y, se), x0) for x0 in start_grid]
-        (p, chi2), x0 = min(fits, key=lambda f: f[0][1])
-        profile[k] = chi2
-        if best is None or chi2 < best[0]:
-            best = (chi2, x0, w, p[1])
-    chi2, x0, w, height = best
-    inside = width_grid[profile <= chi2 + 4.0]
-    jump = float(profile[width_grid <= h].min() - chi2)
-    return Rise(float(x0), float(w), float(height), float(chi2), float(inside.min()), float(inside.max()),
-                max(jump, 0.0), h)
+    chi2 = grid_chi2(x, y, se, start_grid[None, :], width_grid[:, None])   # (widths, starts)
+    k, j = np.unravel_index(np.argmin(chi2), chi2.shape)
+    best, x0, w = float(chi2[k, j]), float(start_grid[j]), float(width_grid[k])
+    by_width, by_start = chi2.min(axis=1), chi2.min(axis=0)
+    inside, onsets = width_grid[by_width <= best + 4.0], start_grid[by_start <= best + 1.0]
+    jump = float(by_width[width_grid <= h].min() - best)
+    design = rise_design(x, x0, w)
+    p, _ = weighted_fit(design, y, se)
+    cov = np.linalg.pinv((design / se[:, None]).T @ (design / se[:, None]))
+    return Rise(x0, w, float(p[1]), best, float(inside.min()), float(inside.max()), max(jump, 0.0), h,
+                float(onsets.min()), float(onsets.max()), float(p[0] + p[1]),
+                float(math.sqrt(max(cov[0, 0] + cov[1, 1] + 2 * cov[0, 1], 0.0))))
 
 
 # -- hysteresis --------------------------------------------------------------------------------------------
