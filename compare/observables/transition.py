@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
+
+from . import stats
 
 # -- bimodality -------------------------------------------------------------------------------------------
 EM_ITERATIONS = 300  # per start; log L within 1e-4 of 2000 iterations on 40-sample bimodal sets
@@ -100,6 +103,90 @@ def bimodality(samples, seed: int = 0, draws: int = BOOTSTRAP_DRAWS) -> Bimodali
                       abs(m1 - m2) / sigma if sigma > 0 else math.inf, len(x))
 
 
+# -- bistability: block means within runs and run means across them -----------------------------------------
+BISTABLE_DRAWS = 3999  # null draws: p in steps of 1/4000, below Holm's smallest threshold over 16 points (0.01/16)
+MIN_GROUP = 2  # a state holds at least two samples: a single value far from the rest is an outlier
+
+
+def block_means(x, min_blocks: int = 4) -> np.ndarray:
+    """Means (m,) of consecutive blocks of a series x (n,) sampled evenly, each block ``stats.TAU_BLOCKS`` × τ̂_int
+    samples long (τ̂_int: :func:`compare.observables.stats.integrated_autocorr_time` of x itself), so that the
+    block means are close to independent; the first n mod L samples are dropped. Empty when fewer than
+    ``min_blocks`` blocks fit (too short a series to read states within it)."""
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    if len(x) < 2:
+        return np.empty(0)
+    length = max(int(math.ceil(stats.TAU_BLOCKS * stats.integrated_autocorr_time(x))), 1)
+    m = len(x) // length
+    if m < min_blocks:
+        return np.empty(0)
+    return x[len(x) - m * length:].reshape(m, length).mean(axis=1)
+
+
+def split_statistic(xs) -> np.ndarray:
+    """2 log of the likelihood ratio of two Gaussian groups with one common variance against one Gaussian, for
+    each row of xs (B, n), n ≥ 2 MIN_GROUP: n ln(S / min_k S_k), S the sum of squares about the mean and S_k
+    the within-group sum of squares of the sorted samples split after the k-th (each group ≥ MIN_GROUP).
+
+    The groups are fitted by their best split (the classification likelihood of the two-component mixture: in
+    one dimension the optimal partition is a split of the sorted values), exact and O(n) per row, where the
+    EM fit of :func:`two_gaussians` is iterative. Location- and scale-free: its null distribution is that of
+    standard normal samples of the same size. (B,)."""
+    xs = np.sort(np.atleast_2d(np.asarray(xs, float)), axis=1)
+    xs = xs - xs.mean(axis=1, keepdims=True)
+    n = xs.shape[1]
+    k = np.arange(MIN_GROUP, n - MIN_GROUP + 1)
+    s1, s2 = np.cumsum(xs, axis=1)[:, k - 1], np.cumsum(xs ** 2, axis=1)[:, k - 1]
+    total = np.sum(xs ** 2, axis=1)
+    within = (s2 - s1 ** 2 / k) + (total[:, None] - s2) - s1 ** 2 / (n - k)   # the total sum is 0 after centring
+    return n * np.log(np.maximum(total, 1e-300) / np.maximum(within.min(axis=1), 1e-300 * np.maximum(total, 1e-300)))
+
+
+@dataclass(frozen=True)
+class Bistability:
+    """Two states against one at one control value, from runs' block means and their run means.
+
+    statistic: the sum of :func:`split_statistic` over the run means (across runs, when at least 2 MIN_GROUP
+    runs) and over each run's block means (within runs, for runs with at least 2 MIN_GROUP blocks); p_value:
+    its upper tail under the one-state null, from a parametric bootstrap; sizes: the sample sizes of the terms
+    (run means first when they count, then the runs' block counts).
+    """
+
+    statistic: float
+    p_value: float
+    sizes: tuple[int, ...]
+
+
+@lru_cache(maxsize=32)
+def null_statistics(sizes: tuple[int, ...], seed: int, draws: int) -> np.ndarray:
+    """``draws`` values (draws,) of the :class:`Bistability` statistic of independent one-Gaussian samples of the
+    given sizes. The bootstrap of the fitted one-state null: each term is free of its sample's mean and
+    variance, so a standard normal draw stands for any fitted Gaussian, and the terms are independent under the
+    null (a Gaussian sample's standardised values are independent of its mean and spread). Cached per design."""
+    rng = np.random.default_rng(seed)
+    total = np.zeros(draws)
+    for n in sizes:
+        total += split_statistic(rng.standard_normal((draws, n)))
+    return total
+
+
+def bistability(run_blocks, seed: int = 0, draws: int = BISTABLE_DRAWS) -> Bistability:
+    """:class:`Bistability` of the runs at one control value; run_blocks: one array of block means per run
+    (:func:`block_means`; a run without blocks, or with fewer than 2 MIN_GROUP, gives its mean only, a
+    one-element array). The run means are the means of the block means (the run's window mean). Raises
+    ValueError when no term has enough samples."""
+    runs = [np.asarray(b, float) for b in run_blocks if len(b)]
+    means = np.array([b.mean() for b in runs])
+    samples = ([means] if len(means) >= 2 * MIN_GROUP else []) + [b for b in runs if len(b) >= 2 * MIN_GROUP]
+    if not samples:
+        raise ValueError(f"a bistability test needs {2 * MIN_GROUP} runs or a run of {2 * MIN_GROUP} blocks")
+    sizes = tuple(len(v) for v in samples)
+    stat = float(sum(split_statistic(v)[0] for v in samples))
+    null = null_statistics(sizes, seed, draws)
+    return Bistability(stat, (1 + int(np.sum(null >= stat - 1e-9))) / (draws + 1), sizes)
+
+
 # -- a jump of the mean: the width of the rise ---------------------------------------------------------------
 @dataclass(frozen=True)
 class Rise:
@@ -134,9 +221,9 @@ class Rise:
 
     def estimates(self) -> dict[str, tuple[float, float]]:
         """What the finite-size fits read of the rise, each (value, standard error): 'onset' x₀ (half the 68 %
-        interval), 'log_width' ln w (a quarter of the 95 % interval of ln w: the width's error is close to
-        proportional to it) and 'plateau' b + R."""
-        return {"onset": (self.x0, 0.5 * (self.x0_high - self.x0_low)),
+        interval, not below h/20, the resolution of the scan), 'log_width' ln w (a quarter of the 95 % interval
+        of ln w: the width's error is close to proportional to it) and 'plateau' b + R."""
+        return {"onset": (self.x0, max(0.5 * (self.x0_high - self.x0_low), self.spacing / 20)),
                 "log_width": (math.log(self.width), 0.25 * math.log(self.width_high / self.width_low)),
                 "plateau": (self.plateau, self.plateau_se)}
 
@@ -208,6 +295,14 @@ class Loop:
     down: np.ndarray
     area: float
 
+    def area_from(self, low: float) -> float:
+        """The area over the bins (of one width) whose centres are at or above ``low`` (both branches covered):
+        the part of the loop where the order parameter can still relax, when below ``low`` a built state is
+        frozen (x's unit × the order parameter's)."""
+        keep = (self.centres >= low) & np.isfinite(self.up) & np.isfinite(self.down)
+        widths = np.diff(self.centres).mean() if len(self.centres) > 1 else 0.0
+        return float(np.sum((self.down - self.up)[keep]) * widths)
+
 
 def binned_means(x: np.ndarray, y: np.ndarray, edges: np.ndarray) -> np.ndarray:
     """Mean of the finite y (n,) in each bin of x (n,) between ``edges`` (K+1,), NaN for an empty bin."""
@@ -226,6 +321,91 @@ def hysteresis_loop(x, y, turn: int, edges) -> Loop:
     both = np.isfinite(up) & np.isfinite(down)
     area = float(np.sum((down - up)[both] * np.diff(edges)[both]))
     return Loop(0.5 * (edges[1:] + edges[:-1]), up, down, area)
+
+
+MIN_RATES, MIN_RATE_SPAN, MIN_RAMP_SEEDS = 3, 4.0, 8  # what a loop extrapolation needs (see loop_trend)
+
+
+@dataclass(frozen=True)
+class LoopTrend:
+    """The loop area against the ramp rate, area = a0 + b · rate^power, least squares over every seed's loop.
+
+    a0 ± se (dof = seeds − 2): the area left as the rate goes to 0 (0 for the lag of a continuous transition, the
+    coexistence loop of a first-order one), in the area's unit; slope b per rate^power; rates (R,) and seeds per
+    rate (R,).
+    """
+
+    a0: float
+    se: float
+    dof: float
+    slope: float
+    power: float
+    rates: tuple[float, ...]
+    seeds: tuple[int, ...]
+
+
+def loop_trend(areas: dict, power: float = 1.0) -> LoopTrend:
+    """:class:`LoopTrend` of {ramp rate (x per unit of travel): per-seed loop areas}. Needs MIN_RATES rates, the
+    fastest at least MIN_RATE_SPAN times the slowest and MIN_RAMP_SEEDS seeds each (ValueError otherwise): two
+    rates or a narrow span cannot tell an intercept from a curvature. ``power`` 1: a lag proportional to the rate
+    (a slow ramp); a lag of a continuous transition grows more slowly (rate^κ, κ < 1, near a critical point),
+    which a linear fit extrapolates to a negative a0, so power 1 does not invent a persisting loop. The scatter
+    is pooled over the rates (one residual variance)."""
+    rates = sorted(r for r in areas)
+    counts = [sum(math.isfinite(a) for a in areas[r]) for r in rates]
+    if len(rates) < MIN_RATES or rates[0] <= 0 or rates[-1] < MIN_RATE_SPAN * rates[0] or min(counts) < MIN_RAMP_SEEDS:
+        raise ValueError(f"a loop extrapolation needs {MIN_RATES} rates spanning a factor {MIN_RATE_SPAN:g} with "
+                         f"{MIN_RAMP_SEEDS} seeds each (got rates {rates}, seeds {counts})")
+    x = np.concatenate([np.full(c, r ** power) for r, c in zip(rates, counts)])
+    y = np.concatenate([np.asarray(areas[r], float)[np.isfinite(areas[r])] for r in rates])
+    design = np.column_stack((np.ones_like(x), x))
+    p, *_ = np.linalg.lstsq(design, y, rcond=None)
+    dof = len(y) - 2
+    s2 = float(np.sum((y - design @ p) ** 2)) / dof
+    cov = s2 * np.linalg.inv(design.T @ design)
+    return LoopTrend(float(p[0]), float(math.sqrt(cov[0, 0])), float(dof), float(p[1]), power, tuple(rates),
+                     tuple(counts))
+
+
+# -- finite size -------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SizeFit:
+    """One quantity q of the rise against the box width W: q = c + d · g(W), weighted by q's errors (known, so
+    normal quantiles), g = 1/W for the onset and the plateau (c: the wide-box limit), g = ln W for ln w (d: the
+    exponent λ of w ∝ W^λ; a sharp transition in the limit has λ < 0). Values at each W: (W,), errors (W,);
+    c, d with their errors; chi2 of the fit (W − 2 dof; 0 with two widths)."""
+
+    name: str
+    widths: tuple[float, ...]
+    values: tuple[float, ...]
+    errors: tuple[float, ...]
+    intercept: float
+    intercept_se: float
+    slope: float
+    slope_se: float
+    chi2: float
+
+
+SIZE_AXES = {"onset": lambda w: 1.0 / w, "log_width": np.log, "plateau": lambda w: 1.0 / w}
+
+
+def size_fits(rises: dict) -> dict[str, SizeFit]:
+    """{'onset' | 'log_width' | 'plateau': :class:`SizeFit`} from {box width W (cm): :class:`Rise` of that box's
+    sweep} (:meth:`Rise.estimates`); needs two widths or more with finite errors (ValueError otherwise)."""
+    ws = sorted(rises)
+    if len(ws) < 2:
+        raise ValueError(f"a finite-size fit needs at least 2 box widths (got {len(ws)})")
+    out = {}
+    for name, axis in SIZE_AXES.items():
+        value, error = (np.array([rises[w].estimates()[name][i] for w in ws]) for i in (0, 1))
+        if not (np.all(np.isfinite(error)) and np.all(error > 0)):
+            raise ValueError(f"the {name} of a box's rise has no finite error")
+        design = np.column_stack((np.ones(len(ws)), axis(np.array(ws, float)))) / error[:, None]
+        p, *_ = np.linalg.lstsq(design, value / error, rcond=None)
+        cov = np.linalg.inv(design.T @ design)
+        out[name] = SizeFit(name, tuple(ws), tuple(value), tuple(error), float(p[0]), float(math.sqrt(cov[0, 0])),
+                            float(p[1]), float(math.sqrt(cov[1, 1])), float(np.sum((design @ p - value / error) ** 2)))
+    return out
 
 
 # -- relaxation --------------------------------------------------------------------------------------------
