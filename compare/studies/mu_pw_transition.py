@@ -201,7 +201,7 @@ def loop_call(areas: dict) -> str:
     return "cannot tell"
 
 
-def answer(rise: transition.Rise | None, bimodal_points: list, loop: str) -> str:
+def former_answer(rise: transition.Rise | None, bimodal_points: list, loop: str) -> str:
     """First order, continuous or undecided, from the three tests (see :func:`analyse`)."""
     if rise is None:
         return "**undecided** (runs missing)"
@@ -274,6 +274,6 @@ def analyse(ctx: Context, runs: Runs) -> str:
                   "6 cm of travel, window 3–6 cm.",
                   table(["μ_pw", "seeds (W = 6)", "⟨θ⟩ W = 6", "⟨θ⟩ W = 3"], rows)]
     loop = loop_call(areas)
-    parts.append(f"**Answer**: {answer(rise, bimodal_points, loop)}. Bimodal points: "
+    parts.append(f"**Answer**: {former_answer(rise, bimodal_points, loop)}. Bimodal points: "
                  f"{', '.join(f'{m:.1f}' for m in bimodal_points) or 'none'}.")
     return "\n\n".join(parts)
