@@ -3,7 +3,7 @@
 Design (the study's, compare/studies/mu_pw_transition.py): μ_pw = 0.5 … 2.0 in steps of 0.1 (16 points), 8 seeds
 per point, seed spread of ⟨θ⟩ 2.3° (the fine sweep's far from the onset); at the 5 points 0.7 … 1.1 long runs
 whose windows hold 12 blocks of ≥ 10 τ_θ, block means scattered by 1.5° about the run's level; ramps at
-1/32, 1/8 and 1/2 per cm of travel (factor 4 apart), 8 seeds each, loop area (above the static onset) scattered
+1/32, 1/8 and 1/2 per cm of travel (factor 4 apart), 12 seeds each, loop area (above the static onset) scattered
 by 4 deg per seed about a0 + 24 · rate; W = 3, 6, 12 with ln w known to 0.2 per box (the fine sweep's
 0.28–0.66 interval of w).
 
@@ -30,7 +30,7 @@ MU = np.round(np.arange(0.5, 2.001, 0.1), 2)
 SEEDS, SPREAD = 8, 2.3
 LONG = (MU >= 0.65) & (MU <= 1.15)           # points with long runs (0.7 … 1.1)
 BLOCKS, BLOCK_SPREAD = 12, 1.5
-RATES, RAMP_SEEDS, AREA_SPREAD, LAG = (1 / 32, 1 / 8, 1 / 2), 8, 4.0, 24.0
+RATES, RAMP_SEEDS, AREA_SPREAD, LAG = (1 / 32, 1 / 8, 1 / 2), 12, 4.0, 24.0
 WIDTHS, LOG_WIDTH_SE = (3.0, 6.0, 12.0), 0.2
 TRIALS = 150
 
@@ -234,7 +234,7 @@ def test_the_loop_extrapolation_tells_a_lag_from_a_persisting_loop():
     with pytest.raises(ValueError, match="3 rates spanning a factor 4"):
         tr.loop_trend(loop_areas(rng, 0.0, (0.125, 0.25)))   # the former design: two rates
     with pytest.raises(ValueError, match="8 seeds each"):
-        tr.loop_trend(loop_areas(rng, 0.0, seeds=4))
+        tr.loop_trend(loop_areas(rng, 0.0, seeds=4))   # the former design: 4 seeds
 
 
 def test_the_finite_size_reading():
