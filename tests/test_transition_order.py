@@ -13,9 +13,9 @@ Models. *Continuous*: ⟨θ⟩ = 17° clip((μ_pw − 0.65)/0.6, 0, 1) at every 
 two-state Markov chain with the share as its stationary weight and one switch per run on average at share ½
 (or never: ``switching=False``, each run in one state); the loop keeps a0 = LOOP_FLOOR = 4 deg (10° × 0.4).
 
-Rates: TRIALS trials per model, seeds explicit; a rate's binomial standard error is ≤ √(0.25/TRIALS) = 0.035
-(0.02 at rates near 0.9 or 0.05). The asserted bounds sit ≥ 2 such errors from the measured rates
-(stated at each test), so a planted change of one rate by ~10 % shows.
+Rates: TRIALS = 150 trials per model, seeds explicit; a rate's binomial standard error is ≤ √(0.25/150) = 0.041,
+0.017 at the measured 0.95 and 0.015 at 0.03 (stated at each test). The three rate tests share one simulation
+(about 1.5 min on a loaded 2-core machine: one rise fit per trial dominates), hence ``slow``.
 """
 import math
 
@@ -113,22 +113,25 @@ def rate(items, word):
 
 @pytest.mark.slow
 def test_a_continuous_transition_is_called_continuous(answers):
-    # measured 0.87 (binomial se 0.024); first order measured 0.01, bounded by design at 1 % + 2.5 %
+    # measured 0.95 (143 of 150, binomial se 0.017: the bound 0.8 is 8 se below); first order measured 0.033
+    # (5 of 150, se 0.015, all from a false persisting loop), bounded by design at 1 % (Holm) + 2.5 % (the loop)
     assert rate(answers["continuous"], order.CONTINUOUS) >= 0.8
     assert rate(answers["continuous"], order.FIRST) <= 0.05
 
 
 @pytest.mark.slow
 def test_a_bistable_transition_is_called_first_order(answers):
-    # switching runs: measured 0.99; "continuous" needs the loop shown below the model's own a0 (≤ 2.5 %)
+    # switching runs: measured 1.00 (150 of 150; 142 with a bistable point); "continuous" measured 0: it needs the
+    # loop shown below the model's own a0 (≤ 2.5 % by design)
     assert rate(answers["bistable"], order.FIRST) >= 0.8
     assert rate(answers["bistable"], order.CONTINUOUS) <= 0.05
 
 
 @pytest.mark.slow
 def test_frozen_bistable_runs_leave_the_loop_to_decide(answers):
-    # no run switches state within its window: the across-run term alone has little power, the loop
-    # (a0 = 4 ± 1.2) carries "first order" (measured 0.90); "continuous" stays ≤ 2.5 % by design
+    # no run switches state within its window: the across-run term alone finds a bistable point in 5 of 150,
+    # the loop (a0 = 4 ± 1.0) carries "first order": measured 0.98 (147 of 150, se 0.011); "continuous" 0,
+    # ≤ 2.5 % by design
     assert rate(answers["bistable-frozen"], order.FIRST) >= 0.8
     assert rate(answers["bistable-frozen"], order.CONTINUOUS) <= 0.05
 
@@ -169,9 +172,10 @@ def former_words(model, trials):
 
 @pytest.mark.slow
 def test_the_former_rule_fails_the_rates():
-    # 40 trials per model. Measured: P(continuous | continuous) = 0.45, P(first order | bistable) = 0.28; were
-    # either ≥ 0.8, 40 trials would show fewer than 26 with probability < 0.003 (binomial), so the rates the
-    # new rule passes are failed here for a reason, not by the noise of the trials
+    # 40 trials per model. Measured: P(continuous | continuous) = 0.35 (14 of 40: false bimodal points, 5 %
+    # per point over 16), P(first order | bistable) = 0.58 (23 of 40: only where the rise happens to look like
+    # a jump); were either ≥ 0.8, 40 trials would show 25 or fewer with probability 0.006 (binomial), so the
+    # former rule fails the rates the new one passes for a reason, not by the noise of the trials
     continuous, bistable = former_words("continuous", 40), former_words("bistable", 40)
     assert sum(w.startswith("**continuous**") for w in continuous) < 26
     assert sum(w.startswith("**first order**") for w in bistable) < 26
@@ -221,7 +225,8 @@ def test_split_statistic_is_the_best_split():
     # two clusters {0, 0.1, 0.2} and {5, 5.1}: the best split is between them; n ln(S / S_within)
     x = np.array([5.0, 0.0, 0.1, 5.1, 0.2])
     d = x - x.mean()
-    within = np.sum((x[:3] - 0.1) ** 2) + np.sum((x[3:] - 5.05) ** 2)
+    low, high = np.array([0.0, 0.1, 0.2]), np.array([5.0, 5.1])
+    within = np.sum((low - low.mean()) ** 2) + np.sum((high - high.mean()) ** 2)
     assert tr.split_statistic(x)[0] == pytest.approx(5 * math.log(d @ d / within))
 
 
