@@ -11,9 +11,11 @@ Runs (reference, Eq. (1) + Gear, Fig. 1b's scene: μ_pp = 0.2, v_s = 0.2, bottom
 
 On these runs the answer stays "undetermined at this resolution": two ramp rates of 4 seeds cannot extrapolate
 the loop (:func:`compare.observables.transition.loop_trend` needs 3 rates a factor 4 apart, 8 seeds each), three
-wide points cannot be fitted by a rise, and 3 cm windows hold too few blocks of 10 τ_θ to see states within a
-run. The full answer needs (the design whose rates the tests measure: P(continuous | continuous) ≥ 0.8,
-P(first order | bistable) ≥ 0.8, either wrong answer ≤ 5 %):
+wide points cannot be fitted by a rise, and a 3 cm window holds at most ~6 blocks of 10 τ_θ (τ_θ = 0.05–0.2 cm
+in the fine sweep), few to see states within a run. The full answer needs the design below, at which the tests
+measure P(continuous | continuous) = 0.95, P(first order | bistable) = 0.98–1.00 and either wrong answer ≤ 3.3 %
+(150 trials each); those rates rest on noise levels the tests state (block means scattered by 1.5° within a run,
+loop areas by 4 deg per seed, ln w known to 0.2 per box), which the new runs will show:
 
 * long runs near the onset: μ_pw = 0.7 … 1.1, 8 seeds, 27 cm of travel (window 3–27 cm: 12 blocks of 2 cm
   where τ_θ ≤ 0.2 cm) at W = 3;
@@ -26,8 +28,8 @@ P(first order | bistable) ≥ 0.8, either wrong answer ≤ 5 %):
 Cost at the batched reference's measured 5.2 M particle-steps/s per core (compare/BENCHMARKS.md, ref-batch at
 N = 150, and 0.565 × LAMMPS's 9.2 M at N = 800) and 10⁵ steps per cm of travel: long runs 5 × 8 × 27 cm × 150
 discs = 52 core-minutes; ramps 12 × 135 cm × 150 = 78; W = 6: 128 × 12 cm × 300 = 148; W = 12: 128 × 24 cm ×
-600 = 590; about 870 core-minutes (14.5 core-hours) in all, W = 12 most of it. (At that rate the fine sweep above is
-37 core-minutes, of the beyond report's 126 for all of its 233 runs.)
+600 = 590; about 870 core-minutes (14.5 core-hours) in all, W = 12 most of it. (At that rate the fine sweep
+above is 37 core-minutes, of the beyond report's 126 for all of its 233 runs.)
 """
 from __future__ import annotations
 
