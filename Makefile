@@ -1,7 +1,7 @@
 # Two commands: `make demo` (run a scene in both engines and print the comparison) and `make test` (the suite).
 # Both install the Debian packages they need first (as root; otherwise they print the sudo line to run).
 PY := /usr/bin/python3
-DEBS := yade python3-numpy python3-scipy python3-matplotlib python3-pytest python3-tqdm python3-hypothesis python3-distributed python3-vtk9 python3-pil ffmpeg python3-venv python3-pip python3-setuptools
+DEBS := yade python3-numpy python3-scipy python3-matplotlib python3-pytest python3-tqdm python3-hypothesis python3-distributed python3-vtk9 python3-pil ffmpeg python3-venv python3-pip python3-setuptools xvfb
 PYTEST_ARGS ?=
 
 .PHONY: setup demo test test-fast reproduce bench
