@@ -56,8 +56,10 @@ def every_kind(**values) -> dict:
 
 @pytest.mark.parametrize("kn, dt", [(1e6, 5e-5), (1e11, 5e-7), (1e12, 1e-7)])
 def test_undamped_contacts_map_to_beta_zero_without_integrating(evaluations, kn, dt):
-    """γ_n = 0: both laws are conservative, e = 1, so β = 0 exactly, with no impact integrated."""
-    scene = load_scene("asym-shear", {**every_kind(kn=kn, gn=0.0), "run.dt": dt})
+    """γ_n = 0: both laws are conservative, e = 1, so β = 0 exactly, with no impact integrated. (A short run:
+    the preset's 6 cm of travel at dt = 1e-7 would be 3e8 steps, refused by the memory check on a loaded
+    machine; the mapping does not depend on the length.)"""
+    scene = load_scene("asym-shear", {**every_kind(kn=kn, gn=0.0), "run.dt": dt, "run.steps": 1000})
     mat = mindlin_materials(scene)
     assert mat["betan"] == {kind: 0.0 for kind in KINDS}
     assert evaluations[0] == 0
