@@ -1,5 +1,6 @@
 """The YADE CLI (python3 -m yade_scenes): bad input, crash reporting, no listening sockets, yade-batch."""
 import json
+import os
 import shutil
 import subprocess
 from functools import partial
@@ -185,3 +186,15 @@ def test_committed_tables_match_the_sweeps(tmp_path):
         fresh = tmp_path / f"{name}.table"
         write_table(name, fresh)
         assert path.read_text() == fresh.read_text(), f"{path} is stale: regenerate it with batch-table"
+
+
+@needs_yade
+def test_importing_yade_leaves_no_temporary_folder(tmp_path):
+    """YADE makes a yade-XXXXXX folder in TMPDIR at import and never removes it; the project's import puts it
+    in a folder of its own, gone at exit. Without that, this TMPDIR keeps one folder per process."""
+    code = ("from yade_scenes.yadeimport import import_yade; import os, sys; import_yade(); "
+            "sys.exit(0 if any(os.scandir(os.environ['MARK'])) else 3)")
+    env = {**os.environ, "TMPDIR": str(tmp_path), "MARK": str(tmp_path)}
+    done = subprocess.run([PYTHON, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr  # while it ran, its folder was there
+    assert list(tmp_path.iterdir()) == []

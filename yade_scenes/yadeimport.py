@@ -3,13 +3,19 @@
 Debian's ``yade`` launcher always opens a TCP Python prompt and an XMLRPC server on 0.0.0.0; importing the
 ``yade`` package from ``/usr/bin/python3`` does not. The package lives outside ``sys.path``
 (``/usr/lib/<triplet>/yade-double/py``; the dist-packages symlink is dangling), and OpenMP takes every core
-unless ``OMP_NUM_THREADS`` is set *before* the import, so both are handled here.
+unless ``OMP_NUM_THREADS`` is set *before* the import, so both are handled here. At import YADE also makes a
+``yade-XXXXXX`` folder in the temporary directory and never removes it; here it goes into a folder of this
+process's own, removed at exit.
 """
 from __future__ import annotations
 
+import atexit
 import glob
 import os
+import shutil
 import sys
+import tempfile
+from contextlib import contextmanager
 
 DEFAULT_PY_DIRS = ("/usr/lib/x86_64-linux-gnu/yade-double/py",)
 
@@ -42,13 +48,30 @@ def import_yade(threads: int = 1):
     if path not in sys.path:
         sys.path.insert(0, path)
     import warnings
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), yade_temporary_folder():
         # YADE 2023.02a's own modules have invalid escape sequences in docstrings
         warnings.simplefilter("ignore", DeprecationWarning)
         warnings.simplefilter("ignore", SyntaxWarning)
         import yade  # noqa: E402  (the path is only known now)
         import yade.utils  # noqa: F401
     return yade
+
+
+@contextmanager
+def yade_temporary_folder():
+    """While YADE is imported, ``TMPDIR`` names a new folder that is removed when this process exits: YADE's
+    Omega makes its ``yade-XXXXXX`` folder there at import (and would leave it in /tmp for every run)."""
+    before = os.environ.get("TMPDIR")
+    own = tempfile.mkdtemp(prefix="yade-scenes-")
+    atexit.register(shutil.rmtree, own, True)
+    os.environ["TMPDIR"] = own
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("TMPDIR", None)
+        else:
+            os.environ["TMPDIR"] = before
 
 
 def yade_version(yade_module) -> str:
