@@ -228,6 +228,7 @@ MODULE_COMMANDS = {
     "export": ("compare.viewers.export", commands.export,
                "write a run's snapshots as a ParaView time series (VTK multiblock files)"),
     "movie": ("compare.viewers.movie", commands.movie, "render a run (or two side by side) as an MP4 or GIF movie"),
+    "lammps": ("compare.lammps.cli", commands.lammps, "run a scene in LAMMPS (Debian's lmp), a third engine"),
 }
 RESUMABLE = ("xval", "xval-all", "demo", "reproduce", "sweep")  # finished runs are found again and skipped
 

@@ -1,5 +1,5 @@
 """The arguments of the subcommands of ``python3 -m compare`` that live in their own modules (reproduce, bench,
-sweep, summary, export, movie), each an ``add_arguments(parser)`` that its module re-exports.
+sweep, summary, export, movie, lammps), each an ``add_arguments(parser)`` that its module re-exports.
 
 They are kept here, apart from the commands, so that building the parser (``--help``, and every command line
 before it runs) imports no study, plotting or SciPy module: only this file and light modules (bench_report,
@@ -108,3 +108,29 @@ def movie(parser: argparse.ArgumentParser) -> None:
                         help="frames per second (default 10)")
     parser.add_argument("--dpi", type=integer(10, MAX_DPI), default=100,
                         help=f"pixels per inch (default 100); a panel is {PANEL_INCHES:g} in wide")
+
+
+def lammps(parser: argparse.ArgumentParser) -> None:
+    """``python3 -m compare lammps run``: the options of the other engines' ``run`` where they mean the same."""
+    sub = parser.add_subparsers(dest="lammps_command", required=True)
+    run = sub.add_parser("run", help="run a preset or scene file in LAMMPS (Debian's lmp) and write a run directory",
+                         description="Run a scene in LAMMPS's GRANULAR package (Debian's lmp, serial) from the same "
+                                     "packing as the other engines and write a run directory in the project's format. "
+                                     "Eq. (1) as LAMMPS's granular model: compare/lammps/mapping.py (README, LAMMPS). "
+                                     "LAMMPS's shear spring is truncated at the Coulomb cap, so a scene that leaves "
+                                     "options.shear_history unset runs with 'truncated' (said on stderr); 'total' is "
+                                     "refused. No --integrator (velocity-Verlet) and no --resume (a run that stops "
+                                     "is marked failed; run it again).",
+                         epilog="Exit status: 0 complete, 1 failed (LAMMPS's error, a blow-up), 2 bad input (nothing "
+                                "written), 130 Ctrl-C.")
+    run.add_argument("scene", nargs="?", help="preset name (see 'python3 -m reference list') or a .toml scene file")
+    run.add_argument("--law", choices=("lee1993",), default="lee1993",
+                     help="the one law (default lee1993): Eq. (1) mapped onto pair granular and fix wall/gran")
+    run.add_argument("--steps", type=integer(1), help="driven steps (overrides run.steps)")
+    run.add_argument("--seed", type=seed_number, help="seed of the random packing (default 1; with --packing: the "
+                     "file's own seed)")
+    run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a scene value by its dotted key, e.g. contact.side.mu=3.0 (repeatable)")
+    run.add_argument("--packing", type=output_path, help="start from this packing file instead of making one")
+    run.add_argument("--out", type=output_path, help="run directory to write")
+    run.add_argument("--quiet", action="store_true", help="no progress output")

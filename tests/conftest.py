@@ -1,6 +1,6 @@
 """Shared fixtures and markers of the cross-validation suite (plain helpers are in ``tests/support/``).
 
-Markers: ``yade`` (needs Debian's YADE), ``slow`` (minutes; run in CI, deselect with -m "not slow"),
+Markers: ``yade`` (needs Debian's YADE), ``lammps`` (needs Debian's LAMMPS), ``slow`` (minutes; run in CI, deselect with -m "not slow"),
 ``full`` (full-size versions of the statistical checks; not run by default, select with -m full).
 """
 import sys
@@ -18,6 +18,7 @@ from tests.support.scenes import explicit_scene  # noqa: E402
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "yade: needs Debian's YADE 2023.02a")
+    config.addinivalue_line("markers", "lammps: needs Debian's LAMMPS (lmp); skipped with the reason without it")
     config.addinivalue_line("markers", "slow: takes minutes")
     config.addinivalue_line("markers", "full: full-size statistical check, selected explicitly with -m full")
 
