@@ -1,7 +1,7 @@
 # Two commands: `make demo` (run a scene in both engines and print the comparison) and `make test` (the suite).
 # Both install the Debian packages they need first (as root; otherwise they print the sudo line to run).
 PY := /usr/bin/python3
-DEBS := yade python3-numpy python3-scipy python3-matplotlib python3-pytest python3-tqdm python3-hypothesis python3-distributed python3-vtk9 python3-pil ffmpeg python3-venv python3-pip python3-setuptools
+DEBS := yade lammps python3-numpy python3-scipy python3-matplotlib python3-pytest python3-tqdm python3-hypothesis python3-distributed python3-vtk9 python3-pil ffmpeg python3-venv python3-pip python3-setuptools
 PYTEST_ARGS ?=
 
 .PHONY: setup demo test test-fast reproduce bench
@@ -31,13 +31,6 @@ test-fast: setup
 reproduce: setup
 	$(PY) -m compare reproduce --out reproduction
 
-# LAMMPS is the benchmark's speed peer only: installed here (as root; else the sudo line), never for `make test`.
+# LAMMPS (Debian's lmp) is the third engine (python3 -m compare lammps run) and the benchmark's speed peer: in DEBS.
 bench: setup
-	@dpkg-query -W -f='$${Status}\n' lammps 2>/dev/null | grep -q 'install ok installed' || \
-	if [ "$$(id -u)" = 0 ]; then \
-	  echo "installing Debian package: lammps"; \
-	  apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q lammps; \
-	else \
-	  echo "missing Debian package; run: sudo apt-get install -y lammps"; exit 1; \
-	fi
 	$(PY) -m compare bench --out bench

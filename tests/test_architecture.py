@@ -32,6 +32,9 @@ ROOM_BOUNDARIES = {
     "compare.viewers": ("compare.crossval", "compare.execution", "compare.bench", "compare.studies", "compare.reproduce",
                         "compare.cli"),
     "compare.studies": ("compare.bench", "compare.reproduce", "compare.cli"),
+    # an engine, like reference/ and yade_scenes/: it writes run directories and reads nothing of what is analysed
+    "compare.lammps": ("compare.observables", "compare.crossval", "compare.execution", "compare.bench",
+                       "compare.viewers", "compare.studies", "compare.reproduce", "compare.cli"),
 }
 
 

@@ -22,7 +22,7 @@ from reference.scenes import load_scene
 from reference.walls import positions as lee_wall_positions
 from tests.support.cli import run_module
 from tests.support.impact import explicit_impact_scene, hertz_expectation, impact_dt
-from tests.support.lammps import needs_lammps, run_in_process, truncated
+from tests.support.lammps import needs_lammps, run_in_process
 from tests.support.yade_runs import tiny_scene
 
 def lammps(test):
@@ -93,7 +93,8 @@ def test_what_lammps_cannot_run_is_refused_naming_the_key(overrides, key):
                                            ("vibrated-box", {}),
                                            ("asym-shear", {"walls.bottom.motion": "velocity",
                                                            "walls.bottom.velocity": [0.3, 0.0]}),
-                                           ("vibrated-bottom", {"walls.left.motion": "sine", "walls.left.frequency": 5.0,
+                                           ("vibrated-bottom", {"walls.left.motion": "sine",
+                                                                "walls.left.frequency": 5.0,
                                                                 "walls.left.amplitude": [0.05, 0.0]})])
 def test_the_walls_lammps_is_given_are_at_lees_positions(preset, extra):
     """The fixes' own formulas (a wiggle started a quarter period early, from rest - A) give Lee's walls: the
@@ -105,7 +106,8 @@ def test_the_walls_lammps_is_given_are_at_lees_positions(preset, extra):
     want = np.array([lee_wall_positions(scene, k * scene["run"]["dt"]) for k in steps])
     assert np.allclose(got, want, rtol=0, atol=1e-12)
     assert m.start_step % scene["run"]["snapshot_every"] == 0
-    assert all(m.start_step - step == mo["quarter"] for step, mo in zip(m.creation_steps().values(), m.motions.values()))
+    defined = m.creation_steps()
+    assert all(m.start_step - defined[name] == motion["quarter"] for name, motion in m.motions.items())
 
 
 def test_every_preset_maps_and_its_input_names_each_wall_group_once(tmp_path):
@@ -360,3 +362,73 @@ def test_lmp_listens_nowhere_and_a_ctrl_c_stops_it_and_marks_the_run_failed(smal
     assert proc.returncode == 130 and "interrupted" in err, err
     assert read_meta(out)["status"] == "failed" and not (out / "series.npz").exists()
     assert not any(Path(f"/proc/{pid}").exists() for pid in lmp)
+
+
+# ------------------------------------------------------------------------ tier 1: LAMMPS against the reference
+TIER1_CHANGES = {"k_n": {"contact.particle.kn": 1.01e6}, "k_s": {"contact.particle.ks": 1.01e4},
+                 "gamma_n": {"contact.particle.gn": 1.01e3}, "mu_pw": {"contact.side.mu": 5.05}}
+
+
+def tier1_gas(shift_start: bool = False, **overrides) -> dict:
+    """28 discs of four radii (each its own LAMMPS class: k_n exact) on a loose grid in a 1.2 cm box, random
+    velocities of 15 cm/s, gravity; the right wall moves up at 2 cm/s (μ_pw = 5), the reference's truncated
+    history; 2000 steps. No contact at t = 0, so the leapfrog start (x_0, v_{-1/2}) is LAMMPS's (x_0, v_0) with
+    v_0 = v_{-1/2} + a_0 dt/2 = v_{-1/2} - (0, g dt/2): ``shift_start`` gives LAMMPS its own velocities."""
+    from reference.scenes import apply_overrides, resolve
+    rng = np.random.default_rng(5)
+    width, n, dt, g = 1.2, 28, 5e-5, 980.0
+    radius = rng.choice([0.08, 0.09, 0.1, 0.12], n)
+    pos = np.array([[x, 0.15 + 0.27 * k] for k in range(7) for x in np.linspace(0.15, width - 0.15, 4)])
+    vel = rng.normal(0.0, 15.0, (n, 2)) - (np.array([0.0, g * dt / 2]) if shift_start else 0.0)
+    raw = {"name": "tier1-gas", "box": {"width": width, "n": n}, "gravity": g,
+           "particles": {"radii": "explicit", "pos": pos.tolist(), "radius": radius.tolist(), "vel": vel.tolist(),
+                         "min": 0.08, "max": 0.12, "mean": 0.1},
+           "packing": {"as_given": "tier 1: one state, in each integrator's convention"},
+           "walls": {"right": {"motion": "velocity", "velocity": [0.0, 2.0]}},
+           "options": {"shear_history": "truncated"},
+           "run": {"dt": dt, "steps": 2000, "sample_every": 10, "snapshot_every": 50}}
+    return resolve(apply_overrides(raw, overrides))
+
+
+@pytest.fixture(scope="module")
+def tier1(tmp_path_factory):
+    """The reference (lee1993 + leapfrog) and LAMMPS on the tier-1 gas, and LAMMPS with each 1 % change."""
+    if not engine.executable():
+        pytest.skip("LAMMPS is not installed (Debian's lammps package: lmp)")
+    from compare.crossval import comparison
+    from reference import engine as reference_engine
+    from reference.packing import explicit_packing, packing_info
+    base = tmp_path_factory.mktemp("lammps-tier1")
+    scene = tier1_gas()
+    start = explicit_packing(scene)
+    reference_engine.run(scene, start["radius"], start["pos"], start["vel"], base / "ref", "lee1993", "leapfrog",
+                         None, packing_info(start))
+    runs = {"ref": comparison.load_runs([base / "ref"])[0]}
+    for tag, overrides in {"lammps": {}, **TIER1_CHANGES}.items():
+        run_in_process(tier1_gas(shift_start=True, **overrides), base / tag)
+        runs[tag] = comparison.load_runs([base / tag])[0]
+    return runs
+
+
+@lammps
+def test_tier1_lammps_follows_the_reference_leapfrog_to_round_off(tier1):
+    """Same law (truncated history, disc masses), same positions' integrator, same start: LAMMPS and the
+    reference agree within the tier-1 tolerances of compare/crossval/tolerances.py (derived for engines whose
+    forces differ by ε_e <= 3e-6 per step; here ε_e <= 1e-10, LAMMPS's threshold for turning a shear history
+    with its contact), and in fact to round-off grown by the gas's chaos."""
+    from compare.crossval import comparison, tolerances as tol
+    c = comparison.compare_trajectories(tier1["ref"], tier1["lammps"])
+    assert c.verdict == "agree", comparison.format_table(c)
+    _, dx, step, df = comparison.trajectory_differences(tier1["ref"], tier1["lammps"])
+    in_horizon = tier1["ref"].series["snap_step"][:len(dx)] <= tol.TRAJECTORY_HORIZON
+    assert dx[in_horizon].max() < 1e-9 and df[step <= tol.TRAJECTORY_HORIZON].max() < 1e-8
+    assert tier1["ref"].series["n_contacts"].max() >= 20 and tier1["ref"].series["n_contacts"][0] == 0
+
+
+@lammps
+@pytest.mark.parametrize("change", list(TIER1_CHANGES))
+def test_tier1_catches_a_one_percent_change_in_lammps(tier1, change):
+    """The planted errors: each of k_n, k_s, γ_n, μ_pw 1 % off in LAMMPS's input fails the same check."""
+    from compare.crossval import comparison
+    c = comparison.compare_trajectories(tier1["ref"], tier1[change])
+    assert c.verdict == "disagree", comparison.format_table(c)

@@ -251,16 +251,16 @@ def yade_batch_sweep(bench, runs: list, steps: int, n: int) -> None:
 
 
 def group_lammps(bench) -> None:
-    from compare.bench import lammps as bench_lammps
-    if not bench_lammps.lammps_available():
+    from compare.lammps import engine as lammps
+    if lammps.executable() is None:
         raise RuntimeError("lmp not installed")
-    bench.extra["lammps_version"] = bench_lammps.lammps_version()
+    bench.extra["lammps_version"] = lammps.version()
     for name in bench.cfg["scenes"]:
         scene, _, pk = bench.scene_packing(name)
         steps = bench.cfg["lammps_steps"][name]
         def once() -> float:
             work = Path(tempfile.mkdtemp(dir=bench.work, prefix="lmp-"))
-            r = bench_lammps.run_lammps(work, scene, pk["radius"], pk["pos"], pk["vel"], steps)
+            r = lammps.speed_peer(work, scene, pk["radius"], pk["pos"], pk["vel"], steps)
             if r["atoms"] != len(pk["radius"]):
                 raise RuntimeError(f"LAMMPS lost atoms: {r['atoms']} of {len(pk['radius'])}")
             shutil.rmtree(work, ignore_errors=True)

@@ -23,7 +23,8 @@ Cases:
 * ``sweep-ref`` / ``sweep-yade-batch``: the same 32 short sweep runs, both cores: two ``python3 -m reference batch``
   processes of 16 members each, against ``python3 -m yade_scenes batch TABLE -j 2`` (yade-batch, 32 native jobs);
   wall-clock of the whole command, process start included;
-* ``lammps``: ``lmp -in`` (serial) on the same scenes and packings, a speed peer (see :mod:`compare.bench.lammps`).
+* ``lammps``: ``lmp -in`` (serial) on the same scenes and packings, a speed peer: the input of :mod:`compare.lammps`
+  with one radius class and nothing recorded (:func:`compare.lammps.engine.speed_peer`).
 
 Every timed case runs ``repeat`` times (3, also with ``--quick``) and reports the median wall-clock with the
 minimum and maximum, and the 1-minute load average before and after; rates and ratios come from the medians.

@@ -4,10 +4,12 @@
 (:mod:`.inputs`), starts the run directory with :class:`reference.outputs.Recorder` (``status: running``), runs
 Debian's ``lmp`` there serially, then converts LAMMPS's outputs — ``samples.txt`` (kinetic energy, contacts, wall
 forces) and ``snapshots.dump`` (positions, velocities) — into the Recorder's samples and snapshots and finishes
-the run (``meta.json`` complete, ``series.npz``); the two text outputs are removed once converted, the input, the
+the run (``meta.json`` complete, ``series.npz``); the text outputs are removed once converted, the input, the
 data file and LAMMPS's log stay. Sample k is LAMMPS's step ``start_step + k``: sample 0 is LAMMPS's setup
-evaluation at the initial state, positions are those after the step, velocities full-step (velocity-Verlet), wall
-forces those of the step (``fix wall/gran ... contacts``); ``wall_pos`` where the fixes have the walls
+evaluation at the initial state, positions are those after the step, velocities full-step (velocity-Verlet); the
+wall forces are those computed at the positions the step started from, as the reference's leapfrog and YADE record
+them (LAMMPS's ``fix wall/gran ... contacts`` of the step before: :mod:`.inputs`), so that ``compare runs
+--trajectory`` holds LAMMPS against them step by step; ``wall_pos`` where the fixes have the walls
 (:func:`.mapping.wall_positions`), the phase that of the scene's drive.
 
 A run fails (``status: failed``, :class:`RunFailed`) when ``lmp`` exits non-zero (its ERROR line is the
@@ -39,7 +41,7 @@ from reference.packing import packing_info
 from reference.walls import phase
 
 from . import inputs
-from .mapping import Mapping, map_scene, wall_positions
+from .mapping import Mapping, map_scene, wall_positions, with_truncated_history
 
 LMP = "lmp"
 WORK_DIR = "lammps"  # inside the run directory
@@ -50,8 +52,10 @@ INTEGRATOR = {"name": "velocity-Verlet (LAMMPS fix nve)",
               "velocities": "full step, v_n = v_{n-1/2} + dt a_n / 2",
               "wall_velocity": "exact at t_n (fix wall/gran shear and wiggle)"}
 SAMPLING = {"step0": "LAMMPS's setup evaluation at the initial state", "positions": "after the step",
-            "velocities": "full step (velocity-Verlet)", "wall_force": "computed during the step (fix wall/gran "
-            "contacts, summed over the radius groups)", "n_contacts": "compute contact/atom, halved"}
+            "velocities": "full step (velocity-Verlet)", "wall_force": "computed at the positions the step started "
+            "from, as leapfrog (the reference's, YADE's) records it: LAMMPS's force of the step before (fix "
+            "wall/gran contacts summed over the radius groups; 2 x mean(step before, step) - step)",
+            "kinetic_energy": "full-step velocities", "n_contacts": "compute contact/atom, halved"}
 LOOP_TIME = re.compile(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
 THERMO_STEP = re.compile(r"^\s*(\d+)\s*$")
 LOG_TAIL_LINES = 20
@@ -130,12 +134,28 @@ def describe_status(rc: int) -> str:
     return f"exit code {rc}"
 
 
-def read_samples(path: Path, mapping: Mapping) -> np.ndarray:
-    """``samples.txt`` as an array (T, len(SAMPLE_COLUMNS)), the driven phase's samples in order."""
+def read_table(path: Path, columns: int, start_step: int) -> np.ndarray:
+    """A ``fix ave/time`` file as an array (rows, columns), its steps counted from the driven phase's start."""
     data = np.loadtxt(path, comments="#", ndmin=2)
-    if data.shape[1] != len(inputs.SAMPLE_COLUMNS):
-        raise RunFailed(f"{path}: {data.shape[1]} columns, not {len(inputs.SAMPLE_COLUMNS)}")
-    data[:, 0] -= mapping.start_step
+    if data.shape[1] != columns:
+        raise RunFailed(f"{path}: {data.shape[1]} columns, not {columns}")
+    data[:, 0] -= start_step
+    return data
+
+
+def read_samples(work: Path, mapping: Mapping) -> np.ndarray:
+    """The samples (T, len(SAMPLE_COLUMNS)) with the wall forces of each sample's step as leapfrog records them:
+    computed at the positions the step started from (LAMMPS's forces of the step before; sample 0: the setup's)."""
+    every = mapping.scene["run"]["sample_every"]
+    data = read_table(work / inputs.SAMPLES_FILE, len(inputs.SAMPLE_COLUMNS), mapping.start_step)
+    own = data[:, 3:].copy()
+    if every == 1:
+        data[1:, 3:] = own[:-1]
+    else:
+        pairs = read_table(work / inputs.PAIRS_FILE, 7, mapping.start_step)
+        if not np.array_equal(pairs[:, 0], data[1:len(pairs) + 1, 0]) or len(pairs) != len(data) - 1:
+            raise RunFailed(f"{work / inputs.PAIRS_FILE}: not one row per sample after the first")
+        data[1:, 3:] = 2.0 * pairs[:, 1:] - own[1:]
     return data
 
 
@@ -180,7 +200,7 @@ def convert(mapping: Mapping, work: Path, recorder: Recorder) -> None:
     scene, radius = mapping.scene, mapping.radius
     run = scene["run"]
     steps, dt = run["steps"], run["dt"]
-    samples = read_samples(work / inputs.SAMPLES_FILE, mapping)
+    samples = read_samples(work, mapping)
     snap_steps, snaps = read_snapshots(work / inputs.SNAPSHOTS_FILE, len(radius), mapping.start_step)
     want = np.arange(0, steps + 1, run["sample_every"])
     if len(samples) != len(want) or not np.array_equal(samples[:, 0], want):
@@ -219,6 +239,24 @@ def run_meta(scene: dict, mapping: Mapping, seed, packing: dict, lmp: str, extra
     return meta
 
 
+def speed_peer(work, scene: dict, radius, pos, vel, steps: int) -> dict:
+    """The benchmark's LAMMPS peer (:mod:`compare.bench.cases`): ``scene``'s model with LAMMPS's own history and
+    one radius class (one atom type, three wall fixes: LAMMPS at its own speed, k_n matched at that class's radius
+    only), nothing recorded, in ``work``. Returns LAMMPS's loop time of the ``run`` command (s), its processes,
+    steps and atoms, and the log's tail; raises :class:`LammpsMissing`, :class:`RunFailed`."""
+    lmp = executable()
+    if lmp is None:
+        raise LammpsMissing("LAMMPS is not installed (no lmp)")
+    mapping = map_scene(with_truncated_history(scene), radius, types=1, groups=1)
+    write_files(Path(work), mapping, pos, vel, steps, record=False)
+    log = run_lmp(Path(work), lmp)
+    m = LOOP_TIME.search(log)
+    if m is None:
+        raise RunFailed(f"no loop time in LAMMPS's log: {log[-500:]}")
+    return {"loop_s": float(m.group(1)), "procs": int(m.group(2)), "steps": int(m.group(3)), "atoms": int(m.group(4)),
+            "log_tail": log[-1500:]}
+
+
 def run(scene: dict, packing: dict, out_dir, seed=None, progress=None, extra_meta: dict | None = None) -> dict:
     """Run ``scene`` from ``packing`` (radius, pos, vel and provenance) in LAMMPS into ``out_dir``; returns the
     final meta. ``progress(done, total)`` while LAMMPS runs. Raises :class:`LammpsMissing`, :class:`RunFailed`
@@ -244,6 +282,6 @@ def run(scene: dict, packing: dict, out_dir, seed=None, progress=None, extra_met
                       else f"{type(err).__name__}: {err}")
         raise
     meta = recorder.finish(steps, extra)
-    for name in (inputs.SAMPLES_FILE, inputs.SNAPSHOTS_FILE):  # converted: series.npz holds them
+    for name in (inputs.SAMPLES_FILE, inputs.PAIRS_FILE, inputs.SNAPSHOTS_FILE):  # converted: series.npz holds them
         (work / name).unlink(missing_ok=True)
     return meta

@@ -5,7 +5,11 @@ packing's velocities); :func:`write_input` the script of :mod:`compare.lammps.ma
 pair of types, one ``fix wall/gran`` per wall and radius group, gravity, ``fix nve``, ``fix enforce2d``, and — for a
 run that is recorded — what the run directory needs, every ``sample_every`` steps into ``samples.txt`` (step,
 kinetic energy, twice the particle–particle contacts, the force of each wall on the discs, x and y) and every
-``snapshot_every`` steps into ``snapshots.dump`` (id, x, y, vx, vy), all at full precision. The benchmark writes
+``snapshot_every`` steps into ``snapshots.dump`` (id, x, y, vx, vy), all at full precision. The wall forces of
+a sample are recorded as the reference's and YADE's leapfrog record them, those computed at the positions the
+step started from — in LAMMPS the forces of the step before — so ``force-pairs.txt`` holds, at each sample, the
+mean of the wall forces at the step before and at the sample (``fix ave/time 1 2 N``): twice it minus the
+sample's own is the step before's, to round-off (a sample every step reads the row before). The benchmark writes
 the same input unrecorded (:mod:`compare.bench.cases`). Every value enters as a Python ``repr`` of a float (exact)
 or an integer; names are the project's own: nothing of the scene's text reaches the script but its name, in a
 comment, with line breaks escaped.
@@ -22,7 +26,7 @@ from reference.scenes import WALLS
 from .mapping import Mapping, density3
 
 DATA_FILE, INPUT_FILE = "packing.data", "in.lee1993"
-SAMPLES_FILE, SNAPSHOTS_FILE, LOG_FILE = "samples.txt", "snapshots.dump", "log.lammps"
+SAMPLES_FILE, PAIRS_FILE, SNAPSHOTS_FILE, LOG_FILE = "samples.txt", "force-pairs.txt", "snapshots.dump", "log.lammps"
 SAMPLE_COLUMNS = ("step", "kinetic_energy", "contacts_twice", "F_left_x", "F_left_y", "F_right_x", "F_right_y",
                   "F_bottom_x", "F_bottom_y")
 SNAPSHOT_COLUMNS = ("id", "x", "y", "vx", "vy")
@@ -91,6 +95,9 @@ def record_lines(mapping: Mapping) -> list[str]:
     every = run["sample_every"]
     lines.append(f"fix samples all ave/time {every} 1 {every} c_ke c_contacts {' '.join(names)} file {SAMPLES_FILE} "
                  'format " %.17g"')
+    if every > 1:  # the mean of the wall forces at the step before a sample and at the sample (see the docstring)
+        lines.append(f"fix force_pairs all ave/time 1 2 {every} {' '.join(names)} file {PAIRS_FILE} "
+                     'format " %.17g"')
     lines.append(f"dump snapshots all custom {run['snapshot_every']} {SNAPSHOTS_FILE} {' '.join(SNAPSHOT_COLUMNS)}")
     lines.append("dump_modify snapshots sort id format float %.17g")
     return lines
@@ -106,8 +113,8 @@ def write_input(path: Path, mapping: Mapping, steps: int, record: bool = True) -
     """The input script of ``steps`` driven steps from :data:`DATA_FILE` beside it; ``record``: the outputs of
     :func:`record_lines` (the benchmark times the model without them)."""
     scene = mapping.scene
-    lines = [f"# Lee (1993) scene {one_line(repr(scene['name']))} for LAMMPS's GRANULAR package, written by compare/lammps "
-             "(the mapping: compare/lammps/mapping.py)",
+    lines = [f"# Lee (1993) scene {one_line(repr(scene['name']))} for LAMMPS's GRANULAR package, written by "
+             "compare/lammps (the mapping: compare/lammps/mapping.py)",
              "units cgs", "dimension 2", "boundary f fm p", "atom_style sphere", "atom_modify map array",
              "comm_modify vel yes", "newton off", f"read_data {DATA_FILE}", "pair_style granular"]
     lines += [f"pair_coeff {i} {j} {words}" for i, j, words in mapping.pair_models]

@@ -3,42 +3,44 @@
 A resolved scene and its discs' radii become the parameters of one LAMMPS input (:mod:`compare.lammps.inputs`
 writes it). What each part of Eq. (1) and of the scene's recorded options becomes, and how close it gets:
 
-======================================  ==========================================================  ===========
-Eq. (1) / scene                         LAMMPS                                                      exact?
-======================================  ==========================================================  ===========
-F_n elastic k_n δ^{3/2}, k_n constant   ``pair_style granular``, ``hertz k``: F = k a δ, a =         no: within
-                                        sqrt(R* δ), R* = a_i a_j/(a_i + a_j), so k = k_n/sqrt(R*);  ±(s^½ − 1),
-                                        one atom type per radius class, ``pair_coeff I J`` with     recorded
-                                        R* of the classes' radii (:func:`radius_classes`)
-F_n damping −γ_n m_e v_n                ``damping mass_velocity`` η_n0 = γ_n (η_n = η_n0 m_eff,     yes
-                                        m_eff = m_i m_j/(m_i + m_j); at a wall m_i)
-``options.normal`` literal | clamped    default (F_n may be < 0) | ``limit_damping`` (F_n ≥ 0)      yes
-F_s damping −γ_s m_e v_s                ``tangential linear_history`` x_γ,t = γ_s/γ_n (η_t =        yes (refused
-                                        x_γ,t η_n)                                                  if γ_n = 0
-                                                                                                    < γ_s)
-F_s spring −sign(ds) min(k_s|ds|, μ|F_n|) ``linear_history`` k_t = k_s, μ_s = μ; cap μ_s|F_n| with    truncated
-                                        F_n = elastic + damping (``Fncrit = |Fntot|``); the spring  only: total
-                                        is reset to the cap when it slides                          refused
-``options.shear_history``               ``truncated`` only (the reference's twin of LAMMPS's        —
-                                        history); ``total`` has no LAMMPS counterpart
-walls: a_j = ∞, m_e = m_i, k_n, γ_n,    ``fix wall/gran granular`` with the wall's parameter set    as pairs:
-k_s, μ of the side | bottom set         (xplane 0 / xplane W / yplane 0), one fix per wall and      ±(s_w^½ − 1)
-                                        radius group, k = k_n/sqrt(a) of the group's radius
-sidewall at constant velocity v         ``shear y v`` (the plane's velocity; it stays in place)     yes
-vibrated wall A sin 2πft                ``wiggle y A 1/f``: LAMMPS moves it by A(1 − cos 2πf t')    yes (a whole
-                                        from the step t' = 0 its fix is defined; the fix is made a  number of
-                                        quarter period, 1/(4 f dt) steps, before the run starts and steps)
-                                        the wall placed at rest − A, so it is at A sin 2πft with
-                                        velocity 2πfA cos 2πft (exact, not a difference)
-2-D discs, no rotation                  ``dimension 2``, ``fix enforce2d``, ``fix nve`` (translation no
-                                        only: ω stays 0)
-``options.mass`` disc | sphere          per-atom density ρ_3 = 3ρ/(4a) so that LAMMPS's 4/3 π a³ ρ_3 yes
-                                        = ρπa² (disc) | ρ_3 = ρ (sphere)
-gravity (0, −g)                         ``fix gravity g vector 0 -1 0``                             yes
-integrator                              velocity-Verlet (``fix nve``): the positions of leapfrog,   engine
-                                        forces from x_n and v_{n-1/2}; velocities output at full
-                                        steps
-======================================  ==========================================================  ===========
++-----------------------------+----------------------------------------------------------+----------------------+
+| Eq. (1) / scene             | LAMMPS                                                   | exact?               |
++=============================+==========================================================+======================+
+| F_n elastic k_n δ^{3/2},    | ``pair_style granular`` ``hertz k``: F = k sqrt(R* δ) δ, | within ±(s^½ − 1),   |
+| k_n constant                | R* = a_i a_j/(a_i + a_j): k = k_n/sqrt(R*) per pair of   | recorded (below)     |
+|                             | atom types, a type per radius class                      |                      |
++-----------------------------+----------------------------------------------------------+----------------------+
+| walls: a_j = ∞, m_e = m_i,  | ``fix wall/gran granular``, one per wall and radius      | within ±(s_w^½ − 1)  |
+| the side | bottom set       | group, k = k_n/sqrt(a) of the group's radius             |                      |
++-----------------------------+----------------------------------------------------------+----------------------+
+| −γ_n m_e v_n                | ``damping mass_velocity`` η_n0 = γ_n (η_n0 m_eff)        | yes                  |
++-----------------------------+----------------------------------------------------------+----------------------+
+| ``normal`` literal|clamped | default | ``limit_damping`` (F_n ≥ 0)                   | yes                  |
++-----------------------------+----------------------------------------------------------+----------------------+
+| −γ_s m_e v_s                | ``tangential linear_history`` x_γ,t = γ_s/γ_n            | yes; γ_n = 0 < γ_s   |
+|                             |                                                          | refused              |
++-----------------------------+----------------------------------------------------------+----------------------+
+| −sign(ds) min(k_s|ds|,      | ``linear_history`` k_t = k_s, μ_s = μ, cap μ_s|F_n| with | ``truncated`` only   |
+| μ|F_n|)                     | the damping in F_n (``Fncrit = |Fntot|``), the spring    | (``total`` refused)  |
+|                             | reset to the cap when it slides                          |                      |
++-----------------------------+----------------------------------------------------------+----------------------+
+| sidewall at velocity v      | ``shear y v``: the plane's velocity, it stays in place   | yes                  |
++-----------------------------+----------------------------------------------------------+----------------------+
+| wall at A sin 2πft          | ``wiggle y A 1/f`` moves it by A(1 − cos 2πf t') from    | yes, when 1/(4 f dt) |
+|                             | the step t' = 0 its fix is defined: defined a quarter    | is a whole number    |
+|                             | period before the run, its plane at rest − A, it is at   |                      |
+|                             | A sin 2πft with velocity 2πfA cos 2πft                   |                      |
++-----------------------------+----------------------------------------------------------+----------------------+
+| 2-D discs, no rotation      | ``dimension 2``, ``fix enforce2d``, ``fix nve``          | yes                  |
++-----------------------------+----------------------------------------------------------+----------------------+
+| ``mass`` disc | sphere      | per-atom density ρ_3 = 3ρ/(4a), so that 4/3 π a³ ρ_3 =   | yes                  |
+|                             | ρπa² | ρ_3 = ρ                                           |                      |
++-----------------------------+----------------------------------------------------------+----------------------+
+| gravity (0, −g)             | ``fix gravity g vector 0 -1 0``                          | yes                  |
++-----------------------------+----------------------------------------------------------+----------------------+
+| integrator                  | velocity-Verlet (``fix nve``): leapfrog's positions,     | engine               |
+|                             | forces from x_n and v_{n−1/2}; full-step velocities      |                      |
++-----------------------------+----------------------------------------------------------+----------------------+
 
 **Constant k_n for polydisperse radii.** LAMMPS's Hertz stiffness grows as sqrt(R*) and takes one coefficient per
 pair of atom types; ``hertz/material`` (E, ν) has the same sqrt(R*) and adds nothing. So the discs are sorted into
@@ -46,10 +48,10 @@ radius classes, each class an atom type whose radius r_c is the geometric mean o
 in it; a class spans a factor s² (every radius within a factor s of r_c). Since R* is increasing in each radius
 and homogeneous of degree one, the true R* of any pair lies within a factor s of the classes' R*, and the
 realised stiffness k sqrt(R*_true) = k_n sqrt(R*_true/R*_classes) is within a factor s^{±½} of k_n: the bound
-recorded as ``kn_error_bound``. :data:`TYPE_LIMIT` classes (``pair_coeff`` for every pair of them) keep it below
-1e-3 for the schema's radii; walls need one fix per radius group, and LAMMPS holds at most 32 groups, so the
-wall contacts use :data:`GROUP_LIMIT` coarser groups (unions of consecutive types, ≈ 1 % for the Gaussian
-radii). Monodisperse discs are one class: exact. Per-disc values (the wall error of every disc) are recorded too.
+recorded in meta.json (``lammps.kn_error``). :data:`TYPE_LIMIT` classes (``pair_coeff`` for every pair of them)
+keep it within 0.2 % for any radii in the schema's [0.05, 0.15]; walls need one fix per radius group, and LAMMPS
+holds at most 32 groups, so the wall contacts use :data:`GROUP_LIMIT` coarser groups (unions of consecutive
+types: within 1.0 %). Monodisperse discs are one class: exact. Each disc's own wall error is summarised too.
 
 Refused (:class:`Unsupported`, naming the key): ``options.shear_history = 'total'``; a schedule; a wall moving at
 constant velocity along its own normal or vibrating in two directions at once; a vibration whose quarter period
@@ -164,6 +166,11 @@ def nested_groups(radius: np.ndarray, types: RadiusClasses, limit: int) -> tuple
     return RadiusClasses(index=of_type[types.index], radius=centre, spread=spread), spans
 
 
+def with_truncated_history(scene: dict) -> dict:
+    """``scene`` with ``options.shear_history = 'truncated'``, the one history LAMMPS has (a copy)."""
+    return {**scene, "options": {**scene["options"], "shear_history": "truncated"}}
+
+
 def check_scene(scene: dict) -> None:
     """Raise :class:`Unsupported` naming the key when LAMMPS's granular model cannot run ``scene`` as it says."""
     if scene["options"]["shear_history"] != "truncated":
@@ -202,9 +209,10 @@ def wall_motion(scene: dict, name: str) -> dict:
             axis, amplitude, f = moving[0], w["amplitude"][moving[0]], w["frequency"]
             quarter = 1.0 / (4.0 * f * scene["run"]["dt"])
             if abs(quarter - round(quarter)) > WHOLE_STEPS:
-                raise Unsupported(f"'walls.{name}.frequency' = {f:g}: LAMMPS's wiggle moves a wall by A(1 - cos 2 pi f t) "
-                                  "from the step its fix is defined, so the drive A sin 2 pi f t is that wiggle a quarter "
-                                  f"period later, 1/(4 f run.dt) = {quarter:g} steps, which must be a whole number")
+                raise Unsupported(f"'walls.{name}.frequency' = {f:g}: LAMMPS's wiggle moves a wall by A(1 - cos 2 pi "
+                                  "f t) from the step its fix is defined, so the drive A sin 2 pi f t is that wiggle a "
+                                  f"quarter period later, 1/(4 f run.dt) = {quarter:g} steps, which must be a whole "
+                                  "number")
             out.update(keyword=f"wiggle {AXES[axis]} {amplitude!r} {1.0 / f!r}", quarter=int(round(quarter)),
                        shift=-amplitude if axis == normal else 0.0)
     return out
@@ -277,7 +285,8 @@ class Mapping:
 
     def meta(self) -> dict:
         """The mapping's parameters for meta.json."""
-        return {"types": self.types.count, "type_radius_cm": self.types.radius.tolist(), "type_spread": self.types.spread,
+        return {"types": self.types.count, "type_radius_cm": self.types.radius.tolist(),
+                "type_spread": self.types.spread,
                 "wall_groups": self.groups.count, "group_radius_cm": self.groups.radius.tolist(),
                 "group_types": [[t + 1, u + 1] for t, u in self.group_types], "group_spread": self.groups.spread,
                 "kn_error": self.kn_errors(),
@@ -290,17 +299,18 @@ class Mapping:
                         (", limit_damping" if self.scene["options"]["normal"] == "clamped" else "")}
 
 
-def map_scene(scene: dict, radius) -> Mapping:
-    """The LAMMPS parameters of ``scene`` for discs of ``radius`` (N,); raises :class:`Unsupported`."""
+def map_scene(scene: dict, radius, types: int = TYPE_LIMIT, groups: int = GROUP_LIMIT) -> Mapping:
+    """The LAMMPS parameters of ``scene`` for discs of ``radius`` (N,), with at most ``types`` radius classes and
+    ``groups`` wall groups (the benchmark's speed peer: one of each); raises :class:`Unsupported`."""
     check_scene(scene)
     radius = np.asarray(radius, float)
-    types = radius_classes(radius, TYPE_LIMIT)
-    groups, spans = nested_groups(radius, types, GROUP_LIMIT)
+    classes = radius_classes(radius, types)
+    groups, spans = nested_groups(radius, classes, groups)
     motions = {name: wall_motion(scene, name) for name in WALLS}
     quarter = max(m["quarter"] for m in motions.values())
     every = scene["run"]["snapshot_every"]  # a multiple of sample_every: outputs fall on multiples of both
     start = every * math.ceil(quarter / every) if quarter else 0
-    return Mapping(scene=scene, radius=radius, types=types, groups=groups, group_types=spans, motions=motions,
+    return Mapping(scene=scene, radius=radius, types=classes, groups=groups, group_types=spans, motions=motions,
                    start_step=start)
 
 

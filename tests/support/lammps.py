@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from compare.lammps import engine
+from compare.lammps.mapping import with_truncated_history
 
 REASON = "LAMMPS is not installed (Debian's lammps package: lmp)"
 
@@ -16,15 +17,10 @@ def available() -> bool:
 needs_lammps = pytest.mark.skipif(not available(), reason=REASON)
 
 
-def truncated(scene: dict) -> dict:
-    """``scene`` with LAMMPS's shear history (the reference's ``truncated``), as ``compare lammps run`` gives it."""
-    return {**scene, "options": {**scene["options"], "shear_history": "truncated"}}
-
-
 def run_in_process(scene: dict, out_dir, packing=None) -> tuple[dict, dict]:
     """Run ``scene`` (truncated shear history) in LAMMPS from its explicit start or ``packing``; (meta, series)."""
     from reference.outputs import load_run
     from reference.packing import explicit_packing
-    scene = truncated(scene)
+    scene = with_truncated_history(scene)
     engine.run(scene, packing or explicit_packing(scene), out_dir)
     return load_run(out_dir)
