@@ -12,7 +12,7 @@ mean of the wall forces at the step before and at the sample (``fix ave/time 1 2
 sample's own is the step before's, to round-off (a sample every step reads the row before). The benchmark writes
 the same input unrecorded (:mod:`compare.bench.cases`). Every value enters as a Python ``repr`` of a float (exact)
 or an integer; names are the project's own: nothing of the scene's text reaches the script but its name, in a
-comment, with line breaks escaped.
+comment, as letters, digits and ``_.-`` (:func:`comment_text`).
 """
 from __future__ import annotations
 
@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 
-from reference.commandline import one_line
 from reference.scenes import WALLS
 
 from .mapping import Mapping, density3
@@ -60,9 +59,10 @@ def write_data(path: Path, mapping: Mapping, pos: np.ndarray, vel: np.ndarray) -
 
 
 def wall_fix(mapping: Mapping, name: str, group: int, record: bool) -> str:
-    return (f"fix w_{name}_{group + 1} radius_{group + 1} wall/gran granular {mapping.wall_model(name, group)} "
-            f"{mapping.wall_plane(name)}" + (f" {mapping.motions[name]['keyword']}" if mapping.motions[name]["keyword"]
-                                           else "") + (" contacts" if record else ""))
+    """The ``fix wall/gran`` of wall ``name`` for radius group ``group`` (0-based): its model, plane and motion."""
+    words = [f"fix w_{name}_{group + 1} radius_{group + 1} wall/gran granular", mapping.wall_model(name, group),
+             mapping.wall_plane(name), mapping.motions[name]["keyword"], "contacts" if record else ""]
+    return " ".join(word for word in words if word)
 
 
 def wall_lines(mapping: Mapping, record: bool) -> list[str]:
@@ -103,6 +103,12 @@ def record_lines(mapping: Mapping) -> list[str]:
     return lines
 
 
+def comment_text(text: str) -> str:
+    """``text`` for a comment of the input: letters, digits and ``_.-`` kept, anything else (a ``$`` or ``&`` that
+    LAMMPS would read, a line break) as ``?``."""
+    return "".join(c if c.isascii() and (c.isalnum() or c in "_.-") else "?" for c in text)
+
+
 def progress_every(scene: dict, steps: int) -> int:
     """Steps between the thermo lines that report progress: a multiple of sample_every, about PROGRESS_LINES in all."""
     every = scene["run"]["sample_every"]
@@ -113,7 +119,7 @@ def write_input(path: Path, mapping: Mapping, steps: int, record: bool = True) -
     """The input script of ``steps`` driven steps from :data:`DATA_FILE` beside it; ``record``: the outputs of
     :func:`record_lines` (the benchmark times the model without them)."""
     scene = mapping.scene
-    lines = [f"# Lee (1993) scene {one_line(repr(scene['name']))} for LAMMPS's GRANULAR package, written by "
+    lines = [f"# Lee (1993) scene {comment_text(scene['name'])} for LAMMPS's GRANULAR package, written by "
              "compare/lammps (the mapping: compare/lammps/mapping.py)",
              "units cgs", "dimension 2", "boundary f fm p", "atom_style sphere", "atom_modify map array",
              "comm_modify vel yes", "newton off", f"read_data {DATA_FILE}", "pair_style granular"]
