@@ -22,7 +22,7 @@ from reference.scenes import load_scene
 from reference.walls import positions as lee_wall_positions
 from tests.support.cli import run_module
 from tests.support.impact import explicit_impact_scene, hertz_expectation, impact_dt
-from tests.support.lammps import needs_lammps, run_in_process
+from tests.support.lammps import REASON, available, needs_lammps, run_in_process
 from tests.support.yade_runs import tiny_scene
 
 def lammps(test):
@@ -267,8 +267,8 @@ STEPS = "400"
 def small_runs(tmp_path_factory):
     """A packing of 20 discs in a 1 cm box (seed 2), its LAMMPS run of 400 asym-shear steps through the command
     line, and the reference's lee1993 + leapfrog run (truncated history) from the same packing."""
-    if not engine.executable():
-        pytest.skip("LAMMPS is not installed (Debian's lammps package: lmp)")
+    if not available():
+        pytest.skip(REASON)
     d = tmp_path_factory.mktemp("lammps-cli")
     made = run_module("reference", "pack", "asym-shear", *SMALL, "--seed", "2", "--out", str(d / "p.npz"))
     assert made.returncode == 0, made.stderr
@@ -393,8 +393,8 @@ def tier1_gas(shift_start: bool = False, **overrides) -> dict:
 @pytest.fixture(scope="module")
 def tier1(tmp_path_factory):
     """The reference (lee1993 + leapfrog) and LAMMPS on the tier-1 gas, and LAMMPS with each 1 % change."""
-    if not engine.executable():
-        pytest.skip("LAMMPS is not installed (Debian's lammps package: lmp)")
+    if not available():
+        pytest.skip(REASON)
     from compare.crossval import comparison
     from reference import engine as reference_engine
     from reference.packing import explicit_packing, packing_info
