@@ -322,12 +322,13 @@ def header(scene: dict, law: str, packing: dict, seed, out_name: str, command: s
               f"a snapshot every {run['snapshot_every']}",
               "", f"{WRITTEN_BY}{command}", "",
               f"Run it (OUT, the first argument, is the run directory it writes; default {shlex.quote(out_name)}):",
-              f"    yade {script} OUT",
-              "        GUI: shows the discs, writes OUT after the last step",
+              f"    unshare -rn yade {script} OUT",
+              "        GUI: shows the discs, writes OUT after the last step (in a private network namespace:",
+              "        see below)",
               f"    yade -n -x {script} OUT",
               "        no GUI, exits at the end (status 1 when the run fails)",
               f"    unshare -rn yade -n -x {script} OUT",
-              "        the same in a private network namespace: the yade launcher always opens a Python prompt",
+              "        no GUI, in a private network namespace: the yade launcher always opens a Python prompt",
               "        (port 9000) and an XMLRPC server (port 21000, no authentication) on 0.0.0.0",
               f"    /usr/bin/python3 {script} OUT",
               "        YADE imported as a module: no launcher, no network servers",
@@ -421,5 +422,5 @@ def script_command(args) -> int:
         sys.stderr.write(f"error: --out {out}: {err.strerror}\n")
         return EXIT_BAD_INPUT
     print(f"{out}: {scene['name']} yade/{law}, {len(packing['radius'])} discs, {scene['run']['steps']} steps "
-          f"(run it: yade -n -x {out} OUT, or /usr/bin/python3 {out} OUT)")
+          f"(run it: unshare -rn yade -n -x {out} OUT, or /usr/bin/python3 {out} OUT)")
     return 0
