@@ -56,7 +56,7 @@ PRESETS = (
            "4 cm box of 240 discs (Fig. 2's layer depth), the preset's 40 cycles, the first 10 excluded"),
     Preset("vibrated-bottom", "vibrated-bottom", SMALL_VIBRATED, 6, Budget(40.0, 64),
            "4 cm box of 240 discs (Fig. 2's layer depth), the preset's 40 cycles, the first 10 excluded"),
-    Preset("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5}, 6, Budget(150.0, 192),
+    Preset("sym-shear", "sym-shear", {"run.travel": 3.0, "observables.transient_travel": 1.5}, 6, Budget(20.0, 32),
            "the scene's 1 cm/s, 3 cm of travel (60 000 steps), window the last 1.5 cm"),
     Preset("asym-shear, v_s = 0.2", "asym-shear", {}, 4,
            Budget(30.0, 16, {"yade-lee": 2, "ref-lf-half": 4, "ref-gear-half": 4}),
