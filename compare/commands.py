@@ -57,7 +57,7 @@ def sweep(parser: argparse.ArgumentParser) -> None:
                         help="which engine runs the table's jobs: " + " | ".join(ENGINES))
     parser.add_argument("--law", choices=("lee1993", "hertz-mindlin"),
                         help="contact law (default: the table's 'law' column; for a sweep TOML lee1993 with the "
-                             "reference, hertz-mindlin with YADE)")
+                             "reference and LAMMPS, hertz-mindlin with YADE; LAMMPS runs lee1993 only)")
     parser.add_argument("--executor", default="local", metavar="local|yade-batch|dask[=ADDRESS]",
                         help="local: thread pool of subprocesses (default); yade-batch: YADE's batch runner "
                              "(engine yade); dask: a distributed scheduler at ADDRESS, or a loopback LocalCluster")

@@ -1,10 +1,16 @@
-"""The benchmark's measured cost of YADE's exact-Eq. (1) hook against YADE's native law, for the code that plans by it.
+"""The benchmark's measured cost of YADE's exact-Eq. (1) hook against YADE's native law, and the measured speed of
+a LAMMPS job, for the code that plans by them.
 
 The numbers are in ``compare/bench/measured.json`` (:data:`MEASURED`), one entry per scene: the particle-steps/s
 of ``yade-native`` and ``yade-lee`` (``python3 -m yade_scenes run --law hertz-mindlin|lee1993``, one core, the
 same packing) and their ratio, with the date, machine and load of the run and where the numbers come from.
 ``python3 -m compare bench`` rewrites a scene's entry whenever a full-size run measures both cases on it
 (:func:`record`, called by :mod:`compare.bench.suite`); compare/BENCHMARKS.md is the full report of such a run.
+
+The file's ``lammps_jobs`` (:func:`lammps_cost`) are the particle-steps/s of whole LAMMPS jobs (``python3 -m compare
+lammps run``: the job's wall-clock from its meta.json, LAMMPS's start and the conversion of its outputs included),
+written by hand from the runs its ``source`` names; the benchmark keeps them (its LAMMPS case is a speed peer with
+one radius class and nothing recorded, not a job). The scheduler weighs a LAMMPS task by them.
 
 Every place that needs the hook's cost reads it through :func:`hook_cost`: the scheduling weight of a task
 (:func:`compare.execution.jobs.task_cost`), the CPU minutes xval gives for a preset it does not run with the hook
@@ -51,6 +57,20 @@ class HookCost:
         return 1.0 / self.ratio
 
 
+@dataclass(frozen=True)
+class LammpsCost:
+    """The measured speed of LAMMPS jobs on one scene."""
+
+    scene: str
+    """The scene (with the protocol overrides its entry names) the number is for."""
+    n: int
+    """Discs in that run."""
+    rate: float
+    """Particle-steps/s of a whole ``compare lammps run`` job (its meta.json's wall_clock_s), one core."""
+    date: str
+    """When it was measured."""
+
+
 @lru_cache(maxsize=None)
 def read(path: Path = MEASURED) -> dict:
     """The measured file (cached: it is read once per process)."""
@@ -68,6 +88,15 @@ def hook_cost(scene: str | None = None, path: Path = MEASURED) -> HookCost:
     e = entries[name]
     return HookCost(name, int(e["N"]), float(e["yade_native_particle_steps_per_s"]),
                     float(e["yade_lee_particle_steps_per_s"]), float(e["yade_lee_over_native"]), str(e["date"]))
+
+
+def lammps_cost(scene: str | None = None, path: Path = MEASURED) -> LammpsCost:
+    """LAMMPS's measured job speed on ``scene`` when measured there; for any other scene (or None) the slowest
+    measured one (a schedule never takes LAMMPS for cheaper than measured)."""
+    entries = read(Path(path))["lammps_jobs"]
+    name = scene if scene in entries else min(entries, key=lambda s: entries[s]["particle_steps_per_s"])
+    e = entries[name]
+    return LammpsCost(name, int(e["N"]), float(e["particle_steps_per_s"]), str(e["date"]))
 
 
 def entries_of(cases: list[dict], machine: dict) -> dict:
@@ -93,17 +122,17 @@ def entries_of(cases: list[dict], machine: dict) -> dict:
 
 
 def record(cases: list[dict], machine: dict, path: Path = MEASURED) -> list[str]:
-    """Write the entries of the scenes these cases measured into ``path`` (other scenes' entries are kept); the
-    scenes written."""
+    """Write the entries of the scenes these cases measured into ``path`` (other scenes' entries, and the file's
+    other tables, are kept); the scenes written."""
     new = entries_of(cases, machine)
     if not new:
         return []
     path = Path(path)
     try:
-        scenes = json.loads(path.read_text()).get("scenes", {})
+        old = json.loads(path.read_text())
     except (OSError, ValueError):
-        scenes = {}
+        old = {}
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"about": ABOUT, "scenes": {**scenes, **new}}, indent=1) + "\n")
+    path.write_text(json.dumps({**old, "about": ABOUT, "scenes": {**old.get("scenes", {}), **new}}, indent=1) + "\n")
     read.cache_clear()
     return sorted(new)

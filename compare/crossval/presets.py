@@ -1,5 +1,6 @@
 """Tier 2 of every preset (``compare xval-all``, compare/reproduction/XVAL.md): the questions of
-:data:`compare.crossval.questions.PRESET_QUESTIONS` on each of :data:`PRESETS`, seeds sized by power within each
+:data:`compare.crossval.questions.PRESET_QUESTIONS` (or those ``--questions`` names, e.g. the LAMMPS ones of
+:data:`compare.crossval.questions.LAMMPS_QUESTIONS`) on each of :data:`PRESETS`, seeds sized by power within each
 preset's budget.
 
 Protocols. Power comes from seeds, not from longer windows: the seed spread of a time mean is a property of the
@@ -13,6 +14,14 @@ the first 10 excluded. Each preset starts from a pilot of a few seeds and grows 
 most seeds, caps per set) is what one invocation may spend on it, chosen so that the whole table fits in about
 two hours on 2 cores. Runs found complete in ``--out`` are reused, so a second invocation with the same
 ``--out`` only adds what the first could not.
+
+The LAMMPS questions are not among the default six: they add two sets, ``lammps`` and ``ref-lf-trunc``. Measured
+(compare/bench/measured.json, ``lammps_jobs``; a load of 7 on 2 cores), a LAMMPS seed costs 4.2 s at 'asym-shear,
+v_s = 10' and 25 s at 'vibrated-box' at these protocols, ~21 s at sym-shear and ~3.5 min at 'asym-shear, v_s = 0.2'
+by the same particle-steps/s; ref-lf-trunc costs what ref-lf does. At the seeds of ref-lf that the present table
+ran (48, 64, 39, 23, 24 and 4, in the order of :data:`PRESETS`) that is ~3 + 5 + 16 + 10 + 8 + 14 ≈ 56 core-minutes
+of LAMMPS and ~9 of the reference, before the seeds by power of the two new questions (served after the six,
+within the same budgets).
 """
 from __future__ import annotations
 
@@ -21,7 +30,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from compare.crossval.questions import PRESET_QUESTIONS, PRESET_SETS, Asked, Budget, ask
+from compare.crossval.questions import PRESET_QUESTIONS, PRESET_SETS, Asked, Budget, Question, ask
 from compare.crossval.result import XvalSettings
 from compare.crossval.xval import HEAP_CYCLES, log, settings, short_vibration
 from compare.measured import hook_cost
@@ -94,8 +103,9 @@ def run_root(out: Path, label: str) -> Path:
     return Path(out) / label.replace(" ", "").replace(",", "_").replace("=", "")
 
 
-def answer_preset(preset: Preset, out: Path, parallel: int = 2) -> PresetResult:
-    """Run and compare every question of one preset (seeds by power within its budget)."""
+def answer_preset(preset: Preset, out: Path, parallel: int = 2,
+                  questions: tuple[Question, ...] = PRESET_QUESTIONS) -> PresetResult:
+    """Run and compare the ``questions`` of one preset (seeds by power within its budget)."""
     t0, cpu0 = time.perf_counter(), cpu_seconds()
     cfg = settings(preset.scene, False, preset.pilot, None, preset.overrides)
     over = {**cfg.overrides, "run.steps": cfg.steps}
@@ -104,21 +114,22 @@ def answer_preset(preset: Preset, out: Path, parallel: int = 2) -> PresetResult:
         log(f"{preset.label}: heap angle not compared (fewer than {HEAP_CYCLES} cycles)")
     log(f"{preset.label}: pilot {preset.pilot} seeds; budget {preset.budget.core_minutes:g} core-min, at most "
         f"{preset.budget.max_seeds} seeds")
-    asked = ask(preset.scene, PRESET_SETS, PRESET_QUESTIONS, over, run_root(out, preset.label), preset.pilot,
+    asked = ask(preset.scene, PRESET_SETS, questions, over, run_root(out, preset.label), preset.pilot,
                 parallel, skip, preset.budget, log)
     cfg.seeds = list(range(1, max(a.seeds for a in asked.answers.values()) + 1))
     return PresetResult(preset, cfg, asked, not skip, (time.perf_counter() - t0) / 60,
                         (cpu_seconds() - cpu0) / 60)
 
 
-def cross_validate_all(out: Path, parallel: int = 2, only: list[str] | None = None, done=None) -> list[PresetResult]:
-    """Every preset of :data:`PRESETS` (``only`` these labels), in order; ``done(results)`` after each, so that
-    the table of what is finished can be written."""
+def cross_validate_all(out: Path, parallel: int = 2, only: list[str] | None = None, done=None,
+                       questions: tuple[Question, ...] = PRESET_QUESTIONS) -> list[PresetResult]:
+    """The ``questions`` of every preset of :data:`PRESETS` (``only`` these labels), in order; ``done(results)``
+    after each, so that the table of what is finished can be written."""
     results = []
     for preset in PRESETS:
         if only and preset.label not in only:
             continue
-        results.append(answer_preset(preset, out, parallel))
+        results.append(answer_preset(preset, out, parallel, questions))
         if done is not None:
             done(results)
     return results

@@ -19,6 +19,22 @@ of :data:`PRESET_SETS`:
   fast native law (a different model: radius-dependent stiffness, δ^¼ damping, truncated incremental shear);
 * *integrator* — the reference's Eq. (1) with Gear against leapfrog, at the paper's dt and at dt/2;
 * *time step* — leapfrog at dt against dt/2, and Gear at dt against dt/2: is the paper's dt converged for each?
+
+LAMMPS, the third engine, has questions of its own (:data:`LAMMPS_QUESTIONS`, asked on demand: ``compare xval-all
+--questions``), from two more sets: ``lammps`` (LAMMPS's Eq. (1), ``compare lammps run``) and ``ref-lf-trunc`` (the
+reference's Eq. (1) + leapfrog with ``options.shear_history = truncated``, the reading of Eq. (1) that LAMMPS's
+``linear_history`` spring is):
+
+* *lammps-engine* — ref-lf-trunc against lammps: the same model but for LAMMPS's radius classes (≤ 0.2 % in a pair's
+  Hertz stiffness, ≤ 1 % at a wall) and velocity-Verlet for leapfrog (the same positions), so these must agree;
+* *lammps-vs-yade-native* — lammps against YADE's native Hertz–Mindlin; with *law* (the reference against it) the
+  three engines' view of each preset (XVAL.md, "Three engines").
+
+Their cost: a LAMMPS job takes 4.2 s a seed at 'asym-shear, v_s = 10' (150 discs, 12 000 steps) and 25 s at
+'vibrated-box' (240 discs, 40 000 steps), measured on this 2-core machine at a load of 7 (compare/bench/measured.json,
+``lammps_jobs``): ~430 000 particle-steps/s, so ~21 s at sym-shear (60 000 steps) and ~3.5 min at 'asym-shear,
+v_s = 0.2' (600 000 steps) — 2–4× a YADE native run and 3–10× a batched reference run of the same seed, ref-lf-trunc
+costing what ref-lf does.
 """
 from __future__ import annotations
 
@@ -43,12 +59,17 @@ class RunSet:
     law: str
     integrator: str = "leapfrog"
     dt_factor: float = 1.0
+    overrides: tuple = ()
+    """(dotted key, value) scene overrides of this set, e.g. (('options.shear_history', 'truncated'),)."""
 
     @property
     def label(self) -> str:
-        """E.g. 'reference lee1993+gear5 at dt/2', 'YADE hertz-mindlin'."""
-        name = f"YADE {self.law}" if self.engine == "yade" else f"reference {self.law}+{self.integrator}"
-        return name + ("" if self.dt_factor == 1 else f" at dt/{1 / self.dt_factor:g}")
+        """E.g. 'reference lee1993+gear5 at dt/2', 'YADE hertz-mindlin', 'LAMMPS lee1993, truncated shear history'."""
+        name = {"yade": f"YADE {self.law}", "lammps": f"LAMMPS {self.law}"}.get(
+            self.engine, f"reference {self.law}+{self.integrator}")
+        history = dict(self.overrides).get("options.shear_history")
+        return (name + ("" if self.dt_factor == 1 else f" at dt/{1 / self.dt_factor:g}")
+                + (f", {history} shear history" if history else ""))
 
 
 @dataclass(frozen=True)
@@ -63,6 +84,7 @@ class Question:
     rows: tuple | None = None
 
 
+TRUNCATED = (("options.shear_history", "truncated"),)  # LAMMPS's one shear history (compare/lammps/mapping.py)
 PRESET_SETS = {s.key: s for s in (
     RunSet("ref-lf", "reference", "lee1993", "leapfrog"),
     RunSet("yade-lee", "yade", "lee1993"),
@@ -70,6 +92,8 @@ PRESET_SETS = {s.key: s for s in (
     RunSet("ref-gear", "reference", "lee1993", "gear5"),
     RunSet("ref-lf-half", "reference", "lee1993", "leapfrog", 0.5),
     RunSet("ref-gear-half", "reference", "lee1993", "gear5", 0.5),
+    RunSet("ref-lf-trunc", "reference", "lee1993", "leapfrog", overrides=TRUNCATED),
+    RunSet("lammps", "lammps", "lee1993", "velocity-verlet", overrides=TRUNCATED),
 )}
 PRESET_QUESTIONS = (
     Question("engine", "engine: reference Eq. (1) + leapfrog vs YADE Eq. (1)", "ref-lf", "yade-lee"),
@@ -80,6 +104,13 @@ PRESET_QUESTIONS = (
     Question("leapfrog-dt", "time step, leapfrog: dt vs dt/2 (reference Eq. (1))", "ref-lf", "ref-lf-half"),
     Question("gear-dt", "time step, Gear: dt vs dt/2 (reference Eq. (1))", "ref-gear", "ref-gear-half"),
 )
+LAMMPS_QUESTIONS = (
+    Question("lammps-engine", "LAMMPS engine: reference Eq. (1) + leapfrog, truncated shear history, vs LAMMPS Eq. (1)",
+             "ref-lf-trunc", "lammps"),
+    Question("lammps-vs-yade-native", "three engines: LAMMPS Eq. (1) vs YADE native Hertz–Mindlin", "lammps",
+             "yade-hm"),
+)
+QUESTIONS = {q.key: q for q in PRESET_QUESTIONS + LAMMPS_QUESTIONS}  # every question xval-all can ask, by key
 
 
 @dataclass(frozen=True)
@@ -138,9 +169,11 @@ class Asked:
 
 
 def set_overrides(run_set: RunSet, scene_name: str, over: dict) -> dict:
-    """The overrides of ``run_set``: ``over`` (which gives run.steps), and at dt_factor ≠ 1 the time step scaled
-    with every step count that keeps the same times (run length, sampling, snapshots, checkpoints, transient and
-    window in steps: the same series at the same times, with 1/dt_factor as many steps between samples)."""
+    """The overrides of ``run_set``: ``over`` (which gives run.steps) with the set's own, and at dt_factor ≠ 1 the
+    time step scaled with every step count that keeps the same times (run length, sampling, snapshots, checkpoints,
+    transient and window in steps: the same series at the same times, with 1/dt_factor as many steps between
+    samples)."""
+    over = {**over, **dict(run_set.overrides)}
     if run_set.dt_factor == 1:
         return dict(over)
     scene = load_scene(scene_name, over)

@@ -4,7 +4,7 @@ Each runs only the jobs not done; a task that leaves a job undone is retried onc
 without losing other jobs.
 
 * ``local``: :func:`compare.execution.jobs.execute` — reference jobs batched into vectorised tasks (``python3 -m
-  reference batch``), YADE jobs one subprocess each, ``workers`` at a time.
+  reference batch``), YADE and LAMMPS jobs one subprocess each, ``workers`` at a time.
 * ``yade-batch`` (engine yade only): the jobs not done are written as a table whose ``out`` column holds their
   run directories, and run by :func:`yade_scenes.batch.launch.run_batch` (yade-batch inside ``unshare -rn``);
   each run directory gets the shared packing file first, so the reference and YADE start from the same one.
@@ -171,7 +171,7 @@ def dask_packings(client, todo: list[Job], root: Path, log_dir: Path) -> int:
 
 def execute_dask(jobs: list[Job], root: Path, workers: int = 2, address=None,
                  batch_size: int | None = None) -> Execution:
-    """Run the jobs not done as dask tasks (packings first, then reference batches and YADE runs).
+    """Run the jobs not done as dask tasks (packings first, then reference batches, YADE and LAMMPS runs).
 
     ``address``: a scheduler address, an existing ``distributed.Client`` (left open), or None for a new
     LocalCluster (closed at the end). A task that fails or leaves a job undone is resubmitted once.

@@ -2,14 +2,17 @@
 
 A :class:`Job` names the engine, law, scene, overrides and seed. Its run directory and its packing file
 follow from that spec alone, so a sweep or a reproduction that is interrupted and started again finds the
-runs it already finished (``status: complete``) and skips them. Both engines start from the same packing
+runs it already finished (``status: complete``) and skips them. Every engine starts from the same packing
 file for the same (scene parameters, seed). Reference jobs that can share a vectorised step are batched.
 
 Execution: :func:`execute` makes the missing packings, then runs the subprocess tasks of :func:`tasks` —
-reference batches (``python3 -m reference batch``) and YADE runs (``python3 -m yade_scenes run``) — ``workers``
+reference batches (``python3 -m reference batch``), YADE runs (``python3 -m yade_scenes run``) and LAMMPS runs
+(``python3 -m compare lammps run``, law lee1993 with the truncated shear history, the one LAMMPS has) — ``workers``
 at a time; a failed job is retried once, and failures are reported without losing the other jobs; a job that blew up
 in an earlier invocation is reported failed again without running (a blow-up is deterministic). No child
-outlives this process, and a Ctrl-C or SIGTERM stops them all at once, their runs resumable (:class:`Children`).
+outlives this process, and a Ctrl-C or SIGTERM stops them all at once, their runs resumable (:class:`Children`)
+— except LAMMPS's: a LAMMPS run has no ``--resume``, so one that was stopped is marked failed, and the next
+invocation clears its run directory and runs it again from its start (:func:`tasks`).
 The sweep executors (:mod:`compare.execution.executors`) run the same tasks elsewhere (dask, yade-batch).
 """
 from __future__ import annotations
@@ -28,24 +31,32 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
-from compare.measured import hook_cost
+from compare.measured import hook_cost, lammps_cost
 from reference.commandline import child_dies_with_us
 from reference.outputs import RunIncomplete, read_meta
 from reference.scenes import load_scene, unordered
+from reference.scenes.schema import SCHEMA
 
 PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable  # Debian's, with YADE
 ROOT = Path(__file__).resolve().parents[2]  # the project root, above compare/execution/
 MAX_BATCH_PARTICLES = 6000
-ENGINES = ("reference", "yade")  # the engine names a run directory's meta.json records
+ENGINES = ("reference", "yade", "lammps")  # the engine names a run directory's meta.json records
 # Scene parts that shape the settled packing (walls are fixed while settling; run length does not matter).
 PACKING_KEYS = ("box", "particles", "contact", "gravity", "packing", "options")
+# Overrides inside PACKING_KEYS that do not shape it: settling uses the truncated shear spring whatever the scene
+# says (reference.packing.SETTLE_SHEAR_HISTORY), so runs that differ in options.shear_history alone (a LAMMPS job
+# and the reference's 'total' run of its scene point) share one packing file.
+SETTLING_IGNORES = ("options.shear_history",)
+LAMMPS_HISTORY = "truncated"  # LAMMPS's linear_history spring, reset at the Coulomb cap (compare/lammps/mapping.py)
 BLOWUP = "BlowUp"  # how both engines' meta.json "error" starts when a run blew up (reference.outputs)
 
 
 @dataclass(frozen=True)
 class Job:
-    """One run: ``engine`` is 'reference' or 'yade'; ``overrides`` a sorted tuple of (dotted key, JSON value),
-    those replaced by a later key of the same length dropped (:func:`reference.scenes.unordered`)."""
+    """One run: ``engine`` is one of :data:`ENGINES`; ``overrides`` a sorted tuple of (dotted key, JSON value),
+    those replaced by a later key of the same length dropped (:func:`reference.scenes.unordered`). A LAMMPS job
+    carries ``options.shear_history = 'truncated'`` unless its overrides give it (LAMMPS's one history; 'total'
+    is refused by ``compare lammps run``)."""
 
     engine: str
     law: str
@@ -57,9 +68,11 @@ class Job:
 
     @staticmethod
     def make(engine, law, scene, seed, overrides=None, integrator="gear5", label="base") -> "Job":
-        items = tuple(sorted((k, json.dumps(v)) for k, v in unordered(overrides or {}).items()))
-        if engine == "yade":
-            integrator = "leapfrog"
+        overrides = unordered(overrides or {})
+        if engine == "lammps":
+            overrides = {SETTLING_IGNORES[0]: LAMMPS_HISTORY, **overrides}
+        items = tuple(sorted((k, json.dumps(v)) for k, v in overrides.items()))
+        integrator = {"yade": "leapfrog", "lammps": "velocity-verlet"}.get(engine, integrator)
         return Job(engine, law, scene, int(seed), items, integrator, label)
 
     @property
@@ -84,8 +97,15 @@ class Job:
         return Path(root) / "runs" / Path(self.scene).stem / engine / f"{safe}-s{self.seed}-{self.key()}"
 
     def packing_file(self, root: Path) -> Path:
+        """The packing file of this job's (packing-shaping scene parts, seed): those of :data:`PACKING_KEYS` but
+        :data:`SETTLING_IGNORES`, each of which counts at its schema default (so the names of files made before it
+        was ignored stay valid)."""
         scene = self.resolved()
-        part = json.dumps({k: scene[k] for k in PACKING_KEYS}, sort_keys=True)
+        shaping = {k: scene[k] for k in PACKING_KEYS}
+        for key in SETTLING_IGNORES:
+            table, name = key.split(".")
+            shaping[table] = {**shaping[table], name: SCHEMA[table][name].default}
+        part = json.dumps(shaping, sort_keys=True)
         digest = hashlib.sha256(part.encode()).hexdigest()[:10]
         return Path(root) / "packings" / f"{digest}-s{self.seed}.npz"  # shared by scenes that settle alike
 
@@ -159,11 +179,16 @@ def reference_batches(jobs: list[Job], batch_size: int | None = None) -> list[li
 
 
 def tasks(todo: list[Job], root: Path, batch_size: int | None = None) -> list[tuple[list[Job], list[str]]]:
-    """The subprocess tasks that run ``todo``: (jobs, command), reference batches and one per YADE job,
-    longest first (keeps every worker busy to the end)."""
+    """The subprocess tasks that run ``todo``: (jobs, command), reference batches and one per YADE or LAMMPS job,
+    longest first (keeps every worker busy to the end). A LAMMPS job's run directory left incomplete by an
+    earlier invocation (stopped, hence marked failed: LAMMPS has no --resume) is cleared first
+    (:func:`clear_failed`), so that its run starts again from the packing."""
     out = [(batch, batch_command(batch, root))
            for batch in reference_batches([j for j in todo if j.engine == "reference"], batch_size)]
     out += [([j], yade_command(j, root)) for j in todo if j.engine == "yade"]
+    lammps = [j for j in todo if j.engine == "lammps"]
+    clear_failed(lammps, root)
+    out += [([j], lammps_command(j, root)) for j in lammps]
     out.sort(key=lambda t: -task_cost(t[0]))
     return out
 
@@ -201,17 +226,25 @@ def yade_command(job: Job, root: Path) -> list[str]:
             "--packing", str(job.packing_file(root)), "--out", str(job.run_dir(root)), "--quiet"] + set_options(job)
 
 
+def lammps_command(job: Job, root: Path) -> list[str]:
+    """The command that runs one LAMMPS job from its packing file (``compare lammps run``; law lee1993)."""
+    return [PYTHON, "-m", "compare", "lammps", "run", job.scene, "--law", job.law, "--seed", str(job.seed),
+            "--packing", str(job.packing_file(root)), "--out", str(job.run_dir(root)), "--quiet"] + set_options(job)
+
+
 def pack_command(job: Job, root: Path) -> list[str]:
     """The command that settles ``job``'s packing file, from the overrides that shape it only (those of
-    :data:`PACKING_KEYS`, the file's digest): runs that share the file settle it alike whichever of them makes
-    it, e.g. at the scene's own dt when one of them steps at half of it."""
+    :data:`PACKING_KEYS` but :data:`SETTLING_IGNORES`, the file's digest): runs that share the file settle it
+    alike whichever of them makes it, e.g. at the scene's own dt when one of them steps at half of it."""
     return [PYTHON, "-m", "reference", "pack", job.scene, "--seed", str(job.seed), "--out",
-            str(job.packing_file(root))] + set_options(job, PACKING_KEYS)
+            str(job.packing_file(root))] + set_options(job, PACKING_KEYS, SETTLING_IGNORES)
 
 
-def set_options(job: Job, tables: tuple | None = None) -> list[str]:
-    """``--set KEY=VALUE`` for each of the job's overrides (only those of these scene ``tables`` when given)."""
-    return [word for key, value in job.override_dict.items() if tables is None or key.split(".")[0] in tables
+def set_options(job: Job, tables: tuple | None = None, leave_out: tuple = ()) -> list[str]:
+    """``--set KEY=VALUE`` for each of the job's overrides (only those of these scene ``tables`` when given; none
+    of the keys ``leave_out``)."""
+    return [word for key, value in job.override_dict.items()
+            if (tables is None or key.split(".")[0] in tables) and key not in leave_out
             for word in ("--set", f"{key}={toml_value(value)}")]
 
 
@@ -225,7 +258,7 @@ def toml_value(value) -> str:
 
 
 def run_task(jobs: list[Job], command: list[str], root: Path, log_dir: Path) -> list[Outcome]:
-    """Run one subprocess task (a reference batch or one YADE job). Jobs left undone are retried once; the
+    """Run one subprocess task (a reference batch, one YADE or one LAMMPS job). Jobs left undone are retried once; the
     members of a failed batch are retried one by one, so that one diverging system cannot sink the others."""
     started = time.perf_counter()
     rc, log = run_logged(command, log_dir / f"{jobs[0].key()}.log")
@@ -381,11 +414,21 @@ def task_outcomes(future, batch: list[Job], root: Path) -> list[Outcome]:
 
 
 def task_cost(jobs: list[Job]) -> float:
-    """Rough relative cost of a task, for scheduling: a YADE lee1993 run weighs the exact-Eq. (1) hook's measured
-    slowdown against the native law (:func:`compare.measured.hook_cost`, compare/BENCHMARKS.md)."""
+    """Rough relative cost of a task, for scheduling, a YADE native run weighing 1 per step and sqrt(disc): a YADE
+    lee1993 run weighs the exact-Eq. (1) hook's measured slowdown against the native law
+    (:func:`compare.measured.hook_cost`, compare/BENCHMARKS.md), a LAMMPS run the native law's speed over LAMMPS's
+    measured job speed (:func:`compare.measured.lammps_cost`)."""
     first = jobs[0]
-    slow = hook_cost(first.scene).slowdown if first.engine == "yade" and first.law == "lee1993" else 1.0
-    return slow * first.resolved()["run"]["steps"] * sum(j.resolved()["box"]["n"] for j in jobs) ** 0.5
+    return engine_weight(first) * first.resolved()["run"]["steps"] * sum(j.resolved()["box"]["n"] for j in jobs) ** 0.5
+
+
+def engine_weight(job: Job) -> float:
+    """The cost of a step of ``job``'s engine and law relative to YADE's native law (the reference counts as 1)."""
+    if job.engine == "yade" and job.law == "lee1993":
+        return hook_cost(job.scene).slowdown
+    if job.engine == "lammps":
+        return hook_cost(job.scene).native / lammps_cost(job.scene).rate
+    return 1.0
 
 
 def pack_in_subprocess(job: Job, root: Path, log_dir: Path) -> Path:

@@ -1,7 +1,7 @@
 """Parameter sweeps from the command line: a yade-batch table (or a sweep TOML) → jobs → an executor → one
 results table and a plot.
 
-Usage: ``/usr/bin/python3 -m compare sweep SOURCE... --engine reference|yade [--law L]
+Usage: ``/usr/bin/python3 -m compare sweep SOURCE... --engine reference|yade|lammps [--law L]
 --executor local|yade-batch|dask[=ADDRESS] --out DIR`` (also ``/usr/bin/python3 -m compare.execution.sweep ...``).
 
 SOURCE is a yade-batch table (:mod:`yade_scenes.batch.tables`: columns description, sweep, point, label, seed,

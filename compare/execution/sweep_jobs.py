@@ -4,7 +4,7 @@ A table (format and its one reader: :mod:`yade_scenes.batch.tables`) has one lin
 line becomes a Job: scene = the sweep's base, overrides = :func:`reference.scenes.point_overrides`
 (the sweep's ``set``, the point's ``set``, then ``run.steps`` and a transient of half of it when the line's
 ``steps`` > 0), the line's seed
-and label; the law is the one asked for, else the line's, else the engine's default. The run directory and
+and label; the law is the one asked for, else the line's, else the engine's default (LAMMPS: lee1993, its one). The run directory and
 packing follow from the job alone, so a sweep started again skips every finished run, whatever executor ran
 it before. The table's ``out`` column is not used: run directories always live under the sweep directory.
 """
@@ -19,7 +19,8 @@ from compare.execution.jobs import ENGINES, Job
 from reference.scenes import SWEEPS, SceneError, load_sweep, point_overrides
 from yade_scenes.batch.tables import TableError, format_table, read_table, table_rows
 
-DEFAULT_LAW = {"reference": "lee1993", "yade": "hertz-mindlin"}
+DEFAULT_LAW = {"reference": "lee1993", "yade": "hertz-mindlin", "lammps": "lee1993"}
+ONE_LAW = {"lammps": "lee1993"}  # engines that run one law only (compare lammps run --law)
 
 
 class SweepError(ValueError):
@@ -90,7 +91,11 @@ def row_job(row: dict, engine: str, law: str | None = None) -> Job:
     if label != point["label"]:
         raise SweepError(f"{where}: label {label!r} is not point {index}'s label {point['label']!r} in sweep "
                          f"{row['sweep']}: regenerate the table")
-    job = Job.make(engine, law or row.get("law") or DEFAULT_LAW[engine], sweep["base"], int(row["seed"]),
+    law = law or row.get("law") or DEFAULT_LAW[engine]
+    if ONE_LAW.get(engine, law) != law:
+        raise SweepError(f"{where}: law {law} cannot run in {engine}, which runs {ONE_LAW[engine]} only: give --law "
+                         f"{ONE_LAW[engine]}")
+    job = Job.make(engine, law, sweep["base"], int(row["seed"]),
                    point_overrides(sweep, index, int(row.get("steps", 0) or 0)), label=label)
     try:
         job.resolved()
