@@ -49,6 +49,11 @@ def imported_on_first_use(name: str):
 comparison = imported_on_first_use("compare.crossval.comparison")
 
 EXIT_OK, EXIT_DISAGREE, EXIT_BAD_INPUT, EXIT_INCONCLUSIVE = 0, 1, 2, 3
+# The keys of compare.crossval.questions.QUESTIONS, repeated so that the parser imports no SciPy (tests check that
+# they agree): xval-all asks the first six (PRESET_QUESTIONS) unless --questions names others (the LAMMPS ones).
+XVAL_QUESTIONS = ("engine", "law", "integrator", "integrator-half", "leapfrog-dt", "gear-dt", "lammps-engine",
+                  "lammps-vs-yade-native")
+DEFAULT_XVAL_QUESTIONS = XVAL_QUESTIONS[:6]
 EXIT_OF = {"agree": EXIT_OK, "disagree": EXIT_DISAGREE, "inconclusive": EXIT_INCONCLUSIVE}
 
 
@@ -86,6 +91,10 @@ def build_parser() -> argparse.ArgumentParser:
     xa.add_argument("--out", type=output_path, required=True, help="directory for packings and runs")
     xa.add_argument("--report-dir", type=output_path, default=Path("compare/reproduction"), help="where XVAL.md and its figure go (default compare/reproduction)")
     xa.add_argument("--only", action="append", metavar="LABEL", help="only this preset label (repeatable)")
+    xa.add_argument("--questions", nargs="+", choices=XVAL_QUESTIONS, default=list(DEFAULT_XVAL_QUESTIONS),
+                    metavar="KEY", help="ask these questions of every preset (default the six: "
+                    f"{' '.join(DEFAULT_XVAL_QUESTIONS)}; LAMMPS's, on demand: {' '.join(XVAL_QUESTIONS[6:])}; their "
+                    "section 'Three engines' of XVAL.md)")
     for name, (_, add_arguments, text) in MODULE_COMMANDS.items():
         add_arguments(sub.add_parser(name, help=text))
     d = sub.add_parser("demo", help="decide in a few minutes whether YADE and the reference agree on the heap "
@@ -205,9 +214,12 @@ def command_xval_all(args) -> int:
         raise BadInput(f"--only {unknown[0]!r} is not a preset label; labels: {'; '.join(labels)}")
     for directory, option in ((Path(args.out), "--out"), (Path(args.report_dir), "--report-dir")):
         writable(directory, f"{option} {directory}")  # before an hour of runs, not after the first preset
-    command = f"/usr/bin/python3 -m compare xval-all --out {args.out} --report-dir {args.report_dir}"
+    from compare.crossval.questions import QUESTIONS
+    asked = tuple(QUESTIONS[key] for key in dict.fromkeys(args.questions))
+    command = f"/usr/bin/python3 -m compare xval-all --out {args.out} --report-dir {args.report_dir}" + (
+        "" if list(args.questions) == list(DEFAULT_XVAL_QUESTIONS) else f" --questions {' '.join(args.questions)}")
     with writer_lock(args.out):
-        results = presets.cross_validate_all(args.out, only=args.only,
+        results = presets.cross_validate_all(args.out, only=args.only, questions=asked,
                                              done=lambda rs: xval_report.write_xval_table(rs, args.report_dir, command))
     print(f"table: {xval_report.write_xval_table(results, args.report_dir, command)}")
     verdicts = {a.table.verdict for r in results for a in r.asked.answers.values() if a.table is not None}

@@ -5,7 +5,7 @@ from compare.cli import main
 from compare.crossval import comparison, xval_report
 from compare.crossval import decision as dc
 from compare.crossval.presets import PRESETS, PresetResult
-from compare.crossval.questions import PRESET_QUESTIONS, Answer, Asked
+from compare.crossval.questions import LAMMPS_QUESTIONS, PRESET_QUESTIONS, QUESTIONS, Answer, Asked
 from compare.crossval.result import XvalSettings
 
 
@@ -15,11 +15,11 @@ def row(name, verdict, difference=0.0):
                           "", verdict, 4.0, 2.0, 9.0, True, 10, 0.3, test)
 
 
-def result(verdicts: dict) -> PresetResult:
-    """A preset whose question tables hold a heap-angle row and an f_s(φ) row with the given verdicts
-    (question key -> (heap verdict, profile verdict))."""
+def result(verdicts: dict, questions=PRESET_QUESTIONS) -> PresetResult:
+    """A preset whose question tables (of ``questions``) hold a heap-angle row and an f_s(φ) row with the given
+    verdicts (question key -> (heap verdict, profile verdict))."""
     answers = {}
-    for q in PRESET_QUESTIONS:
+    for q in questions:
         heap, profile = verdicts.get(q.key, ("agree", "agree"))
         rows = [row("heap_angle", heap, 3.0 if heap == "disagree" else 0.0), row("f_s(phi)", profile)]
         table = comparison.Comparison("A", "B", rows, "steps 0-10", [], pairing="paired on 10 packings")
@@ -58,6 +58,32 @@ def test_the_report_and_its_figure_are_written(tmp_path):
     assert (tmp_path / "figures" / "xval_forest.png").stat().st_size > 0
     assert "## vibrated-bottom" in text and "### law:" in text and "**DISAGREE**" in text
     assert "disagrees in heap_angle by 3 deg" in text
+    assert "## Three engines" not in text  # no LAMMPS question asked
+
+
+def test_the_three_engines_section_reads_the_lammps_questions_beside_the_law(tmp_path):
+    """Asked with the LAMMPS questions: their matrix row per preset (reference vs YADE native, reference vs LAMMPS,
+    LAMMPS vs YADE native), their full tables in the preset's section, and the default summary unchanged."""
+    res = result({"law": ("disagree", "agree"), "lammps-engine": ("agree", "inconclusive"),
+                  "lammps-vs-yade-native": ("disagree", "disagree")}, PRESET_QUESTIONS + LAMMPS_QUESTIONS)
+    section = xval_report.three_engines([res])
+    assert section[0] == "## Three engines"
+    assert section[-2] == ("| vibrated-bottom | θ **DISAGREE**; f_s(φ) agree (10 seeds) | θ agree; f_s(φ) "
+                           "inconclusive (10 seeds) | θ **DISAGREE**; f_s(φ) **DISAGREE** (10 seeds) |")
+    assert "Of 12 rows in 6 tables" in "\n".join(xval_report.summary([res]))  # the six only
+    text = xval_report.write_xval_table([res], tmp_path, "cmd").read_text()
+    assert text.index("## Three engines") < text.index("## The time step") < text.index("### LAMMPS engine:")
+    assert "A = reference lee1993+leapfrog, truncated shear history, B = LAMMPS lee1993, truncated shear history" in text
+    alone = result({}, LAMMPS_QUESTIONS[:1])
+    assert xval_report.three_engines([alone])[-2] == "| vibrated-bottom | not asked | θ agree; f_s(φ) agree (10 seeds) | not asked |"
+    assert xval_report.native_distance([alone]) == [] and xval_report.three_engines([result({})]) == []
+
+
+def test_xval_all_offers_every_question_by_key_and_asks_the_six_by_default():
+    """The parser's repeated keys (it imports no SciPy) are those of compare.crossval.questions."""
+    from compare import cli
+    assert cli.XVAL_QUESTIONS == tuple(QUESTIONS) and cli.DEFAULT_XVAL_QUESTIONS == tuple(q.key for q in PRESET_QUESTIONS)
+    assert cli.build_parser().parse_args(["xval-all", "--out", "x"]).questions == list(cli.DEFAULT_XVAL_QUESTIONS)
 
 
 def test_needs_text_says_when_there_is_no_estimate():

@@ -1,6 +1,6 @@
 """compare/reproduction/XVAL.md: every preset's questions (:mod:`compare.crossval.presets`) as tables, a summary
-matrix, the seeds each table needed and why it stopped, and a figure of the headline differences against their
-floors."""
+matrix of the default six, the seeds each table needed and why it stopped, a figure of the headline differences
+against their floors, and — when LAMMPS's questions were asked — the three engines' matrix ("Three engines")."""
 from __future__ import annotations
 
 import math
@@ -10,13 +10,20 @@ from compare.crossval import power
 from compare.crossval.comparison import RULE_TEXT, Comparison, fmt, overall_text
 from compare.crossval.decision import ALPHA_EQUIVALENCE, ALPHA_FAMILY, t_quantile
 from compare.crossval.presets import PresetResult
-from compare.crossval.questions import PRESET_SETS, Answer
+from compare.crossval.questions import LAMMPS_QUESTIONS, PRESET_QUESTIONS, PRESET_SETS, Answer
 from compare.crossval.report import verdict_cell
 
 # The rows a table is read for (the mission's heap angle and phase-resolved wall forces; for the sheared presets the
 # mean wall forces); the summary counts every row.
 HEADLINE = ("heap_angle", "c(phi)", "f_s(phi)", "fs_net", "fs_cos", "F_left_x", "F_left_y", "F_right_x",
             "F_right_y", "F_bottom_y")
+
+DEFAULT_KEYS = tuple(q.key for q in PRESET_QUESTIONS)  # the summary matrix's columns (when asked)
+# The three engines' view: the question of each pair of engines and its column title, and the rows read from it
+# (the heap angle; the phase-resolved shear wall force of the vibrated presets, the sheared ones' mean wall forces).
+THREE_ENGINES = (("law", "reference vs YADE native"), ("lammps-engine", "reference (truncated history) vs LAMMPS"),
+                 ("lammps-vs-yade-native", "LAMMPS vs YADE native"))
+THREE_ENGINE_ROWS = (("heap_angle", "θ"), ("f_s(phi)", "f_s(φ)"), ("F_left_y", "F_left,y"), ("F_right_y", "F_right,y"))
 
 MODEL_CAUSES = ("radius-dependent stiffness (kno ∝ sqrt(R*): ±20 % over the radii), damping ∝ δ^¼ (restitution "
                 "matched at 20 cm/s only), incremental truncated shear with kso·sqrt(δ) ≈ 5× Lee's k_s, F_n ≥ 0")
@@ -95,13 +102,14 @@ def summary_cell(answer: Answer) -> str:
 
 
 def summary(results: list[PresetResult]) -> list[str]:
-    """The matrix of presets × questions, and the shares the issue of a deciding tier 2 asks for."""
-    keys = list(results[0].asked.answers)
+    """The matrix of presets × the default questions asked, and the shares the issue of a deciding tier 2 asks
+    for (LAMMPS's questions have their own matrix: :func:`three_engines`)."""
+    keys = [k for k in results[0].asked.answers if k in DEFAULT_KEYS]
     titles = {k: results[0].asked.answers[k].question.key for k in keys}
     lines = ["| preset | " + " | ".join(titles[k] for k in keys) + " |", "|---|" + "---|" * len(keys)]
     for res in results:
         lines.append(f"| {res.label} | " + " | ".join(summary_cell(res.asked.answers[k]) for k in keys) + " |")
-    tables = [a.table for res in results for a in res.asked.answers.values() if a.table is not None]
+    tables = [res.asked.answers[k].table for res in results for k in keys if res.asked.answers[k].table is not None]
     rows = [r for c in tables for r in c.rows]
     open_rows = [r for r in rows if r.verdict == "inconclusive"]
     heap = [row_of(c, "heap_angle") for c in tables if row_of(c, "heap_angle") is not None]
@@ -152,7 +160,7 @@ def native_distance(results: list[PresetResult]) -> list[str]:
     """Where YADE's native law agrees with / differs from the reference Eq. (1), per preset (law tables)."""
     lines = []
     for res in results:
-        c = res.asked.answers["law"].table
+        c = res.asked.answers["law"].table if "law" in res.asked.answers else None
         if c is None:
             continue
         bad = "; ".join(f"{r.name} by {fmt(r.difference, 0).strip()} {r.unit} (± {fmt(r.se_combined, 0).strip()})"
@@ -160,6 +168,41 @@ def native_distance(results: list[PresetResult]) -> list[str]:
         lines.append(f"- **{res.label}**: disagrees in {bad}; agrees in {', '.join(c.names('agree')) or 'nothing'}; "
                      f"undecided: {', '.join(c.names('inconclusive')) or 'nothing'}.")
     return lines
+
+
+def three_engine_cell(answer: Answer | None) -> str:
+    """One cell of the three engines' matrix: the verdicts of :data:`THREE_ENGINE_ROWS` in ``answer``'s table."""
+    if answer is None:
+        return "not asked"
+    if answer.table is None:
+        return "no table"
+    words = [f"{short} {verdict_cell(row_of(answer.table, name).verdict)}" for name, short in THREE_ENGINE_ROWS
+             if row_of(answer.table, name) is not None]
+    return f"{'; '.join(words) or 'no headline row'} ({answer.seeds} seeds)"
+
+
+def three_engines(results: list[PresetResult]) -> list[str]:
+    """The section "Three engines": per preset the heap angle's and the wall forces' verdicts of the reference,
+    YADE's native law and LAMMPS against each other; none when no LAMMPS question was asked."""
+    lammps = {q.key for q in LAMMPS_QUESTIONS}
+    if not any(k in lammps for res in results for k in res.asked.answers):
+        return []
+    lines = ["## Three engines", "",
+             "The reference's Eq. (1), YADE's native Hertz–Mindlin and LAMMPS's Eq. (1) (`compare lammps run`: "
+             "the truncated shear history, LAMMPS's one, and a Hertz stiffness per radius class), each pair from "
+             "the same packings. *reference (truncated history) vs LAMMPS* is one model in two engines (the "
+             "radius classes move a pair's stiffness by ≤ 0.2 %, a wall's by ≤ 1 %): anything but agree there is "
+             "an engine's fault or too few seeds. *LAMMPS vs YADE native* differs by the native model's "
+             "departures from Eq. (1) (below) but the truncation of the shear spring, which both have. Cells: "
+             "the heap angle's and the wall-force rows' verdicts (f_s(φ) for the vibrated presets, the moving "
+             "walls' vertical forces for the sheared ones), the seeds; the full tables are in each preset's "
+             "section.", "",
+             "| preset | " + " | ".join(title for _, title in THREE_ENGINES) + " |",
+             "|---|" + "---|" * len(THREE_ENGINES)]
+    for res in results:
+        lines.append(f"| {res.label} | "
+                     + " | ".join(three_engine_cell(res.asked.answers.get(k)) for k, _ in THREE_ENGINES) + " |")
+    return lines + [""]
 
 
 def forest(results: list[PresetResult], path: Path) -> Path | None:
@@ -232,6 +275,7 @@ def write_xval_table(results: list[PresetResult], report_dir: Path, command: str
              "## Summary", ""] + summary(results) + [""]
     if figure is not None:
         lines += [f"![headline differences against their floors](figures/{figure.name})", ""]
+    lines += three_engines(results)
     lines += ["## The time step and the integrator", ""] + time_step_findings(results) + [""]
     lines += ["## The native law's distance from Eq. (1)", "", "From the law tables below:", ""] + \
         native_distance(results) + ["", f"The native model differs from Eq. (1) by: {MODEL_CAUSES}. Where each is "
