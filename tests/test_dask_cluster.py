@@ -19,7 +19,9 @@ from pathlib import Path
 import pytest
 
 from compare.execution import sweep as sw
+from reference.outputs import read_meta
 from tests.support.cli import environment, python_m
+from tests.support.lammps import needs_lammps
 from tests.support.processes import loopback_only
 from tests.support.sweeps import SWEEP_SCENE, sweep_text
 
@@ -152,3 +154,21 @@ def test_sweep_survives_a_killed_worker(sweep_file, tmp_path):
         assert [r.status for r in results] == ["complete"] * len(jobs)
         assert (root / "sweep-reference-lee1993.csv").read_text().count(",complete,") == len(jobs)
     assert all(process_tree(p) == [] for p in procs)  # the whole cluster is gone
+
+
+@pytest.mark.lammps
+@needs_lammps
+def test_a_lammps_sweep_on_the_cluster(tmp_path):
+    """``--engine lammps --executor dask=ADDRESS``: two short points, one worker, every point complete."""
+    scene = tmp_path / "scene.toml"
+    scene.write_text(SWEEP_SCENE)
+    path = tmp_path / "sweep-test.toml"
+    path.write_text(sweep_text(scene, [(0.5, 300), (1.0, 300)]))
+    root = tmp_path / "out"
+    with cluster(tmp_path, n_workers=1) as (address, _, _):
+        done = subprocess.run(python_m("compare", "sweep", path, "--engine", "lammps", "--executor",
+                                       f"dask={address}", "--out", root), cwd=ROOT, capture_output=True, text=True,
+                              timeout=SWEEP_TIMEOUT_S)
+    assert done.returncode == 0, done.stderr
+    assert (root / "sweep-lammps-lee1993.csv").read_text().count(",complete,") == 2
+    assert all(read_meta(j.run_dir(root))["engine"] == "lammps" for j in sw.build_sweep([str(path)], "lammps").jobs)

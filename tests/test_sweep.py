@@ -20,6 +20,7 @@ from compare.execution import jobs as jobmod
 from compare.execution import sweep as sw
 from compare.execution import sweep_jobs as sj
 from compare.execution import sweep_results as sr
+from tests.support.lammps import needs_lammps
 from tests.support.processes import loopback_only
 from tests.support.sweeps import SWEEP_SCENE, sweep_text
 from tests.support.yade import needs_yade
@@ -250,6 +251,27 @@ def test_yade_local_sweep(files, local):
     results = sr.collect(sweep, root)
     assert [r.status for r in results] == ["complete"] * 2
     assert all(r.engine == "yade" and np.isfinite(r.theta.mean) for r in results)
+
+
+@pytest.mark.lammps
+@needs_lammps
+def test_lammps_sweep_on_the_local_pool_and_on_dask(files, local):
+    """LAMMPS through the local pool and a loopback LocalCluster (two short points): every point complete from
+    the reference's packing file, and the two executors' tables equal (LAMMPS runs serially, bit-reproducible)."""
+    sweep = sj.build_sweep([str(files["sweep"])], "lammps", points=[0, 1])
+    tables = []
+    for executor in ("local", "dask"):
+        root = fresh_root(files, f"lammps-{executor}")
+        execution = ex.run_sweep(sweep, root, executor, workers=2)
+        assert execution.tasks_run == 2 and not execution.report.failed
+        results = sr.collect(sweep, root)
+        assert [r.status for r in results] == ["complete"] * 2
+        assert all(r.engine == "lammps" and r.law == "lee1993" and np.isfinite(r.theta.mean) for r in results)
+        tables.append(table_of(results))
+    assert_same_table(*tables)
+    for job, ref in zip(sweep.jobs, local[1].jobs):  # the reference's packing of the same point, none settled anew
+        assert job.packing_file(root) == ref.packing_file(root)
+    assert len(list((root / "packings").glob("*.npz"))) == 1
 
 
 def test_batch_size_splits_reference_batches():
