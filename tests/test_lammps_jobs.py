@@ -45,7 +45,7 @@ def test_every_engine_and_shear_history_of_a_scene_point_shares_one_packing_file
     assert "options.shear_history" not in " ".join(jobmod.pack_command(lammps_job(), "/r"))
     assert lammps_job(seed=2).packing_file("/r") not in same
     assert lammps_job(over={**SHEAR, "box.n": 120}).packing_file("/r") not in same
-    # the digest of a default-history job is the one it had before the history was ignored
+    # a default-history job's digest: its PACKING_KEYS parts as resolved
     scene = ref.resolved()
     old = jobmod.hashlib.sha256(json.dumps({k: scene[k] for k in jobmod.PACKING_KEYS}, sort_keys=True)
                                 .encode()).hexdigest()[:10]

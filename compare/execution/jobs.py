@@ -97,9 +97,8 @@ class Job:
         return Path(root) / "runs" / Path(self.scene).stem / engine / f"{safe}-s{self.seed}-{self.key()}"
 
     def packing_file(self, root: Path) -> Path:
-        """The packing file of this job's (packing-shaping scene parts, seed): those of :data:`PACKING_KEYS` but
-        :data:`SETTLING_IGNORES`, each of which counts at its schema default (so the names of files made before it
-        was ignored stay valid)."""
+        """The packing file of this job's (packing-shaping scene parts, seed): those of :data:`PACKING_KEYS`, each
+        key of :data:`SETTLING_IGNORES` counted at its schema default whatever the job gives."""
         scene = self.resolved()
         shaping = {k: scene[k] for k in PACKING_KEYS}
         for key in SETTLING_IGNORES:
