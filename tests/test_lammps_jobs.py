@@ -146,3 +146,19 @@ def test_execute_runs_a_lammps_job_beside_the_reference_from_one_packing(sweep_f
     outcome = {o.job: o for o in report.outcomes}
     assert outcome[base].ok and outcome[base].attempts == 1 and read_meta(base.run_dir(tmp_path))["status"] == "complete"
     assert not outcome[bad].ok and outcome[bad].attempts == 2 and "no LAMMPS counterpart" in outcome[bad].message
+
+
+def test_the_tier2_sets_of_the_lammps_questions_run_the_truncated_history_from_the_shared_packings():
+    """ref-lf-trunc and lammps (compare/crossval/questions.py): the truncated history in both, each seed from the
+    packing file of ref-lf and yade-hm, and the lammps-engine question compares exactly these two."""
+    from compare.crossval.questions import PRESET_SETS, QUESTIONS, set_jobs
+    over = {**SHEAR, "run.steps": 12000}
+    jobs = {k: set_jobs(PRESET_SETS[k], "asym-shear", 2, over) for k in ("ref-lf", "yade-hm", "ref-lf-trunc", "lammps")}
+    for k in ("ref-lf-trunc", "lammps"):
+        assert [j.resolved()["options"]["shear_history"] for j in jobs[k]] == ["truncated"] * 2
+    assert jobs["ref-lf"][0].resolved()["options"]["shear_history"] == "total"
+    for seed in range(2):
+        assert len({js[seed].packing_file("/r") for js in jobs.values()}) == 1
+    assert len({js[0].run_dir("/r") for js in jobs.values()}) == 4
+    q = QUESTIONS["lammps-engine"]
+    assert (q.a, q.b) == ("ref-lf-trunc", "lammps") and QUESTIONS["lammps-vs-yade-native"].b == "yade-hm"
