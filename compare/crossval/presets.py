@@ -18,10 +18,10 @@ two hours on 2 cores. Runs found complete in ``--out`` are reused, so a second i
 The LAMMPS questions are not among the default six: they add two sets, ``lammps`` and ``ref-lf-trunc``. Measured
 (compare/bench/measured.json, ``lammps_jobs``; a load of 7 on 2 cores), a LAMMPS seed costs 4.2 s at 'asym-shear,
 v_s = 10' and 25 s at 'vibrated-box' at these protocols, ~21 s at sym-shear and ~3.5 min at 'asym-shear, v_s = 0.2'
-by the same particle-steps/s; ref-lf-trunc costs what ref-lf does. At the seeds of ref-lf that the present table
-ran (48, 64, 39, 23, 24 and 4, in the order of :data:`PRESETS`) that is ~3 + 5 + 16 + 10 + 8 + 14 ≈ 56 core-minutes
-of LAMMPS and ~9 of the reference, before the seeds by power of the two new questions (served after the six,
-within the same budgets).
+by the same particle-steps/s; ref-lf-trunc costs what ref-lf does (1–4 core-s a seed batched, 40 s at v_s = 0.2).
+At the seeds the *law* question took in compare/reproduction/XVAL.md (16, 16, 12, 24, 24 and 4, in the order of
+:data:`PRESETS`) that is ~1 + 1 + 5 + 10 + 8 + 14 ≈ 39 core-minutes of LAMMPS and ~6 of the reference; the seeds
+by power of the two questions (served after the six, within the same budgets) decide the rest.
 """
 from __future__ import annotations
 
