@@ -77,6 +77,7 @@ def test_the_three_engines_section_reads_the_lammps_questions_beside_the_law(tmp
     alone = result({}, LAMMPS_QUESTIONS[:1])
     assert xval_report.three_engines([alone])[-2] == "| vibrated-bottom | not asked | θ agree; f_s(φ) agree (10 seeds) | not asked |"
     assert xval_report.native_distance([alone]) == [] and xval_report.three_engines([result({})]) == []
+    assert xval_report.summary([alone]) == ["None of the default questions was asked (`--questions`)."]
 
 
 def test_xval_all_offers_every_question_by_key_and_asks_the_six_by_default():

@@ -105,6 +105,8 @@ def summary(results: list[PresetResult]) -> list[str]:
     """The matrix of presets × the default questions asked, and the shares the issue of a deciding tier 2 asks
     for (LAMMPS's questions have their own matrix: :func:`three_engines`)."""
     keys = [k for k in results[0].asked.answers if k in DEFAULT_KEYS]
+    if not keys:
+        return ["None of the default questions was asked (`--questions`)."]
     titles = {k: results[0].asked.answers[k].question.key for k in keys}
     lines = ["| preset | " + " | ".join(titles[k] for k in keys) + " |", "|---|" + "---|" * len(keys)]
     for res in results:
