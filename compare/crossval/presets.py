@@ -11,8 +11,11 @@ capped); sym-shear at its own 1 cm/s over 3 cm (window the last 1.5 cm); the vib
 discs (Fig. 2's layer depth; the 10 cm box of 800 discs is 3.3× the cost per seed) over the preset's 40 cycles,
 the first 10 excluded. Each preset starts from a pilot of a few seeds and grows by
 :func:`compare.crossval.questions.ask`; its :class:`~compare.crossval.questions.Budget` (core-minutes of runs,
-most seeds, caps per set) is what one invocation may spend on it, chosen so that the whole table fits in about
-two hours on 2 cores. Runs found complete in ``--out`` are reused, so a second invocation with the same
+most seeds, caps per set) is what it may spend in all (runs found in ``--out`` count), chosen so that the engine
+question, served first, reaches the seeds its heap-angle and phase rows need where the exact-Eq. (1) hook makes
+that affordable (mono-shear and the vibrated presets: 21–99 core-minutes each; the whole table 255 core-minutes,
+about 2.5 hours on 2 free cores); sym-shear's engine question would need ~185 seeds (~140 core-minutes) and keeps
+a smaller budget. Runs found complete in ``--out`` are reused, so a second invocation with the same
 ``--out`` only adds what the first could not.
 
 The LAMMPS questions are not among the default six: they add two sets, ``lammps`` and ``ref-lf-trunc``. Measured
