@@ -18,6 +18,8 @@ REPORTS = ("paper", "beyond")  # the keys of compare.reproduce.REPORTS (which st
 BENCH_GROUPS = ("reference", "yade", "yade-lee", "batch", "lammps", "sweep", "scaling", "profile")  # bench.GROUPS
 PANEL_INCHES = 4.0  # the width of each panel of a movie (compare.viewers.movie), which --dpi turns into pixels
 MAX_DPI = 1000      # a 4-inch panel is then 4000 px wide: beyond it a frame no longer fits a video encoder's limits
+MOVIE_DPI = 100     # a movie without --dpi has at least these pixels per inch: its 8-pt titles stay legible (11 px)
+MIN_DISC_PIXELS = 4.0  # and enough that its smallest disc is this many pixels across (compare.viewers.movie.movie_dpi)
 MAX_FPS = 1000.0    # a GIF's frame delay is counted in ms: faster than one frame per ms it cannot show
 
 
@@ -106,8 +108,9 @@ def movie(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--every", type=integer(1), default=1, metavar="K", help="use every K-th snapshot (default 1)")
     parser.add_argument("--fps", type=number(0, MAX_FPS, above_minimum=True), default=10.0,
                         help="frames per second (default 10)")
-    parser.add_argument("--dpi", type=integer(10, MAX_DPI), default=100,
-                        help=f"pixels per inch (default 100); a panel is {PANEL_INCHES:g} in wide")
+    parser.add_argument("--dpi", type=integer(10, MAX_DPI), default=None,
+                        help=f"pixels per inch (default: at least {MOVIE_DPI}, and enough that the smallest disc is "
+                        f"{MIN_DISC_PIXELS:g} px across); a panel is {PANEL_INCHES:g} in wide")
 
 
 def lammps(parser: argparse.ArgumentParser) -> None:

@@ -31,6 +31,7 @@ AT_LEAST_ONE = {"--threads", "--steps", "--seeds", "--max-seeds", "--minutes", "
 ZERO_VALID = {("yade_scenes", "batch-table", "--steps"), ("compare", "sweep", "--steps"),
               ("yade_scenes", "batch-table", "--seeds"), ("compare", "sweep", "--seeds")}
 TOO_LARGE = {"--dpi": "20000", "--threads": "100000", "--jobs": "100000"}
+SENSIBLE = {"--dpi": "100"}  # options whose default (None: chosen at run time) has no literal and 2 is out of range
 
 
 def options(parser: argparse.ArgumentParser, path=()):
@@ -108,8 +109,9 @@ def test_out_of_range_values_are_one_line_exit_2(cli, path, action, data):
 
 @pytest.mark.parametrize("cli, path, action", NUMERIC, ids=IDS)
 def test_a_sensible_value_still_parses(cli, path, action):
-    """The checked types refuse the bad values only: each option's own default (or 2) converts."""
-    text = str(action.default) if action.default not in (None, 0) else "2"
+    """The checked types refuse the bad values only: each option's own default (or 2, or its SENSIBLE value)
+    converts."""
+    text = str(action.default) if action.default not in (None, 0) else SENSIBLE.get(action.option_strings[-1], "2")
     assert action.type(text) is not None
 
 

@@ -140,6 +140,49 @@ def test_frame_indices_and_trails():
     assert movie.trail_segments(pos, [0, 2, 4], 0, 3).shape == (2, 1, 2)
 
 
+def vibrated_box_panel(seed: int = 1) -> movie.Panel:
+    """One snapshot of the 800 discs of the vibrated scenes in their 10 cm box (radii as the presets draw them,
+    0.05–0.15 cm, the smallest one 0.05 cm)."""
+    rng = np.random.default_rng(seed)
+    radius = np.clip(rng.normal(0.1, 0.02, 800), 0.05, 0.15)
+    radius[0] = 0.05
+    pos = np.column_stack((rng.uniform(0.2, 9.8, 800), rng.uniform(0.2, 6.5, 800)))[None]
+    walls = np.array([[[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]]])
+    return movie.Panel("p", {"walls": {}}, np.array([0]), np.array([0.0]), pos, radius, walls, 7.0, walls[0])
+
+
+def smallest_disc_pixels(drawing: movie.Drawing, dpi: int, radius: np.ndarray) -> float:
+    """The smallest disc's diameter in pixels at ``dpi``, from the laid-out axis' own data-to-pixel transform."""
+    drawing.fig.set_dpi(dpi)
+    drawing.fig.canvas.draw()
+    (x0, _), (x1, _) = drawing.axes[0].transData.transform([[0.0, 0.0], [2.0 * radius.min(), 0.0]])
+    return x1 - x0
+
+
+def test_the_default_resolution_tells_800_discs_apart(tmp_path, monkeypatch):
+    """Without --dpi the 10 cm box's smallest disc is at least MIN_DISC_PIXELS (4) across, and the rule picks no
+    more than that needs (at one dpi fewer it would be under 4 px); the former 60 dpi drew it 2 px wide. A small
+    box keeps the legibility floor. The GIF is written at that resolution; an explicit --dpi is kept."""
+    monkeypatch.setattr(movie.Panel, "caption", lambda self, k: "")
+    panel = vibrated_box_panel()
+    drawing = movie.Drawing([panel], [[0]], 0)
+    dpi = movie.movie_dpi(drawing.axes, [panel.radius])
+    assert smallest_disc_pixels(drawing, dpi, panel.radius) >= movie.MIN_DISC_PIXELS
+    assert smallest_disc_pixels(drawing, dpi - 1, panel.radius) < movie.MIN_DISC_PIXELS and dpi > movie.MOVIE_DPI
+    assert smallest_disc_pixels(drawing, 60, panel.radius) < 2.5
+    drawing.close()
+    small = movie.Panel("p", {"walls": {}}, panel.steps, panel.times, panel.pos * 0.3, panel.radius,
+                        panel.walls * 0.3, 2.1, panel.walls_start * 0.3)
+    small_drawing = movie.Drawing([small], [[0]], 0)
+    assert movie.movie_dpi(small_drawing.axes, [small.radius]) == movie.MOVIE_DPI
+    small_drawing.close()
+    out = tmp_path / "box.gif"
+    movie.write_movie([panel], out)
+    assert gif_frames(out)[0].shape[1] == round(movie.PANEL_INCHES * dpi)
+    movie.write_movie([panel], out, dpi=DPI)
+    assert gif_frames(out)[0].shape[1] == movie.PANEL_INCHES * DPI
+
+
 def test_captions_phase_and_travel():
     walls = {"left": {"motion": "fixed"}, "right": {"motion": "fixed"}, "bottom": {"motion": "fixed"}}
     vibrated = {"walls": {**walls, "bottom": {"motion": "sine", "frequency": 20.0}}}

@@ -84,3 +84,16 @@ def test_build_up_time_of_an_exponential_approach():
     assert build_up_time(t, theta, 20.0) == pytest.approx(2.5, abs=0.02)
     assert math.isnan(build_up_time(t, theta, 0.0))
     assert math.isnan(build_up_time(t, 0.1 * theta, 20.0))
+
+
+def test_the_rise_curve_is_the_fit_that_was_found():
+    # the fitted curve's χ² is the fit's own, and it is flat at the level before x0 and level + height at the
+    # end of the rise: the parameters a figure draws are the ones the fit chose
+    rng = np.random.default_rng(4)
+    theta = 2.0 + 15.0 * np.clip((MU - 1.23) / 0.5, 0.0, 1.0) + 3.0 * np.maximum(MU - 1.73, 0) \
+        + rng.normal(0, 0.7, len(MU))
+    fit = rise_fit(MU, theta, SE)
+    assert np.sum(((fit.curve(MU) - theta) / SE) ** 2) == pytest.approx(fit.chi2, rel=1e-9)
+    assert fit.curve([fit.x0 - 0.1, fit.x0])[0] == pytest.approx(fit.level)
+    assert fit.curve([fit.x0 + fit.width])[0] == pytest.approx(fit.level + fit.height)
+    assert abs(fit.level - 2.0) < 1.0 and abs(fit.slope - 3.0) < 3.0

@@ -78,3 +78,23 @@ def test_demo_refuses_a_file_as_its_output(tmp_path, capsys):
     assert main(["demo", "--out", str(target)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "is a file" in err and target.read_text() == "mine"
+
+
+def test_the_forest_says_its_interval_and_the_pairs_behind_each_bar(tmp_path, monkeypatch):
+    """One bar per table and row (6 questions: heap angle on the left, f_s(φ) on the right), each the 90 %
+    t-interval of the TOST (± t(0.95, ν) se_c, in units of the floor) and labelled with its pairs."""
+    from matplotlib.container import ErrorbarContainer
+    from matplotlib.figure import Figure
+    saved = []
+    monkeypatch.setattr(Figure, "savefig", lambda self, *args, **kwargs: saved.append(self))
+    xval_report.forest([result({"law": ("disagree", "agree")})], tmp_path / "f.png")
+    axes = saved[0].axes
+    for ax in axes:
+        bars = [c for c in ax.containers if isinstance(c, ErrorbarContainer)]
+        assert len(bars) == len(PRESET_QUESTIONS)
+        (segments,) = bars[0].lines[2]
+        half = 0.5 * float(abs(segments.get_segments()[0][1, 0] - segments.get_segments()[0][0, 0]))
+        assert math.isclose(half, dc.t_quantile(0.95, 9.0) * 1.0 / 2.0)  # se_c 1, dof 9, floor 2
+        assert [t.get_text() for t in ax.texts] == ["n=10 pairs"] * len(PRESET_QUESTIONS)
+        assert "90% t-interval" in ax.get_xlabel() and "s.e." in ax.get_xlabel()
+        assert "(dimensionless)" in ax.get_xlabel()

@@ -17,9 +17,11 @@ from matplotlib.patches import Circle  # noqa: E402
 
 from compare.observables import heap  # noqa: E402
 from compare.observables.windows import analysis_window  # noqa: E402
+from compare.plotting import per_seed_text, seed_errorbar  # noqa: E402
 from reference.scenes.drive import drive_frequency, wall_speed  # noqa: E402
 
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
+PHASE_AXIS = "phase φ (cycles; plate y_b = A sin 2πφ)\nshaded: plate moving down"  # x label of c(φ), f_s(φ)
 
 
 def draw_configuration(ax, pos: np.ndarray, radius: np.ndarray, wall_pos: np.ndarray, title: str) -> None:
@@ -95,7 +97,7 @@ def heap_angle_series(sets: dict, path: Path) -> Path:
         ax.axhline(0, color="k", lw=0.5)
         ax.set_title(label, fontsize=8)
         ax.set_xlabel("time (s)")
-        ax.legend(fontsize=6)
+        ax.legend(fontsize=6, title=per_seed_text(len(runs)), title_fontsize=6)
     axes[0][0].set_ylabel("heap angle θ (deg)")
     fig.tight_layout()
     fig.savefig(path, dpi=130)
@@ -104,21 +106,26 @@ def heap_angle_series(sets: dict, path: Path) -> Path:
 
 
 def phase_profiles(values: dict, path: Path) -> Path:
-    """c(φ) and f_s(φ) with error bars, one series per set; values: label -> observables of the set."""
+    """c(φ) and f_s(φ) with error bars, one series per set; values: label -> observables of the set
+    (:class:`compare.crossval.comparison.Value`: a set of K >= 2 seeds has the seed mean ± its s.e., never less
+    than the runs' own cycle errors combined; one run its mean ± 1 s.e. over its cycles)."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
-    for j, (key, ylabel) in enumerate((("c(phi)", "c(φ) contacts/particle"), ("f_s(phi)", "f_s(φ) (dyn)"))):
+    for j, (key, ylabel) in enumerate((("c(phi)", "c(φ) (contacts/particle)"), ("f_s(phi)", "f_s(φ) (dyn)"))):
         ax = axes[j]
         for i, (colour, (label, obs)) in enumerate(zip(COLOURS, values.items())):
             if key not in obs:
                 continue
             centres, mean, se = obs[key].profile
             shift = (i - 0.5 * (len(values) - 1)) * 0.006
-            ax.errorbar(centres + shift, mean, yerr=np.where(np.isfinite(se), se, 0.0), fmt="o-", ms=3, lw=1,
-                        capsize=2, color=colour, label=label)
-        ax.set_xlabel("phase φ (plate y_b = A sin 2πφ)")
+            seeds = max(len(obs[key].per_run), 1)
+            name, count, noun, detail = ((label, seeds, "seed", " (≥ their cycle errors combined)") if seeds > 1
+                                         else (f"{label} (1 seed)", obs[key].n, "cycle", ""))
+            seed_errorbar(ax, centres + shift, mean, se, np.full(len(centres), count), name, noun,
+                          detail=detail, fmt="o-", ms=3, lw=1, capsize=2, color=colour)
+        ax.set_xlabel(PHASE_AXIS)
         ax.set_ylabel(ylabel)
         ax.axvspan(0.25, 0.75, color="0.9", zorder=0)
-    axes[0].legend(fontsize=7)
+    axes[0].legend(fontsize=6)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)

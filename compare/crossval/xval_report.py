@@ -12,6 +12,7 @@ from compare.crossval.decision import ALPHA_EQUIVALENCE, ALPHA_FAMILY, t_quantil
 from compare.crossval.presets import PresetResult
 from compare.crossval.questions import PRESET_SETS, Answer
 from compare.crossval.report import verdict_cell
+from compare.plotting import label_points
 
 # The rows a table is read for (the mission's heap angle and phase-resolved wall forces; for the sheared presets the
 # mean wall forces); the summary counts every row.
@@ -162,9 +163,18 @@ def native_distance(results: list[PresetResult]) -> list[str]:
     return lines
 
 
+def row_count(c: Comparison, r) -> str:
+    """What a row's interval rests on: 'n=6 pairs' (paired per packing) or 'n=4/3 seeds' (A/B, unpaired)."""
+    if r.paired:
+        return f"n={r.pairs} pairs"
+    sides = [getattr(c, f"values_{s}").get(r.name) for s in "ab"]
+    return "n=" + "/".join(str(len(v.per_run) or 1) if v is not None else "?" for v in sides) + " seeds"
+
+
 def forest(results: list[PresetResult], path: Path) -> Path | None:
-    """Heap angle and the headline wall-force row of every table: A − B with its 90 % interval (the TOST's), in
-    units of the row's floor, against the ±1 band of 'agree'."""
+    """Heap angle and the headline wall-force row of every table: A − B with its 90 % interval (the TOST's,
+    ± t_{0.95,ν} se_c), in units of the row's floor, against the ±1 band of 'agree'; beside each point the pairs
+    (or seeds) it rests on."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -173,10 +183,10 @@ def forest(results: list[PresetResult], path: Path) -> Path | None:
         for a in res.asked.answers.values():
             c = a.table
             other = row_of(c, "f_s(phi)") or row_of(c, "F_left_y")
-            entries.append((f"{res.label}: {a.question.key}", row_of(c, "heap_angle"), other))
+            entries.append((f"{res.label}: {a.question.key}", row_of(c, "heap_angle"), other, c))
     if not entries:
         return None
-    fig, axes = plt.subplots(1, 2, figsize=(11, 0.28 * len(entries) + 1.5), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 0.28 * len(entries) + 1.7), sharey=True)
     for ax, k, title in ((axes[0], 1, "⟨θ⟩"), (axes[1], 2, "f_s(φ) worst bin (vibrated) or F_left_y (sheared)")):
         for y, entry in enumerate(entries):
             r = entry[k]
@@ -185,14 +195,17 @@ def forest(results: list[PresetResult], path: Path) -> Path | None:
             half = t_quantile(1 - ALPHA_EQUIVALENCE, r.dof) * r.se_combined if r.dof >= 1 else math.nan
             colour = {"agree": "tab:green", "disagree": "tab:red"}.get(r.verdict, "tab:grey")
             ax.errorbar(r.difference / r.threshold, y, xerr=half / r.threshold, fmt="o", color=colour, ms=3)
+            label_points(ax, [r.difference / r.threshold], [y], [row_count(entry[3], r)])
         ax.axvspan(-1, 1, color="tab:green", alpha=0.08)
         ax.axvline(0, color="k", lw=0.5)
-        ax.set_xlabel("(A − B) / floor, 90 % interval")
+        ax.set_xlabel(f"(A − B) / floor (dimensionless); bar: {1 - 2 * ALPHA_EQUIVALENCE:.0%} t-interval, "
+                      f"± t({1 - ALPHA_EQUIVALENCE:g}, ν) × s.e. of A − B", fontsize=8)
         ax.set_title(title, fontsize=9)
     axes[0].set_yticks(range(len(entries)))
     axes[0].set_yticklabels([e[0] for e in entries], fontsize=7)
     axes[0].invert_yaxis()
-    fig.suptitle("Tier 2: green inside the band = agree (TOST), red = disagree, grey = inconclusive", fontsize=9)
+    fig.suptitle("Tier 2: green inside the band = agree (TOST), red = disagree, grey = inconclusive; "
+                 "n: the packings paired (or seeds A/B) behind each bar", fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

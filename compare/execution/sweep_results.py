@@ -160,12 +160,25 @@ def format_cell(value) -> str:
     return str(value)
 
 
+LABEL_UNITS = {"Gamma": "dimensionless", "f": "Hz", "mu_pw": "dimensionless", "mu_pp": "dimensionless",
+               "v_s": "cm/s", "dt": "s"}  # the units of the label parameters of the project's sweep files
+
+
+def axis_label(name: str | None) -> str:
+    """A label parameter with its unit (:data:`LABEL_UNITS`; else the unit of the sweep file's values)."""
+    if name is None:
+        return "point (index in the sweep file)"
+    return f"{name} ({LABEL_UNITS.get(name, 'in the unit of the sweep file')})"
+
+
 def plot_results(results: list[PointResult], path, x: str | None = None, title: str = "") -> Path | None:
-    """⟨θ⟩ (± seed SE, else the within-run blocked SE, dashed caps) vs the parameter ``x`` (default: the first
-    label parameter that varies), one line per value of the other varying parameters, one panel per sweep."""
+    """⟨θ⟩ (± 1 s.e. over the seeds, else the one seed's within-run blocked s.e.) vs the parameter ``x``
+    (default: the first label parameter that varies), one line per value of the other varying parameters, one
+    panel per sweep; each line's legend says what its bars are and on how many seeds they rest."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from compare.plotting import ONE_RUN_BLOCKS, seed_errorbar
     sweeps = list(dict.fromkeys(r.sweep for r in results))
     fig, axes = plt.subplots(1, len(sweeps), figsize=(5.2 * len(sweeps), 4.0), sharey=True, squeeze=False)
     for ax, name in zip(axes[0], sweeps):
@@ -179,23 +192,25 @@ def plot_results(results: list[PointResult], path, x: str | None = None, title: 
             key = tuple((o, r.params.get(o)) for o in others)
             groups.setdefault(key, []).append((r.params.get(xname, k) if xname else k, r))
         for colour, (key, members) in enumerate(groups.items()):
-            members.sort(key=lambda m: m[0])
+            members = sorted((m for m in members if m[1].n_done), key=lambda m: m[0])  # a point with no seed: no mark
+            if not members:
+                continue
             xs = np.array([m[0] for m in members], float)
             ys = np.array([m[1].theta.mean for m in members], float)
             se = np.array([m[1].theta.se if np.isfinite(m[1].theta.se) else m[1].theta_block_se for m in members])
             text = ", ".join(f"{o} = {v:g}" for o, v in key) or name
             c = f"C{colour % 10}"
-            ax.errorbar(xs, ys, yerr=se, marker="o", capsize=3, color=c, label=text)
+            seed_errorbar(ax, xs, ys, se, [m[1].n_done for m in members], text, one=ONE_RUN_BLOCKS, color=c)
             partial = np.array([m[1].n_done < m[1].n_seeds for m in members])
-            if partial.any():  # seeds missing: open markers (error bar: within-run blocked SE if one seed)
-                ax.plot(xs[partial], ys[partial], "o", mfc="white", mec=c, zorder=3)
+            if partial.any():  # seeds missing: hollow squares around the points
+                ax.plot(xs[partial], ys[partial], "s", ms=9, mfc="none", mec=c, zorder=3)
         ax.axhline(0.0, color="0.6", lw=0.8)
-        ax.set_xlabel(xname or "point")
+        ax.set_xlabel(axis_label(xname))
         ax.set_title(name, fontsize=10)
-        ax.legend(fontsize=8)
-    axes[0][0].set_ylabel("⟨θ⟩ (deg), seed mean ± SE")
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel("⟨θ⟩ (deg)")
     if title:
-        fig.suptitle(title + "   (open marker: seeds missing)", fontsize=10)
+        fig.suptitle(title + "   (hollow square: seeds missing)", fontsize=10)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

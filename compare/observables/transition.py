@@ -199,7 +199,8 @@ class Rise:
     χ² within 4 of the best (95 %). x0, width, height: the best fit; chi2: its χ²; spacing: h.
     ``x0_low``..``x0_high``: the onsets with χ² (minimised over the width) within 1 of the best (68 %);
     ``plateau`` ± ``plateau_se``: b + R, the level at the end of the rise, its error from the weighted fit at the
-    best (x₀, w) (conditional on them, so a little short).
+    best (x₀, w) (conditional on them, so a little short); ``level``, ``slope``: b and s of that fit (what
+    :meth:`curve` draws).
     """
 
     x0: float
@@ -214,6 +215,8 @@ class Rise:
     x0_high: float = math.nan
     plateau: float = math.nan
     plateau_se: float = math.nan
+    level: float = math.nan
+    slope: float = math.nan
 
     @property
     def jump_excluded(self) -> bool:
@@ -226,6 +229,11 @@ class Rise:
         return {"onset": (self.x0, max(0.5 * (self.x0_high - self.x0_low), self.spacing / 20)),
                 "log_width": (math.log(self.width), 0.25 * math.log(self.width_high / self.width_low)),
                 "plateau": (self.plateau, self.plateau_se)}
+
+    def curve(self, x) -> np.ndarray:
+        """The best fit y(x) at x (n,), in y's unit."""
+        x = np.asarray(x, float)
+        return rise_design(x, self.x0, self.width) @ np.array([self.level, self.height, self.slope])
 
 
 def weighted_fit(design: np.ndarray, y: np.ndarray, se: np.ndarray) -> tuple[np.ndarray, float]:
@@ -277,7 +285,7 @@ def rise_fit(x, y, se, starts: int = 300, widths: int = 120) -> Rise:
     cov = np.linalg.pinv((design / se[:, None]).T @ (design / se[:, None]))
     return Rise(x0, w, float(p[1]), best, float(inside.min()), float(inside.max()), max(jump, 0.0), h,
                 float(onsets.min()), float(onsets.max()), float(p[0] + p[1]),
-                float(math.sqrt(max(cov[0, 0] + cov[1, 1] + 2 * cov[0, 1], 0.0))))
+                float(math.sqrt(max(cov[0, 0] + cov[1, 1] + 2 * cov[0, 1], 0.0))), float(p[0]), float(p[2]))
 
 
 # -- hysteresis --------------------------------------------------------------------------------------------

@@ -20,7 +20,7 @@ def analyse(ctx: Context, runs: Runs) -> str:
         items = sorted(points.items(), key=lambda kv: kv[1]["overrides"]["contact.side.mu"])
         for window in ("long", "paper"):
             lines[f"{label_of(e)}, {window} window"] = ([v["overrides"]["contact.side.mu"] for _, v in items],
-                                                       [v[window] for _, v in items])
+                                                       [v[window] for _, v in items], [v["seeds"] for _, v in items])
         for label, v in items:
             mu = v["overrides"]["contact.side.mu"]
             # "the particles do not move significantly ... a zero angle": no heap builds on the settled surface
@@ -28,7 +28,8 @@ def analyse(ctx: Context, runs: Runs) -> str:
                 ("θ > 0", v["long"], ">0")
             rows.append([label_of(e), f"{mu:g}", str(v["seeds"]), fmt(v["start"], unit="°"), *theta_cells(v),
                          f"{claim[0]}: {verdict(claim[1], claim[2])}"])
-    figure = estimates_figure(ctx, "fig1b_theta_vs_mu_pw.png", "theta vs mu_pw", "sidewall friction μ_pw", lines)
+    figure = estimates_figure(ctx, "fig1b_theta_vs_mu_pw.png", "theta vs mu_pw",
+                             "sidewall friction μ_pw (dimensionless)", lines)
     return "\n\n".join([
         "Paper: for μ_pw = 0.5 and 1.0 the particles hardly move and ⟨θ⟩ = 0; above a threshold μ_pw^c the "
         "angle is finite. Every point: 6 cm of wall travel (600 000 steps, 30 s); windows: *paper* = the last "

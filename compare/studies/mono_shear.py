@@ -17,6 +17,7 @@ from compare.crossval.figures import COLOURS
 from compare.observables import diagnostics
 from compare.observables.order import bond_order_per_disc
 from compare.observables.windows import analysis_window
+from compare.plotting import count_text, per_seed_text
 
 from .shared.common import Context, fmt, job, over_seeds, table, verdict
 from .shared.plan import Plan, Runs
@@ -146,18 +147,21 @@ def evidence(results: dict) -> str:
 
 
 def order_figure(results: dict, v: float, width: float, path) -> None:
-    """ψ6 and ψ4 of the bulk against time for each start at one (v_s, W), one colour per start."""
+    """ψ6 and ψ4 of the bulk against time for each start at one (v_s, W), one colour per start, one line per
+    seed (no error bars)."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.3), sharex=True)
     for ci, start in enumerate(STARTS):
-        for k, r in enumerate(results.get((start, v, width), [])):
+        runs = results.get((start, v, width), [])
+        for k, r in enumerate(runs):
             for ax, key in zip(axes, ("psi6_bulk", "psi4_bulk")):
                 ax.plot(r["t"], [h[key] for h in r["history"]], color=COLOURS[ci], lw=0.8,
-                        label=f"{start} start" if k == 0 else None)
-    for ax, name in zip(axes, ("ψ6 of the bulk (hexagonal order)", "ψ4 of the bulk (square order)")):
+                        label=f"{start} start ({count_text([len(runs)])})" if k == 0 else None)
+    for ax, name in zip(axes, ("ψ6 of the bulk (dimensionless; hexagonal order)",
+                               "ψ4 of the bulk (dimensionless; square order)")):
         ax.set_xlabel("time (s)")
         ax.set_ylabel(name)
         ax.set_title(f"v_s = {v:g} cm/s, W = {width:g} cm", fontsize=8)
-    axes[1].legend(fontsize=7)
+    axes[1].legend(fontsize=7, title=per_seed_text(), title_fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -44,11 +44,12 @@ def analyse(ctx: Context, runs: Runs) -> str:
             if not items:
                 continue
             xs, ests = [x for x, _ in items], [v["long"] for _, v in items]
-            lines[f"{label_of(e)}, μ_pw = {mu_pw:g}"] = (xs, ests)
+            lines[f"{label_of(e)}, μ_pw = {mu_pw:g}"] = (xs, ests, [v["seeds"] for _, v in items])
             rows += [[label_of(e), f"{mu_pw:g}", f"{x:g}", str(v["seeds"]), *theta_cells(v)] for x, v in items]
             b = slope(xs, ests)
             trend.append([label_of(e), f"{mu_pw:g}", fmt(b, 1, "°"), verdict(b, ">0")])
-    figure = estimates_figure(ctx, "theta_vs_mu_pp.png", "theta vs mu_pp", "particle friction μ_pp", lines)
+    figure = estimates_figure(ctx, "theta_vs_mu_pp.png", "theta vs mu_pp",
+                             "particle friction μ_pp (dimensionless)", lines)
     return "\n\n".join([
         "Paper: with μ_pw = 0.2 (printed) and v_s = 1.0, ⟨θ⟩ grows with μ_pp (averages over ≈1000 points). "
         "μ_pw = 0.2 is below the Fig. 1b threshold, so we also run the likely intended μ_pw = 5.0. Every point: "

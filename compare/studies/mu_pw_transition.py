@@ -45,6 +45,7 @@ from compare.crossval import decision as dc  # noqa: E402
 from compare.crossval.figures import COLOURS  # noqa: E402
 from compare.observables import diagnostics, flow, heap, stats, summary, transition  # noqa: E402
 from compare.observables.windows import analysis_window  # noqa: E402
+from compare.plotting import seed_errorbar  # noqa: E402
 from reference.scenes.drive import steps_per_cm  # noqa: E402
 
 from .shared import order  # noqa: E402
@@ -177,45 +178,56 @@ def sweep_table(fine: dict, bistable: dict) -> tuple[str, dict]:
     return table(header, rows), theta
 
 
-def figure_sweep(ctx: Context, fine: dict, wide: dict, path) -> None:
+def seed_points(ax, per_mu: dict, label: str, **style) -> None:
+    """Means ± 1 s.e. over the seeds of each μ_pw (per_mu: μ_pw -> per-seed values) with their seed counts."""
+    est = {mu: e for mu, values in per_mu.items() if (e := over_seeds(values)) is not None}
+    if est:
+        seed_errorbar(ax, list(est), [e.mean for e in est.values()], [e.se for e in est.values()],
+                      [e.n for e in est.values()], label, **style)
+
+
+def figure_sweep(fine: dict, wide: dict, rise: transition.Rise | None, path) -> None:
+    """⟨θ⟩ against μ_pw (single seeds grey, means ± 1 s.e. over seeds, the fitted rise of :func:`analyse`) and
+    the wall-column order parameters (means ± 1 s.e. over seeds)."""
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 3.8))
-    for mu, runs in fine.items():
-        ax.plot([mu] * len(runs), [r["theta"].mean for r in runs], ".", color="0.6", ms=4)
+    for k, (mu, runs) in enumerate(fine.items()):
+        ax.plot([mu] * len(runs), [r["theta"].mean for r in runs], ".", color="0.6", ms=4,
+                label="single seeds (W = 3)" if k == 0 else None)
     for label, data, colour in (("W = 3, n = 150", fine, COLOURS[0]), ("W = 6, n = 300", wide, COLOURS[1])):
-        est = {mu: over_seeds([r["theta"].mean for r in runs]) for mu, runs in data.items()}
-        est = {mu: e for mu, e in est.items() if e is not None}
-        if est:
-            ax.errorbar(list(est), [e.mean for e in est.values()],
-                        yerr=[e.se if math.isfinite(e.se) else 0 for e in est.values()], marker="o", ms=4,
-                        capsize=3, color=colour, label=f"{label}: mean ± se")
-    ax.set_xlabel("sidewall friction μ_pw")
-    ax.set_ylabel("⟨θ⟩ (deg), grey: single seeds")
+        seed_points(ax, {mu: [r["theta"].mean for r in runs] for mu, runs in data.items()}, label, ms=4,
+                    color=colour)
+    if rise is not None:
+        mus = np.array(list(fine))
+        x = np.union1d(np.linspace(mus.min(), mus.max(), 200), [rise.x0, rise.x0 + rise.width])
+        x = x[(x >= mus.min()) & (x <= mus.max())]
+        ax.plot(x, rise.curve(x), "k--", lw=1, label=f"fitted rise: {rise.height:.1f}° from μ_pw = {rise.x0:.2f} "
+                f"over w = {rise.width:.2f} (χ² = {rise.chi2:.1f})")
+    ax.set_xlabel("sidewall friction μ_pw (dimensionless)")
+    ax.set_ylabel("⟨θ⟩ (deg)")
     ax.axhline(0, color="k", lw=0.5)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6, loc="upper left")  # the rise leaves the upper left empty
     for key, label, colour in (("carried_left", "carried fraction, left (down) wall", COLOURS[2]),
                                ("carried_right", "carried fraction, right (up) wall", COLOURS[3]),
                                ("v_left", "v_y / v_s at the left wall", COLOURS[4]),
                                ("v_right", "v_y / v_s at the right wall", "tab:brown")):
-        est = {mu: over_seeds(r[key] for r in runs) for mu, runs in fine.items()}
-        est = {mu: e for mu, e in est.items() if e is not None}
-        bx.errorbar(list(est), [e.mean for e in est.values()],
-                    yerr=[e.se if math.isfinite(e.se) else 0 for e in est.values()], marker="o", ms=3, capsize=2,
-                    color=colour, label=label)
+        seed_points(bx, {mu: [r[key] for r in runs] for mu, runs in fine.items()}, label, ms=3, capsize=2,
+                    color=colour)
     bx.axhline(0, color="k", lw=0.5)
-    bx.set_xlabel("sidewall friction μ_pw")
-    bx.set_ylabel("wall-column order parameters")
-    finish(fig, path, (bx,))
+    bx.set_xlabel("sidewall friction μ_pw (dimensionless)")
+    bx.set_ylabel("wall-column order parameters (dimensionless)")
+    bx.legend(fontsize=6, loc="upper left")
+    finish(fig, path)
 
 
 def figure_loops(loops: dict, path) -> None:
+    """θ binned in μ_pw on each branch of the ramp, means ± 1 s.e. over the seeds of each ramp rate."""
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     for colour, (label, items) in zip(COLOURS, loops.items()):
-        up = np.nanmean([lp.up for lp in items], axis=0)
-        down = np.nanmean([lp.down for lp in items], axis=0)
-        ax.plot(items[0].centres, up, "-o", ms=3, color=colour, label=f"{label}: μ_pw rising")
-        ax.plot(items[0].centres, down, "--s", ms=3, color=colour, label=f"{label}: μ_pw falling")
-    ax.set_xlabel("sidewall friction μ_pw")
-    ax.set_ylabel("θ (deg), mean over seeds")
+        for branch, name, fmt_ in (("up", "μ_pw rising", "-o"), ("down", "μ_pw falling", "--s")):
+            per_bin = {x: [getattr(lp, branch)[b] for lp in items] for b, x in enumerate(items[0].centres)}
+            seed_points(ax, per_bin, f"{label}: {name}", fmt=fmt_, ms=3, color=colour)
+    ax.set_xlabel("sidewall friction μ_pw (dimensionless)")
+    ax.set_ylabel("θ (deg)")
     ax.axhline(0, color="k", lw=0.5)
     finish(fig, path, (ax,))
 
@@ -313,7 +325,7 @@ def analyse(ctx: Context, runs: Runs) -> str:
                       transition.bimodality([r["theta"].mean for r in runs], 0, BIMODAL_DRAWS).bimodal]
     areas = {label: over_seeds([lp.area for lp in items]) for label, items in loops.items()}
     path_sweep, path_loops = ctx.figure("mu_pw_transition.png"), ctx.figure("mu_pw_hysteresis.png")
-    figure_sweep(ctx, fine, wide, path_sweep)
+    figure_sweep(fine, wide, rise, path_sweep)
     if loops:
         figure_loops(loops, path_loops)
     scene_window = "window 3–6 cm of travel (steps 300 000–600 000, 15–30 s)" if not ctx.quick else "quick runs"

@@ -45,7 +45,7 @@ def analyse(ctx: Context, runs: Runs) -> str:
             meta, series = vib_runs[0]
             cycles = summary.vibration_cycles(series, meta["scene"])
             fs_net, fs_cos = cycles["fs_net"], cycles["fs_cos"]
-            curves[name] = {"c": cycles["c_profile"], "fs": cycles["fs_profile"]}
+            curves[f"{name} (seed {meta['seed']})"] = {"c": cycles["c_profile"], "fs": cycles["fs_profile"]}
         rows.append([name, fmt(theta, unit="°"), fmt(fs_net, 1), fmt(fs_cos, 1)])
     path = ctx.figure("options_phase.png")
     if curves:

@@ -19,6 +19,7 @@ from compare.crossval import decision as dc  # noqa: E402
 from compare.crossval.figures import COLOURS  # noqa: E402
 from compare.observables import diagnostics, heap, transition  # noqa: E402
 from compare.observables.stats import Estimate  # noqa: E402
+from compare.plotting import count_text, per_seed_text  # noqa: E402
 from reference.scenes.drive import steps_per_cm  # noqa: E402
 
 from .shared.common import Context, effect, fmt, grouped, job, over_seeds, table  # noqa: E402
@@ -123,19 +124,22 @@ def correlation_se(r: float, n: int) -> float:
 
 
 def figure(groups: dict, path) -> None:
+    """1-cm block means of θ of every run (one colour per options group) and the left column's jam fraction of
+    the first group's runs (one colour per seed), against travel; no error bars (runs drawn one by one)."""
     fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    first = next(iter(groups))
     for colour, (label, runs) in zip(COLOURS, groups.items()):
         for k, r in enumerate(runs):
             axes[0].plot(r["block_centres"], r["theta_blocks"], "-", color=colour, lw=1,
-                         alpha=0.8, label=label if k == 0 else None)
-            if label == next(iter(groups)):
+                         alpha=0.8, label=f"{label} ({count_text([len(runs)])})" if k == 0 else None)
+            if label == first:
                 axes[1].plot(r["block_centres"], r["jam_blocks_left"], "-", color=COLOURS[k % len(COLOURS)], lw=1,
                              label=f"left (down) wall, seed {k + 1}")
     axes[0].set_ylabel("θ, 1-cm block means (deg)")
-    axes[0].legend(fontsize=7)
-    axes[1].set_ylabel("jam fraction, left column")
+    axes[0].legend(fontsize=7, title=per_seed_text(), title_fontsize=7)
+    axes[1].set_ylabel("jam fraction, left column (dimensionless)")
     axes[1].set_xlabel("sidewall travel (cm)")
-    axes[1].legend(fontsize=7)
+    axes[1].legend(fontsize=7, title=f"{first}: {per_seed_text(len(groups[first]))}", title_fontsize=7)
     for ax in axes:
         ax.axvspan(*LATE_CM, color="0.92", zorder=0)
     fig.tight_layout()
@@ -144,6 +148,8 @@ def figure(groups: dict, path) -> None:
 
 
 def figure_episodes(runs: list[dict], path) -> None:
+    """Histogram of the left column's jammed and moving episode lengths, pooled over the runs (counts, no error
+    bars)."""
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
     bins = np.logspace(-3, 1.5, 28)
     for colour, (which, name) in zip(COLOURS, ((0, "jammed"), (1, "moving"))):
@@ -153,7 +159,7 @@ def figure_episodes(runs: list[dict], path) -> None:
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("episode length (cm of wall travel)")
-    ax.set_ylabel("count")
+    ax.set_ylabel(f"count (episodes pooled over {count_text([len(runs)])}; no error bars)")
     finish(fig, path, (ax,))
 
 

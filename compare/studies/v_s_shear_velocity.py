@@ -19,7 +19,8 @@ def analyse(ctx: Context, runs: Runs) -> str:
     rows, lines = [], {}
     for e, points in estimates(runs).items():
         items = sorted(((v["overrides"]["walls.right.velocity"][1], v) for v in points.values()), key=lambda t: t[0])
-        lines[label_of(e)] = ([x for x, _ in items], [v["long"] for _, v in items])
+        lines[label_of(e)] = ([x for x, _ in items], [v["long"] for _, v in items],
+                              [v["seeds"] for _, v in items])
         rows += [[label_of(e), f"{x:g}", str(v["seeds"]), f"{6.0 / x:g} s", f"{PAPER[x]:.1f}°" if x in PAPER else "",
                   *theta_cells(v), verdict(v["long"], ">0", PAPER.get(x))] for x, v in items]
     figure = estimates_figure(ctx, "theta_vs_v_s.png", "theta vs v_s", "shear velocity v_s (cm/s)", lines,

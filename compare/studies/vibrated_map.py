@@ -14,9 +14,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib import patheffects  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
 
 from compare.crossval import decision as dc  # noqa: E402
 from compare.observables import flow, summary  # noqa: E402
+from compare.plotting import error_text  # noqa: E402
 from reference.scenes import load_sweep  # noqa: E402
 
 from .shared.common import Context, fmt, job, over_seeds, table  # noqa: E402
@@ -86,34 +89,48 @@ def collect(runs: Runs) -> dict:
                   "amplitude": runs.jobs(key)[0].override_dict["walls.bottom.amplitude"][1]} for key in runs.keys()}
 
 
+UNDECIDED_HATCH, ONE_SEED_HATCH = "//", ".."  # cells whose heap call is undecided / rests on one seed
+OUTLINE = [patheffects.withStroke(linewidth=1.5, foreground="k")]  # cell text legible over colour and hatching
+
+
 def figure(grid: dict, path) -> None:
+    """Stroboscopic ⟨θ⟩ over (f, Γ): colour the mean over seeds, each cell's text 'mean ± 1 s.e.' and its seeds;
+    hatched where :func:`heap_call` is undecided, dotted where one seed leaves no error."""
     gammas = sorted({g for g, _ in grid})
     freqs = sorted({f for _, f in grid})
+    est = {key: over_seeds([r["theta"] for r in e["runs"]]) for key, e in grid.items()}
     theta = np.full((len(gammas), len(freqs)), np.nan)
-    for (g, f), e in grid.items():
-        est = over_seeds([r["theta"] for r in e["runs"]])
-        if est is not None:
-            theta[gammas.index(g), freqs.index(f)] = est.mean
-    fig, ax = plt.subplots(figsize=(6, 4.2))
+    for (g, f), e in est.items():
+        if e is not None:
+            theta[gammas.index(g), freqs.index(f)] = e.mean
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
     mesh = ax.pcolormesh(np.arange(len(freqs) + 1) - 0.5, np.arange(len(gammas) + 1) - 0.5, theta, cmap="viridis",
                          shading="flat")
-    fig.colorbar(mesh, ax=ax, label="stroboscopic ⟨θ⟩ (deg)")
+    fig.colorbar(mesh, ax=ax, label="stroboscopic ⟨θ⟩ (deg), mean over seeds")
     for (g, f), e in grid.items():
-        x, y = freqs.index(f), gammas.index(g)
-        est = over_seeds([r["theta"] for r in e["runs"]])
-        text = "" if est is None else f"{est.mean:.0f}°"
+        x, y, value = freqs.index(f), gammas.index(g), est[(g, f)]
+        lines = [] if value is None else [f"{value.mean:.0f}°" + (f" ± {value.se:.0f}°" if math.isfinite(value.se)
+                                                                  else ""), f"n = {value.n}"]
         if e["failed"]:
-            text += f"\n{len(e['failed'])}× blew up"
-        ax.text(x, y, text, ha="center", va="center", fontsize=7, color="k" if est is None else "w")
+            lines.append(f"{len(e['failed'])}× blew up")
+        ax.text(x, y, "\n".join(lines), ha="center", va="center", fontsize=6, zorder=3,
+                color="k" if value is None else "w", path_effects=[] if value is None else OUTLINE)
+        hatch = {"undecided": UNDECIDED_HATCH, "1 seed": ONE_SEED_HATCH}.get(heap_call(value))
+        if hatch:
+            ax.add_patch(Rectangle((x - 0.5, y - 0.5), 1, 1, fill=False, hatch=hatch, edgecolor=(1, 1, 1, 0.5),
+                                   lw=0, zorder=2))
     fx = np.interp(PAPER[0], freqs, np.arange(len(freqs)))
     gy = np.interp(PAPER[1], gammas, np.arange(len(gammas)))
-    ax.plot(fx, gy, "r*", ms=14)
-    ax.set_title(f"★ the paper's Fig. 2: A = 0.19 cm at 20 Hz (Γ = {PAPER[1]:.2f}); white: every run blew up",
-                 fontsize=8)
+    ax.plot(fx, gy, "*", ms=22, mfc="none", mec="r", mew=1.2, zorder=2.5)  # open, under the text
+    counts = [e.n for e in est.values() if e is not None]
+    ax.set_title(f"cells: {error_text(counts, one='no s.e. (dotted)') if counts else 'no run finished'}\n"
+                 f"hatched: a heap (⟨θ⟩ > {HEAP_FLOOR_DEG:g}°, one-sided t) neither shown nor excluded; "
+                 f"white: every run blew up\n★ the paper's Fig. 2: A = 0.19 cm at 20 Hz (Γ = {PAPER[1]:.2f})",
+                 fontsize=7)
     ax.set_xticks(range(len(freqs)), [f"{f:g}" for f in freqs])
     ax.set_yticks(range(len(gammas)), [f"{g:g}" for g in gammas])
-    ax.set_xlabel("f (Hz)")
-    ax.set_ylabel("Γ = A (2πf)² / g")
+    ax.set_xlabel("plate frequency f (Hz)")
+    ax.set_ylabel("Γ = A (2πf)² / g (dimensionless)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import errno
 import logging
+import math
 import os
 import subprocess
 import sys
@@ -25,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.commands import PANEL_INCHES
+from compare.commands import MAX_DPI, MIN_DISC_PIXELS, MOVIE_DPI, PANEL_INCHES
 from compare.commands import movie as add_arguments
 from reference.commandline import BadInput
 from compare.viewers.export import snapshot_times, wall_segments, wall_top
@@ -109,6 +110,28 @@ def figure_inches(panels: list[Panel], frames: list[list[int]]) -> tuple[float, 
     return PANEL_INCHES * len(panels), PANEL_INCHES * aspect + TITLE_INCHES
 
 
+def movie_dpi(axes, radii) -> int:
+    """The resolution of a movie without ``--dpi``: the smallest pixels per inch at which the smallest disc of
+    every panel is ``MIN_DISC_PIXELS`` (4) across, but at least ``MOVIE_DPI`` (100) and at most ``MAX_DPI``
+    (:mod:`compare.commands`, which the ``--dpi`` help quotes).
+
+    The rule: a disc of diameter d cm in an axis w inches wide that shows L cm is d·w/L inches, so
+    d·w·dpi/L pixels, and dpi = ceil(MIN_DISC_PIXELS · L / (d · w)), d the smallest diameter, w/L read from the
+    laid-out axes (aspect applied). The 800 discs of the vibrated scenes (W = 10 cm, L = 10.2 cm with the
+    margins; radii redrawn outside 0.05–0.15 cm, so d ≥ 0.1 cm; w ≈ 3.3 in of the 4-in panel) need about
+    4 · 10.2 / (0.1 · 3.3) ≈ 125 dpi, a 500-px panel; at the former 60 dpi their smallest discs were 2 px and
+    merged. The 3-cm sheared box needs about 40, so the legibility floor sets it there.
+    axes: one laid-out matplotlib axis per panel; radii: the panels' radii (N,) cm, in the same order.
+    """
+    needed = MOVIE_DPI
+    for ax, radius in zip(axes, radii):
+        ax.apply_aspect()
+        inches = ax.get_position().width * ax.figure.get_figwidth()
+        span = abs(np.diff(ax.get_xlim())[0])
+        needed = max(needed, math.ceil(MIN_DISC_PIXELS * span / (2.0 * float(np.min(radius)) * inches)))
+    return min(needed, MAX_DPI)
+
+
 class Drawing:
     """The figure: one axis per panel with discs, walls and trails, updated in place frame by frame."""
 
@@ -183,12 +206,15 @@ def is_movie_file(path: Path) -> bool:
 
 
 def write_movie(panels: list[Panel], out: Path, every: int = 1, trails: int = 0, fps: float = 10.0,
-                dpi: int = 100) -> int:
-    """Render the panels' frames into ``out`` through a temporary file; returns the number of frames."""
+                dpi: int | None = None) -> int:
+    """Render the panels' frames into ``out`` through a temporary file at ``dpi`` (None: :func:`movie_dpi`);
+    returns the number of frames."""
     frames = frame_indices(panels, every)
     writer = movie_writer(out.suffix.lower(), fps)
     partial = out.with_name(f".{out.stem}.partial-{os.getpid()}{out.suffix}")
     drawing = Drawing(panels, frames, trails)
+    if dpi is None:
+        dpi = movie_dpi(drawing.axes, [p.radius for p in panels])
     try:
         with writer.saving(drawing.fig, str(partial), dpi):
             for f in range(len(frames[0])):

@@ -7,7 +7,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from compare.crossval.figures import COLOURS, draw_configuration  # noqa: E402
+from compare.crossval.figures import COLOURS, PHASE_AXIS, draw_configuration  # noqa: E402
+from compare.plotting import ONE_RUN_BLOCKS, per_seed_text, seed_errorbar  # noqa: E402
 
 from .common import final_snapshot  # noqa: E402
 
@@ -40,18 +41,18 @@ def configurations(panels: list[tuple[str, dict, dict]], path, arrows: list | No
     plt.close(fig)
 
 
-def estimates_against(x_label: str, lines: dict[str, tuple[list, list]], path, paper: dict | None = None,
+def estimates_against(x_label: str, lines: dict[str, tuple[list, list, list]], path, paper: dict | None = None,
                       log_x: bool = False) -> None:
-    """⟨θ⟩ ± SE against a parameter: lines maps a label to (x values, Estimates or None)."""
+    """⟨θ⟩ ± SE against a parameter: lines maps a label to (x values, Estimates or None, seeds of each point);
+    the Estimates are :func:`~.common.over_seeds` seed means (one seed: its own blocked time-average error)."""
     fig, ax = plt.subplots(figsize=(5.5, 3.5))
-    for k, (colour, (label, (xs, ests))) in enumerate(zip(COLOURS, lines.items())):
-        pts = [(x, e) for x, e in zip(xs, ests) if e is not None]
+    for k, (colour, (label, (xs, ests, seeds))) in enumerate(zip(COLOURS, lines.items())):
+        pts = [(x, e, n) for x, e, n in zip(xs, ests, seeds) if e is not None]
         if not pts:
             continue
         x = np.array([p[0] for p in pts]) * (1 + 0.012 * (k - 1))  # small offsets keep error bars apart
-        y = np.array([p[1].mean for p in pts])
-        err = np.array([p[1].se if np.isfinite(p[1].se) else 0.0 for p in pts])
-        ax.errorbar(x, y, yerr=err, marker="o", ms=4, capsize=3, color=colour, label=label)
+        seed_errorbar(ax, x, [p[1].mean for p in pts], [p[1].se for p in pts], [p[2] for p in pts], label,
+                      one=ONE_RUN_BLOCKS, ms=4, color=colour)
     if paper:
         ax.plot(list(paper), list(paper.values()), "k*", ms=10, label="paper (quoted)")
     ax.axhline(0, color="k", lw=0.5)
@@ -59,13 +60,13 @@ def estimates_against(x_label: str, lines: dict[str, tuple[list, list]], path, p
         ax.set_xscale("log")
     ax.set_xlabel(x_label)
     ax.set_ylabel("⟨θ⟩ (deg)")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
 
-def estimates_figure(ctx, name: str, alt: str, x_label: str, lines: dict[str, tuple[list, list]],
+def estimates_figure(ctx, name: str, alt: str, x_label: str, lines: dict[str, tuple[list, list, list]],
                      paper: dict | None = None, log_x: bool = False) -> str:
     """:func:`estimates_against` written to ``ctx.figure(name)``; returns its markdown image line (``alt`` text)."""
     path = ctx.figure(name)
@@ -74,20 +75,21 @@ def estimates_figure(ctx, name: str, alt: str, x_label: str, lines: dict[str, tu
 
 
 def phase_panels(curves: dict[str, dict], path) -> None:
-    """c(φ) and f_s(φ) with error bars; curves maps a label to {"c": PhaseProfile, "fs": PhaseProfile}."""
+    """c(φ) and f_s(φ) of one run per label, mean ± 1 s.e. over its cycles; curves maps a label (naming the run's
+    seed) to {"c": PhaseProfile, "fs": PhaseProfile}."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
     for i, (colour, (label, profiles)) in enumerate(zip(COLOURS, curves.items())):
         for ax, key in zip(axes, ("c", "fs")):
             p = profiles[key]
             shift = (i - 0.5 * (len(curves) - 1)) * 0.006
-            ax.errorbar(p.centres + shift, p.mean, yerr=np.nan_to_num(p.se), fmt="o-", ms=3, lw=1, capsize=2,
-                        color=colour, label=label)
-    for ax, ylabel in zip(axes, ("c(φ): contacts per particle", "f_s(φ): right wall, vertical (dyn)")):
+            seed_errorbar(ax, p.centres + shift, p.mean, p.se, np.full(len(p.centres), len(p.cycles)), label,
+                          "cycle", fmt="o-", ms=3, lw=1, capsize=2, color=colour)
+    for ax, ylabel in zip(axes, ("c(φ) (contacts per particle)", "f_s(φ): right wall, vertical (dyn)")):
         ax.axvspan(0.25, 0.75, color="0.92", zorder=0)
-        ax.set_xlabel("phase φ (y_b = A sin 2πφ; shaded: plate moving down)")
+        ax.set_xlabel(PHASE_AXIS)
         ax.set_ylabel(ylabel)
     axes[1].axhline(0, color="k", lw=0.5)
-    axes[0].legend(fontsize=7)
+    axes[0].legend(fontsize=6)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -106,8 +108,8 @@ def per_cycle_panels(sets: dict, path) -> None:
         axes[0][j].set_title(label, fontsize=8)
         axes[0][j].axhline(0, color="k", lw=0.5)
         axes[1][j].axhline(0, color="k", lw=0.5)
-        axes[1][j].set_xlabel("cycle")
-        axes[0][j].legend(fontsize=6)
+        axes[1][j].set_xlabel("cycle (plate periods since the start)")
+        axes[0][j].legend(fontsize=6, title=per_seed_text(len(runs)), title_fontsize=6)
     axes[0][0].set_ylabel("stroboscopic θ (deg)")
     axes[1][0].set_ylabel("centre − wall height (cm)")
     fig.tight_layout()
@@ -115,11 +117,12 @@ def per_cycle_panels(sets: dict, path) -> None:
     plt.close(fig)
 
 
-def movie(path, label: str, meta: dict, series: dict, every: int = 1, trails: int = 0, dpi: int = 60) -> None:
-    """A GIF of one run's snapshots (already truncated to the part to show) via :mod:`compare.viewers.movie`."""
+def movie(path, label: str, meta: dict, series: dict, every: int = 1, trails: int = 0) -> None:
+    """A GIF of one run's snapshots (already truncated to the part to show) via :mod:`compare.viewers.movie`,
+    at the resolution its rule picks for the smallest disc (:func:`compare.viewers.movie.movie_dpi`)."""
     from compare.viewers.export import snapshot_times, wall_top
     from compare.viewers.movie import Panel, write_movie
     from compare.observables.heap import snapshot_walls
     panel = Panel(label, meta["scene"], series["snap_step"], snapshot_times(series), series["snap_pos"],
                   series["radius"], snapshot_walls(series), wall_top(series), series["wall_pos"][0])
-    write_movie([panel], path, every=every, trails=trails, fps=8.0, dpi=dpi)
+    write_movie([panel], path, every=every, trails=trails, fps=8.0)

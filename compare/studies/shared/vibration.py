@@ -79,7 +79,7 @@ def analyse_vibration(ctx: Context, plan_runs: Runs, expect_heap: bool, name: st
             last = min(CONFIG_CYCLES, results[e][0]["cycles"]) * results[e][0]["steps_per_cycle"]
             panels.append((f"{label_of(e)} (seed {meta['seed']})", meta["scene"], truncated(series, last)))
             arrows.append(displacement_arrows(series, results[e][0]))
-            curves[label_of(e)] = results[e][0]["profiles"]
+            curves[f"{label_of(e)} (seed {meta['seed']})"] = results[e][0]["profiles"]
     heap_claim = ">0" if expect_heap else "=0"
     claims = [("heap: stroboscopic material surface, ⟨θ⟩ over the window (°)", "theta", heap_claim),
               ("heap, second estimator: highest disc on every snapshot (°)", "theta_highest", heap_claim),
