@@ -238,7 +238,7 @@ MODULE_COMMANDS = {
     "summary": ("compare.viewers.summary", commands.summary,
                 "print one or more runs' observables with their windows and diagnostics"),
     "export": ("compare.viewers.export", commands.export,
-               "write a run's snapshots as a ParaView time series (VTK multiblock files)"),
+               "write a run's snapshots (discs, walls, contacts and their forces) as a ParaView time series"),
     "movie": ("compare.viewers.movie", commands.movie, "render a run (or two side by side) as an MP4 or GIF movie"),
     "lammps": ("compare.lammps.cli", commands.lammps, "run a scene in LAMMPS (Debian's lmp), a third engine"),
 }

@@ -73,8 +73,11 @@ class Simulation:
                                    self.histories)
 
     def advance(self, steps: int) -> None:
+        snapshot_every = self.scene["run"]["snapshot_every"]
         for _ in range(steps):
             self.field.set_step(self.step_count)
+            # the evaluation of a step that ends at a snapshot keeps its contacts (Recorder.snapshot's)
+            self.field.keep_once = (self.step_count + 1) % snapshot_every == 0
             self.evaluation = self.integrator.step(self.t, self.histories)
             self.histories = self.evaluation.histories
             if self.ledger is not None:
@@ -132,8 +135,12 @@ class Simulation:
                             ledger[b])
 
     def snapshot(self, recorders: list[Recorder], slices: list[slice]) -> None:
+        """Positions and velocities now, and the contacts of the evaluation that gave this step's sample (its
+        forces and geometry: at the predicted state for gear5, at x_n before the update for leapfrog), which
+        it kept (:attr:`ForceField.keep_once`, set by :meth:`advance` and :func:`drive`)."""
         for recorder, part in zip(recorders, slices):
-            recorder.snapshot(self.step_count, self.integrator.pos[part], self.integrator.vel[part])
+            recorder.snapshot(self.step_count, self.integrator.pos[part], self.integrator.vel[part],
+                              self.evaluation.snapshot_contacts(part))
 
 
 CHECKPOINT = "checkpoint.npz"
@@ -275,6 +282,7 @@ def drive(sim, recorders, slices, progress, checkpoint, last: dict) -> None:
     cfg = sim.scene["run"]
     total, every = cfg["steps"], cfg["sample_every"]
     if sim.step_count == 0:  # sample 0: the forces of the integrator's own starting state
+        sim.field.keep_once = True  # snapshot 0's contacts
         sim.evaluation = sim.evaluate_at(sim.integrator.pos, sim.integrator.vel, 0.0)
         record(sim, recorders, slices)
     last_checkpoint = sim.step_count

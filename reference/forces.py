@@ -80,10 +80,11 @@ class Evaluation:
     """
 
     def __init__(self, force: np.ndarray, histories: Histories, candidates: Candidates, overlap: np.ndarray,
-                 touching: np.ndarray, contacts: ContactSet, weights: np.ndarray, ledger: dict | None = None):
+                 touching: np.ndarray, contacts: ContactSet, weights: np.ndarray, ledger: dict | None = None,
+                 kept: dict | None = None):
         self.force, self.histories = force, histories
         self._candidates, self._overlap, self._touching = candidates, overlap, touching
-        self._contacts, self._weights, self._ledger = contacts, weights, ledger
+        self._contacts, self._weights, self._ledger, self._kept = contacts, weights, ledger, kept
 
     @property
     def wall_vel(self) -> np.ndarray:
@@ -112,22 +113,39 @@ class Evaluation:
                                  contacts.wall_slot, self._candidates.n_systems)
 
     def contact_records(self) -> dict:
-        """The touching contacts one by one, (C,) each, for a field with a ledger and ``keep_contacts`` set:
-        ``disc`` the disc i; ``other`` the disc j of a pair, -1 at a wall; ``wall`` 0, 1, 2 (left, right,
-        bottom), -1 for a pair; ``overlap`` cm; ``fn``, ``fs`` (the applied forces along n and s), ``elastic``
-        k_n δ^{3/2} and ``friction`` f_t, dyn; ``sliding`` (at the Coulomb cap); ``vn``, ``vs`` cm/s; the
-        ledger's contact powers ``damping`` (taken out) and ``tangential`` (f_t v_s), erg/s."""
-        led, contacts, n = self._ledger, self._contacts, self._candidates.n
+        """The touching contacts one by one, (C,) each, in the contact list's order (pairs i < j by pair key,
+        then (disc, wall) disc by disc), for an evaluation made with :attr:`ForceField.keep_contacts` (or
+        ``keep_once``) set: ``disc`` the disc i; ``other`` the disc j of a pair, -1 at a wall; ``wall`` 0, 1, 2
+        (left, right, bottom), -1 for a pair; ``overlap`` cm; ``fn``, ``fs`` (the applied forces along n and s,
+        dyn); ``vn``, ``vs`` cm/s; with a ledger also ``elastic`` k_n δ^{3/2} and ``friction`` f_t, dyn,
+        ``sliding`` (at the Coulomb cap) and the ledger's contact powers ``damping`` (taken out) and
+        ``tangential`` (f_t v_s), erg/s."""
+        led, kept, contacts, n = self._ledger, self._kept, self._contacts, self._candidates.n
+        if kept is None:
+            raise ValueError("this evaluation kept no contact records (ForceField.keep_contacts was not set)")
         # a Selection that ran the law on every candidate left those apart in, with zero forces
         keep = self._touching if len(self._touching) == len(contacts.m_e) else np.ones(len(contacts.m_e), bool)
         is_wall = np.arange(len(keep)) >= contacts.m
         far = contacts.gather[2] // 2  # the disc j, or n + 3 * system + wall
         values = {"disc": contacts.gather[0] // 2, "other": np.where(is_wall, -1, far),
-                  "wall": np.where(is_wall, (far - n) % 3, -1), "overlap": led["overlap"],
-                  "elastic": led["terms"]["elastic"], "friction": led["terms"]["friction"],
-                  "sliding": led["terms"]["sliding"], "damping": led["damping"], "tangential": led["tangential"],
-                  **{k: led[k] for k in ("fn", "fs", "vn", "vs")}}
-        return {k: np.asarray(v)[keep] for k, v in values.items()}
+                  "wall": np.where(is_wall, (far - n) % 3, -1), **kept}
+        if led is not None:
+            values.update(elastic=led["terms"]["elastic"], friction=led["terms"]["friction"],
+                          sliding=led["terms"]["sliding"], damping=led["damping"], tangential=led["tangential"])
+        out = {k: np.asarray(v)[keep] for k, v in values.items()}
+        out["overlap"] = self._overlap[self._touching]  # the selected touching ones, in the same order
+        return out
+
+    def snapshot_contacts(self, part: slice) -> dict:
+        """The touching contacts of the discs ``part`` (one system's, its first disc numbered 0) in the form of
+        :meth:`reference.outputs.Recorder.snapshot`: ``i``, ``j`` (the other disc, or -1 - wall), ``fn``,
+        ``fs``, ``overlap``, ``vn``."""
+        rec = self.contact_records()
+        start = part.start or 0
+        mine = (rec["disc"] >= start) & (rec["disc"] < part.stop)  # systems never share a contact
+        wall = rec["wall"][mine]
+        return {"i": rec["disc"][mine] - start, "j": np.where(wall < 0, rec["other"][mine] - start, -1 - wall),
+                **{k: rec[k][mine] for k in ("fn", "fs", "overlap", "vn")}}
 
     @cached_property
     def n_contacts(self) -> np.ndarray:
@@ -186,7 +204,8 @@ class ForceField:
         if ledger and law != "lee1993":
             raise ValueError(f"the energy ledger needs the lee1993 law, not '{law}'")
         self.ledger = ledger
-        self.keep_contacts = False  # with a ledger: each evaluation keeps its contacts' forces and velocities
+        self.keep_contacts = False  # each evaluation keeps its contacts' forces and velocities (contact_records)
+        self.keep_once = False      # the next evaluation keeps them (a snapshot's); cleared by that evaluation
         self.radius = np.asarray(radius, float)
         self.n, self.n_systems = len(self.radius), len(self.scenes)
         self.system = np.zeros(self.n, np.int64) if system is None else np.asarray(system, np.int64)
@@ -306,13 +325,15 @@ class ForceField:
                                contacts.params, self.dt, **self.law_options,
                                **self.normal_arg(contacts.nx, contacts.ny), **asked)
         fn, fs = chosen.weighted(fn), chosen.weighted(fs)
+        kept = {"fn": fn, "fs": fs, "vn": vn.copy(), "vs": vs.copy()} if self.keep_contacts or self.keep_once else None
+        self.keep_once = False
         ledger = None if terms is None else self.ledger_of(chosen, terms, fn, fs, vn, vs, size, wall_vel)
-        weights = contacts.force_weights(fn, fs)  # overwrites vn, vs (scratch): the ledger has read them
+        weights = contacts.force_weights(fn, fs)  # overwrites vn, vs (scratch): the ledger and kept have read them
         # one scatter for every contact and both components: +f on i, -f on j, +f on the disc at a wall
         force = np.bincount(contacts.scatter, weights, 2 * self.n).reshape(self.n, 2)
         new = chosen.spread(chosen.only_touching(new))  # +0 where apart, as a new contact
         return Evaluation(force, Histories(self.pair_keys, new[:c.m], c.wall_histories(new[c.m:])), c, overlap,
-                          touching, contacts, weights, ledger)
+                          touching, contacts, weights, ledger, kept)
 
     def ledger_of(self, chosen: Selection, terms: dict, fn, fs, vn, vs, size, wall_vel) -> dict:
         """What an :class:`Evaluation` needs for the energy ledger, from the law's ``terms`` (made 0 where apart,
@@ -320,9 +341,8 @@ class ForceField:
         for key in ("elastic", "friction"):
             chosen.weighted(terms[key])
         damping, tangential = energy.contact_powers(fn, fs, vn, vs, terms, chosen.contacts.params["gs"])
-        kept = {"fn": fn, "fs": fs, "vn": vn.copy(), "vs": vs.copy()} if self.keep_contacts else {}
         return {"terms": terms, "overlap": size, "system": chosen.pick(self.candidates.system), "wall_vel": wall_vel,
-                "damping": damping, "tangential": tangential, **kept}
+                "damping": damping, "tangential": tangential}
 
     def update_neighbours(self, pos: np.ndarray) -> None:
         """Rebuild the neighbour list and the candidates when a disc has moved too far; raise :class:`BlowUp`

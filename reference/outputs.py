@@ -18,6 +18,23 @@ tangential_work is then constant up to the integration error. Snapshots (S): ``s
 and ``radius`` (N,). The writer records raw series and snapshots only: every observable (the heap angle
 included) is computed from them in ``compare/observables/``. Standard library and numpy only, so that YADE's
 Python imports it too.
+
+Contacts of the snapshots (optional, :data:`CONTACT_KEYS`: all or none; runs written before them lack them): C
+contacts in all, snapshot k's being rows ``contact_offsets[k]:contact_offsets[k + 1]`` of the flat arrays;
+``contact_offsets`` (S + 1,) int64 from 0 to C; ``contact_i`` (C,) int32 the disc i; ``contact_j`` (C,) int32
+the disc j of a disc pair, or -1 - w for wall w (-1 left, -2 right, -3 bottom); and float32: ``contact_fn``,
+``contact_fs`` (C,) dyn, the force on i from j (or the wall) along n, unit vector from j (or from the wall,
+the wall's normal into the box) to i, and along s, n turned clockwise by π/2, signed (the force on i is
+F_n n + F_s s; j gets the opposite: the convention of :mod:`reference.laws`; naming a pair's discs the other
+way round turns n and s over and leaves F_n and F_s as they are, and the engines do: the reference's i < j,
+YADE's i > j); ``contact_overlap`` (C,) cm (> 0);
+``contact_vn`` (C,) cm/s, (v_i - v_j)·n, the relative normal velocity that the law was given (NaN where the
+engine does not expose it: YADE's native law). These are the contacts and forces of the force evaluation
+that gave the snapshot's sample (its ``wall_force``, which they sum to), i.e. at the positions that
+evaluation saw: the predictor's for gear5, those before the step's position update for leapfrog and YADE (the
+snapshot's minus dt × its velocity), the starting state itself at step 0. Size: 24 bytes a contact; 1.9 contacts a disc in a sheared pile (asym-shear,
+150 discs, measured), so 45 bytes a disc and snapshot, 1.4 times snap_pos and snap_vel; the floats hardly
+compress, and the compressed series.npz of that run grew by 85 %.
 """
 from __future__ import annotations
 
@@ -41,6 +58,13 @@ SERIES_KEYS = ("t", "step", "phase", "wall_pos", "wall_force", "coordination", "
 SNAPSHOT_KEYS = ("snap_step", "snap_pos", "snap_vel")
 LEDGER_KEYS = ("potential_energy", "normal_elastic_energy", "tangential_elastic_energy", "damping_dissipation",
                "wall_work", "tangential_work")  # optional: runs of engines without a ledger lack them
+# Per-contact arrays of the snapshots (module docstring): name -> dtype, written all or none.
+CONTACT_DTYPES = {"contact_offsets": np.int64, "contact_i": np.int32, "contact_j": np.int32,
+                  "contact_fn": np.float32, "contact_fs": np.float32, "contact_overlap": np.float32,
+                  "contact_vn": np.float32}
+CONTACT_KEYS = tuple(CONTACT_DTYPES)
+CONTACT_FIELDS = tuple(k[len("contact_"):] for k in CONTACT_KEYS[1:])  # what one snapshot's contacts hold
+N_WALLS = 3  # contact_j = -1 - wall for wall 0, 1, 2 (left, right, bottom)
 REQUIRED_META = ("engine", "engine_version", "law", "options", "integrator", "scene", "seed", "steps", "dt",
                  "wall_clock_s", "particle_steps_per_s", "status")
 
@@ -95,6 +119,7 @@ class Recorder:
         self.scheduled = []  # schedule_value per sample (runs with a schedule only)
         self.ledger = {key: [] for key in LEDGER_KEYS}  # per sample (runs with an energy ledger only)
         self.snaps = {key: [] for key in SNAPSHOT_KEYS}
+        self.contacts = []  # per snapshot: a dict of CONTACT_FIELDS, (C_k,) each
         self.started = time.perf_counter()
         self.first_step = 0  # the step this process started from (a resumed run's checkpoint step)
 
@@ -128,11 +153,16 @@ class Recorder:
             for key in LEDGER_KEYS:
                 self.ledger[key].append(np.array(ledger[key], float))
 
-    def snapshot(self, step: int, pos: np.ndarray, vel: np.ndarray) -> None:
-        """Record positions and velocities, each (N, 2)."""
+    def snapshot(self, step: int, pos: np.ndarray, vel: np.ndarray, contacts: dict | None = None) -> None:
+        """Record positions and velocities, each (N, 2), and the contacts of the sample's force evaluation:
+        ``contacts`` a dict of :data:`CONTACT_FIELDS`, (C,) each (module docstring; None: not recorded). The
+        contact arrays are written only when every snapshot has them."""
         self.snaps["snap_step"].append(step)
         self.snaps["snap_pos"].append(np.array(pos, float))
         self.snaps["snap_vel"].append(np.array(vel, float))
+        if contacts is not None:
+            self.contacts.append({key: np.array(contacts[key], CONTACT_DTYPES[f"contact_{key}"])
+                                  for key in CONTACT_FIELDS})
 
     def arrays(self) -> dict:
         n = len(self.radius)
@@ -148,6 +178,8 @@ class Recorder:
         if self.scheduled:
             out["schedule_value"] = np.asarray(self.scheduled, float)
         out.update({key: np.asarray(v, float) for key, v in self.ledger.items() if v})
+        if self.contacts and len(self.contacts) == len(self.snaps["snap_step"]):
+            out.update(contact_arrays(self.contacts))
         return out
 
     def state(self) -> dict:
@@ -162,6 +194,8 @@ class Recorder:
             self.snaps[key] = list(state[f"rec_{key}"])
         self.scheduled = list(state.get("rec_schedule_value", []))
         self.ledger = {key: list(state.get(f"rec_{key}", [])) for key in LEDGER_KEYS}
+        self.contacts = snapshot_contacts({k: state[f"rec_{k}"] for k in CONTACT_KEYS}) \
+            if "rec_contact_offsets" in state else []
 
     def finish(self, steps_done: int, extra: dict | None = None) -> dict:
         """Write ``series.npz`` then mark the run complete; returns the final meta. ``wall_clock_s`` and
@@ -181,6 +215,40 @@ class Recorder:
         self.meta.update(status="failed", error=error, wall_clock_s=time.perf_counter() - self.started)
         if self.dir.exists():
             write_json_atomic(self.dir / "meta.json", self.meta)
+
+
+def contact_arrays(per_snapshot: list[dict]) -> dict:
+    """The flat :data:`CONTACT_KEYS` arrays of the snapshots' contacts (a dict of :data:`CONTACT_FIELDS` each)."""
+    counts = [len(c["i"]) for c in per_snapshot]
+    out = {"contact_offsets": np.concatenate(([0], np.cumsum(counts, dtype=np.int64))).astype(np.int64)}
+    for key in CONTACT_FIELDS:
+        dtype = CONTACT_DTYPES[f"contact_{key}"]
+        out[f"contact_{key}"] = np.concatenate([np.asarray(c[key], dtype) for c in per_snapshot] or [np.zeros(0, dtype)])
+    return out
+
+
+def snapshot_contacts(series: dict) -> list[dict]:
+    """The contacts of each snapshot, a dict of :data:`CONTACT_FIELDS` each, from the flat arrays (the inverse
+    of :func:`contact_arrays`)."""
+    offsets = series["contact_offsets"]
+    return [{key: series[f"contact_{key}"][a:b] for key in CONTACT_FIELDS} for a, b in zip(offsets[:-1], offsets[1:])]
+
+
+def select_snapshots(series: dict, index) -> dict:
+    """A shallow copy of ``series`` keeping the snapshots ``index`` (indices or a boolean mask over the S
+    snapshots) and, where it has them, their contacts."""
+    out = dict(series)
+    for key in SNAPSHOT_KEYS:
+        out[key] = series[key][index]
+    if has_contacts(series):
+        per_snapshot = snapshot_contacts(series)
+        out.update(contact_arrays([per_snapshot[k] for k in np.arange(len(per_snapshot))[index]]))
+    return out
+
+
+def has_contacts(series: dict) -> bool:
+    """Whether a run's series hold the snapshots' contacts (runs written before them do not)."""
+    return "contact_offsets" in series
 
 
 # The fields of meta.json and their JSON types, by status: what the writer records when a run starts
@@ -265,15 +333,18 @@ SERIES_SHAPES = {"t": ("T",), "step": ("T",), "phase": ("T",), "wall_pos": ("T",
                  "coordination": ("T",), "n_contacts": ("T",), "kinetic_energy": ("T",), "schedule_value": ("T",),
                  "potential_energy": ("T",), "normal_elastic_energy": ("T",), "tangential_elastic_energy": ("T",),
                  "damping_dissipation": ("T",), "wall_work": ("T", 3), "tangential_work": ("T", 2),
-                 "snap_step": ("S",), "snap_pos": ("S", "N", 2), "snap_vel": ("S", "N", 2), "radius": ("N",)}
-WHAT = {"T": "samples", "S": "snapshots", "N": "discs"}
+                 "snap_step": ("S",), "snap_pos": ("S", "N", 2), "snap_vel": ("S", "N", 2), "radius": ("N",),
+                 "contact_offsets": ("S+1",), **{k: ("C",) for k in CONTACT_KEYS[1:]}}
+WHAT = {"T": "samples", "S": "snapshots", "N": "discs", "C": "contacts"}
+MAY_BE_EMPTY = ("C",)  # a run may have no contact at all
 
 
 def check_series(path, series: dict) -> None:
     """Raise :class:`RunIncomplete` naming ``path`` and the array unless ``series`` holds every array of the
-    module docstring (``schedule_value`` and :data:`LEDGER_KEYS` optional) with the shape of
-    :data:`SERIES_SHAPES`, one T, S and N for all, at least one sample, one snapshot and one disc, of real
-    numeric dtype, with radii finite and > 0."""
+    module docstring (``schedule_value``, :data:`LEDGER_KEYS` and :data:`CONTACT_KEYS` optional) with the shape
+    of :data:`SERIES_SHAPES` (a letter with ``+1``: one more than that letter), one T, S, N and C for all, at
+    least one sample, one snapshot and one disc, of real numeric dtype, with radii finite and > 0, and the
+    contacts as :func:`check_contacts` wants them."""
     missing = [k for k in SERIES_KEYS + SNAPSHOT_KEYS + ("radius",) if k not in series]
     if missing:
         raise RunIncomplete(f"{path.parent}: series.npz lacks {', '.join(missing)}; run it again")
@@ -287,16 +358,46 @@ def check_series(path, series: dict) -> None:
         if a.ndim != len(dims) or any(size != want for size, want in zip(a.shape, dims) if isinstance(want, int)):
             raise RunIncomplete(f"{path}: array '{key}' has shape {a.shape}, not ({', '.join(map(str, dims))}); "
                                 "run it again")
-        for size, letter in zip(a.shape, dims):
-            if isinstance(letter, str) and sizes.setdefault(letter, (size, key))[0] != size:
-                raise RunIncomplete(f"{path}: array '{key}' has {letter} = {size} but '{sizes[letter][1]}' has "
+        for size, dim in zip(a.shape, dims):
+            if not isinstance(dim, str):
+                continue
+            letter, extra = (dim[:-2], 1) if dim.endswith("+1") else (dim, 0)
+            if sizes.setdefault(letter, (size - extra, key))[0] != size - extra:
+                raise RunIncomplete(f"{path}: array '{key}' has {dim} = {size} but '{sizes[letter][1]}' has "
                                     f"{letter} = {sizes[letter][0]}; run it again")
-    empty = [f"{WHAT[letter]} ('{key}')" for letter, (size, key) in sizes.items() if size == 0]
+    empty = [f"{WHAT[letter]} ('{key}')" for letter, (size, key) in sizes.items()
+             if size <= 0 and letter not in MAY_BE_EMPTY]
     if empty:
         raise RunIncomplete(f"{path}: no {empty[0]}: nothing to analyse; run it again")
     radius = series["radius"]
     if not np.all(np.isfinite(radius) & (radius > 0)):
         raise RunIncomplete(f"{path}: array 'radius' holds a radius that is not finite and > 0; run it again")
+    check_contacts(path, series)
+
+
+def check_contacts(path, series: dict) -> None:
+    """Raise :class:`RunIncomplete` naming ``path`` and the array unless the series hold all of
+    :data:`CONTACT_KEYS` or none, the offsets and indices being integers, the offsets rising from 0 to the
+    number of contacts, each ``contact_i`` a disc and each ``contact_j`` another disc or a wall (-1, -2, -3).
+    Shapes are :func:`check_series`'s."""
+    present = [k for k in CONTACT_KEYS if k in series]
+    if not present:
+        return
+    if len(present) < len(CONTACT_KEYS):
+        lacking = [k for k in CONTACT_KEYS if k not in series]
+        raise RunIncomplete(f"{path}: series.npz has {present[0]} but lacks {', '.join(lacking)} (the contact "
+                            "arrays come all or none); run it again")
+    for key in ("contact_offsets", "contact_i", "contact_j"):
+        if series[key].dtype.kind not in "iu":
+            raise RunIncomplete(f"{path}: array '{key}' has dtype {series[key].dtype}, not an integer; run it again")
+    offsets, n = series["contact_offsets"], len(series["radius"])
+    if offsets[0] != 0 or offsets[-1] != len(series["contact_i"]) or np.any(np.diff(offsets) < 0):
+        raise RunIncomplete(f"{path}: array 'contact_offsets' does not rise from 0 to the {len(series['contact_i'])} "
+                            "contacts; run it again")
+    i, j = series["contact_i"], series["contact_j"]
+    if np.any((i < 0) | (i >= n)) or np.any((j < -N_WALLS) | (j >= n)) or np.any(i == j):
+        raise RunIncomplete(f"{path}: array 'contact_i' or 'contact_j' holds an index that is no disc of the {n} "
+                            f"(nor a wall, -1 to -{N_WALLS}, for contact_j); run it again")
 
 
 # What identifies the runs of one set (seeds of one experiment): members must agree on these.

@@ -250,8 +250,10 @@ def test_a_full_disk_mid_run_keeps_the_run_resumable(inputs, tmp_path):
     shutil.copyfile(inputs / "p.npz", tmp_path / "p.npz")
     run = (f"{PYTHON} -m reference run asym-shear {' '.join(SETS)} --steps 40000 --set run.checkpoint_every=2000 "
            f"--packing {tmp_path / 'p.npz'} --out {disk / 'r'} --quiet")
+    # 4 MiB: room for two checkpoints (the old one and its atomic replacement), each up to 1.1 MB at 40000 steps
+    # with the snapshots' contacts
     script = f"""
-mount -t tmpfs -o size=2m tmpfs {disk} || exit 77
+mount -t tmpfs -o size=4m tmpfs {disk} || exit 77
 {run} 2> {tmp_path / 'err'} & pid=$!
 while [ ! -e {disk / 'r' / 'checkpoint.npz'} ]; do sleep 0.1; done
 dd if=/dev/zero of={disk / 'fill'} bs=64k 2>/dev/null

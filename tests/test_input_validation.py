@@ -22,7 +22,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 from reference import packing
-from reference.outputs import RunIncomplete, load_run, read_meta
+from reference.outputs import RunIncomplete, load_run, read_meta, select_snapshots
 from reference.scenes import SceneError, load_scene, load_sweep
 from tests.support.cli import PYTHON, environment
 from tests.support.files import paths_under
@@ -167,17 +167,20 @@ SAMPLED = ("t", "step", "phase", "wall_pos", "wall_force", "coordination", "n_co
 SERIES = {  # name -> the arrays of a malformed series.npz (with a valid CRC), from the complete run's
     "snapshots-1d": lambda s: {**s, "snap_pos": s["snap_pos"].ravel()},
     "no-samples": lambda s: {**s, **{k: s[k][:0] for k in SAMPLED}},
-    "no-snapshots": lambda s: {**s, **{k: s[k][:0] for k in ("snap_step", "snap_pos", "snap_vel")}},
+    "no-snapshots": lambda s: select_snapshots(s, slice(0, 0)),  # and no contacts of theirs
     "t-shorter": lambda s: {**s, "t": s["t"][:-1]},
     "wall-pos-2d": lambda s: {**s, "wall_pos": s["wall_pos"][:, 0, :]},
     "t-complex": lambda s: {**s, "t": s["t"].astype(complex)},
     "t-text": lambda s: {**s, "t": s["t"].astype(str)},
     "radius-other-n": lambda s: {**s, "radius": s["radius"][:-1]},
     "no-radius": lambda s: {k: v for k, v in s.items() if k != "radius"},
+    "contacts-partial": lambda s: {k: v for k, v in s.items() if k != "contact_fs"},
+    "contact-offsets-short": lambda s: {**s, "contact_offsets": s["contact_offsets"][:-1]},
 }
 SERIES_WORDS = {"snapshots-1d": "'snap_pos'", "no-samples": "samples", "no-snapshots": "snapshots",
                 "t-shorter": "T =", "wall-pos-2d": "'wall_pos'", "t-complex": "'t'", "t-text": "'t'",
-                "radius-other-n": "N =", "no-radius": "radius"}
+                "radius-other-n": "N =", "no-radius": "radius", "contacts-partial": "contact_fs",
+                "contact-offsets-short": "'contact_offsets'"}
 
 
 def write_series(name):

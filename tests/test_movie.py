@@ -17,6 +17,7 @@ import pytest
 from PIL import Image
 
 from compare.viewers import movie
+from reference.outputs import select_snapshots
 from tests.support.cli import ROOT, python_m, run_module
 
 DPI = 40  # small frames: 160 px per panel
@@ -35,7 +36,7 @@ def runs(tmp_path_factory):
     (b / "meta.json").write_text((a / "meta.json").read_text())
     with np.load(a / "series.npz") as data:
         series = {k: data[k] for k in data.files}
-    np.savez(b / "series.npz", **{k: (v[::2] if k.startswith("snap_") else v) for k, v in series.items()})
+    np.savez(b / "series.npz", **select_snapshots(series, slice(None, None, 2)))
     return a, b
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from reference.engine import run as reference_run
-from reference.outputs import load_run
+from reference.outputs import load_run, snapshot_contacts
 from reference.packing import explicit_packing
 from tests.support.yade_runs import run_in_process, tiny_scene
 
@@ -50,7 +50,27 @@ def compare(yade, scene, law, tmp_path):
     assert np.abs(ys["snap_pos"] - rs["snap_pos"]).max() < 1e-8
     assert np.abs(ys["wall_force"] - rs["wall_force"]).max() < 1e-6 * scale
     assert np.allclose(ys["kinetic_energy"], rs["kinetic_energy"], rtol=1e-5)
+    same_contacts(ys, rs, scale)
     return ys, rs
+
+
+def contact_table(series: dict, k: int) -> dict:
+    """Snapshot k's contacts as {(i, j): (F_n, F_s, overlap)}, a disc pair as (smaller, larger) index: the
+    engines name the two discs of a pair in opposite orders (YADE's i is body 2, the reference's i < j), which
+    leaves (F_n, F_s) as they are (n and s both turn over)."""
+    c = snapshot_contacts(series)[k]
+    keys = [(min(i, j), max(i, j)) if j >= 0 else (i, j) for i, j in zip(c["i"].tolist(), c["j"].tolist())]
+    return dict(zip(keys, zip(c["fn"].tolist(), c["fs"].tolist(), c["overlap"].tolist())))
+
+
+def same_contacts(ys: dict, rs: dict, scale: float) -> None:
+    """The snapshots' recorded contacts: the same pairs and wall contacts, F_n and F_s within the wall forces'
+    bound above (and float32), overlaps within 1e-8 cm (positions agree to 1e-9)."""
+    for k in range(len(rs["snap_step"])):
+        y, r = contact_table(ys, k), contact_table(rs, k)
+        assert set(y) == set(r), f"snapshot {k}"
+        worst = np.abs(np.array([y[key] for key in r]) - np.array([r[key] for key in r]))
+        assert worst[:, :2].max(initial=0.0) < 1e-6 * scale and worst[:, 2].max(initial=0.0) < 1e-8, f"snapshot {k}"
 
 
 @pytest.mark.parametrize("normal, history, gs", [("literal", "total", 0.0), ("clamped", "truncated", 0.0),

@@ -67,6 +67,7 @@ class LeeHook:
         self.touching = np.zeros(0, bool)       # (C,) the candidates in contact at the last step
         self.seen_action = None                 # the collider's numAction at the last read of the candidates
         self.collider = None                    # taken at the first step (the engine list holds the hook)
+        self.last = None                        # overlap, F_n, F_s, v·n (C,) of the last step's candidates
 
     def take_scene(self) -> None:
         """Take the bodies' State objects and the collider from YADE's current scene; the candidates are read
@@ -84,6 +85,17 @@ class LeeHook:
         """Body ids (id1, id2) of the contacts of the last step, (K, 2)."""
         codes = self.codes[self.touching]
         return np.column_stack((codes // self.n_bodies, codes % self.n_bodies))
+
+    def contact_records(self) -> dict:
+        """The contacts of the last step, pairs then walls, each part by (id1, id2), in the form of
+        :meth:`reference.outputs.Recorder.snapshot`: ``i`` the disc of body 2, ``j`` that of body 1 or -1 - wall,
+        ``fn``, ``fs`` (on body 2 along n, from body 1 to body 2, and along s, n turned clockwise), dyn,
+        ``overlap`` cm and ``vn`` (v_2 - v_1)·n cm/s, as Eq. (1) was given them."""
+        overlap, fn, fs, vn = self.last
+        on = self.touching
+        id1, id2 = self.id1[on], self.id2[on]
+        return {"i": id2 - FIRST_PARTICLE, "j": np.where(id1 < FIRST_PARTICLE, -1 - id1, id1 - FIRST_PARTICLE),
+                "fn": fn[on], "fs": fs[on], "overlap": overlap[on], "vn": vn[on]}
 
     def restore(self, state: dict) -> None:
         """Continue from :meth:`state` in YADE's reloaded scene."""
@@ -181,6 +193,7 @@ class LeeHook:
         pos, vel = self.body_state()
         overlap, nx, ny, vn, vs = self.geometry(pos, vel)
         fn, fs = self.law(overlap, vn, vs)
+        self.last = (overlap, fn, fs, vn)                      # for a snapshot's contact records
         fx, fy = fn * nx + fs * ny, fn * ny - fs * nx          # on body 2 (Lee's i)
         b = self.n_bodies
         tx = np.bincount(self.scatter, np.concatenate((fx, -fx)), b)

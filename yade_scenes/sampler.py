@@ -12,9 +12,10 @@ The :class:`Sampler` is a ``PyRunner`` placed after ``NewtonIntegrator`` with ``
 
 A sample costs a few YADE calls in C++ and no loop over the discs or contacts in Python (which cost 3 ms per
 sample at N = 800, a third of 25 steps): the kinetic energy is ``utils.kineticEnergy`` (½ Σ m v², the discs do
-not rotate and the walls have no mass), positions and velocities are read only at the snapshots, and the blow-up
-check runs on bounds (:func:`overlap_bound`) that fall back to the exact per-contact loop only when they come
-near the limit.
+not rotate and the walls have no mass), positions, velocities and the contacts (:func:`step_contacts`: the
+forces of the step just done, which the sample's ``wall_force`` sums) are read only at the snapshots, and the
+blow-up check runs on bounds (:func:`overlap_bound`) that fall back to the exact per-contact loop only when they
+come near the limit.
 """
 from __future__ import annotations
 
@@ -69,6 +70,33 @@ def positions_velocities(states) -> tuple[np.ndarray, np.ndarray]:
         add((p[0], p[1], v[0], v[1]))
     a = np.array(flat, float).reshape(-1, 4)
     return a[:, :2], a[:, 2:]
+
+
+def step_contacts(O, hook) -> dict:
+    """The contacts of the step just done, in the form of :meth:`reference.outputs.Recorder.snapshot` (i the
+    disc of body 2, j that of body 1 or -1 - wall; F_n, F_s the force on body 2 along n, from body 1 to body 2,
+    and along s, n turned clockwise; overlap; v·n): lee1993's from its hook (its ``contact_records``),
+    the native law's from ``O.interactions`` (the real ones that overlap, F = ``phys.normalForce +
+    phys.shearForce`` split along n and s, v·n NaN: YADE keeps no relative velocity of its law's), pairs
+    then walls, each part by (id1, id2) so that the order does not depend on YADE's container."""
+    if hook is not None:
+        return hook.contact_records()
+    rows = []
+    add = rows.extend
+    for i in O.interactions:            # the real interactions: one Python pass (10-15 µs each), at the snapshots
+        geom = i.geom
+        depth = geom.penetrationDepth
+        if depth > 0.0:
+            phys = i.phys
+            n, f = geom.normal, phys.normalForce + phys.shearForce
+            add((i.id1, i.id2, depth, n[0], n[1], f[0], f[1]))
+    a = np.array(rows, float).reshape(-1, 7)
+    id1, id2 = a[:, 0].astype(np.int64), a[:, 1].astype(np.int64)
+    order = np.lexsort((id2, id1, id1 < FIRST_PARTICLE))
+    a, id1, id2 = a[order], id1[order], id2[order]
+    nx, ny, fx, fy = a[:, 3], a[:, 4], a[:, 5], a[:, 6]
+    return {"i": id2 - FIRST_PARTICLE, "j": np.where(id1 < FIRST_PARTICLE, -1 - id1, id1 - FIRST_PARTICLE),
+            "fn": fx * nx + fy * ny, "fs": fx * ny - fy * nx, "overlap": a[:, 2], "vn": np.full(len(a), np.nan)}
 
 
 class Sampler:
@@ -144,7 +172,7 @@ class Sampler:
         self.recorder.sample(k, t, drive_phase(self.scene, t), wall_positions(self.O), wall_forces(self.O),
                              particle_contacts(self.O), ke)
         if snap:
-            self.recorder.snapshot(k, pos, vel)
+            self.recorder.snapshot(k, pos, vel, step_contacts(self.O, self.built.hook))
         self.samples += 1
         if self.progress is not None:
             now = time.perf_counter()

@@ -428,9 +428,13 @@ def check_time_step(scene: dict) -> list[str]:
 # Memory bound. A run holds per disc its state, forces and neighbour list: a peak of about 1 KiB measured for
 # 500-2000 discs in rows, STATE_BYTES_PER_DISC allows four times that for dense piles. The recorder keeps per
 # sample ~20 numbers as Python objects (SAMPLE_BYTES) and per snapshot 4 floats of 8 bytes per disc (positions
-# and velocities), three times over while the series are written (the lists, the arrays, the compressed
-# archive). A scene that would need more than MEMORY_SHARE of the memory available (MemAvailable) is refused.
+# and velocities) and its contacts, 24 bytes each (reference.outputs.CONTACT_DTYPES), about 2 a disc in a pile
+# (1.8 measured in asym-shear), CONTACTS_PER_DISC allowing for denser ones, all three times over while the
+# series are written (the lists, the arrays, the compressed archive). A scene that would need more than
+# MEMORY_SHARE of the memory available (MemAvailable) is refused.
 STATE_BYTES_PER_DISC, SAMPLE_BYTES, SNAPSHOT_COPIES = 4096, 1024, 3
+CONTACTS_PER_DISC, CONTACT_BYTES = 3, 24
+SNAPSHOT_BYTES_PER_DISC = 4 * 8 + CONTACTS_PER_DISC * CONTACT_BYTES
 MEMORY_SHARE = 0.5
 
 
@@ -439,7 +443,7 @@ def run_bytes(scene: dict) -> int:
     run, n = scene["run"], scene["box"]["n"]
     snapshots = run["steps"] // run["snapshot_every"] + 1
     samples = run["steps"] // run["sample_every"] + 1
-    return n * (STATE_BYTES_PER_DISC + SNAPSHOT_COPIES * snapshots * 4 * 8) + samples * SAMPLE_BYTES
+    return n * (STATE_BYTES_PER_DISC + SNAPSHOT_COPIES * snapshots * SNAPSHOT_BYTES_PER_DISC) + samples * SAMPLE_BYTES
 
 
 def available_bytes() -> int | None:

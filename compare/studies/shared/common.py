@@ -18,6 +18,7 @@ from compare.crossval import decision as dc
 from compare.execution.jobs import Job
 from compare.observables import diagnostics, heap, summary
 from compare.observables.stats import Estimate, seed_mean, time_average
+from reference.outputs import select_snapshots
 
 from .plan import Plan, Runs
 
@@ -166,12 +167,10 @@ def verdict(est: Estimate | None, expected: str, paper: float | None = None, flo
 
 def truncated(series: dict, last_step: int) -> dict:
     """The series as if the run had stopped at ``last_step`` (samples and snapshots after it dropped)."""
-    keep, keep_snap = series["step"] <= last_step, series["snap_step"] <= last_step
-    out = dict(series)
+    keep = series["step"] <= last_step
+    out = select_snapshots(series, series["snap_step"] <= last_step)
     for k in ("t", "step", "phase", "wall_pos", "wall_force", "coordination", "n_contacts", "kinetic_energy"):
         out[k] = series[k][keep]
-    for k in ("snap_step", "snap_pos", "snap_vel"):
-        out[k] = series[k][keep_snap]
     return out
 
 
