@@ -147,17 +147,27 @@ VALUES = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_i
                    st.text(max_size=8), st.lists(st.floats(-5, 5), max_size=3), st.just([[0.1, 0.2]]))
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=150, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(overrides=st.dictionaries(st.sampled_from(scene_keys()), VALUES, min_size=1, max_size=3),
        scene=st.sampled_from(["asym-shear", "vibrated-bottom", "mono-shear"]))
 def test_random_scene_overrides_never_raise(tmp_path, capsys, overrides, scene):
     """``reference pack`` with random overrides either refuses the scene (one line naming a key) or accepts it
-    and then refuses the --out directory (it never settles): exit 2, no exception."""
+    and then refuses the --out directory (it never settles): exit 2, no exception; one error line, the last
+    (a note of what the overrides implied, e.g. a shortened run's transient, may come before it)."""
     sets = [word for key, value in overrides.items() for word in ("--set", f"{key}={json.dumps(value)}")]
     capsys.readouterr()
     code = reference_cli.main(["pack", scene, *sets, "--out", str(tmp_path)])
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and err[0].startswith("error: "), err
+    errors = [line for line in err if line.startswith("error: ")]
+    assert code == 2 and errors == err[-1:] and all(line.startswith(("error: ", "note: ")) for line in err), err
+
+
+def test_a_note_before_the_error_is_allowed_and_the_error_stays_last(tmp_path, capsys):
+    """The case that found the rule above (Hypothesis: run.cycles = 0 on asym-shear): a note, then the error."""
+    code = reference_cli.main(["pack", "asym-shear", "--set", "run.cycles=0", "--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err[-1].startswith("error: ") and all(line.startswith("note: ") for line in err[:-1]), err
 
 
 def test_listing_into_a_closed_pipe_ends_quietly(tmp_path):
