@@ -93,8 +93,11 @@ def test_seeds_by_power_grow_in_rounds_within_the_budget(shear):
     """The powered lee1993 set: rounds start at the pilot's 3 seeds, at most double and never pass 8; every run of
     the last round is in the result, and the report lists the rounds."""
     r = shear["lee1993"]
+    per_question = [[h.seeds[k] for h in r.power] for k in r.power[0].seeds]
+    # each question at most doubles per round and never passes 8; every round but the first grows one of them
+    assert all(s[0] == 3 and all(a <= b <= min(2 * a, 8) for a, b in zip(s, s[1:])) for s in per_question)
+    assert all(g.seeds != h.seeds for g, h in zip(r.power, r.power[1:]))
     rounds = [max(h.seeds.values()) for h in r.power]
-    assert rounds[0] == 3 and all(a < b <= min(2 * a, 8) for a, b in zip(rounds, rounds[1:]))
     assert len(r.runs["yade"]) + len(r.failed) >= rounds[-1]
     assert r.settings.seeds == list(range(1, rounds[-1] + 1))
     assert "## Seeds chosen by power" in Path(r.report).read_text()
