@@ -206,6 +206,8 @@ def test_runs_already_there_cost_nothing(monkeypatch):
     assert new == {"one": 12}  # free up to the 12 both sets hold; a 13th would cost
     new, _, _ = questions.plan((q1,), {"one": 8}, tables, Budget(16.0, 48), dirs, 16.0, {"a": 16, "b": 16})
     assert new == {"one": 16}
+    new, _, _ = questions.plan((q1,), {"one": 8}, tables, Budget(10.0, 48), dirs, 16.0, {"a": 16, "b": 12})
+    assert new == {"one": 12}  # spent past the budget (a regeneration over more runs): still free up to 12
 
 
 def test_a_failed_run_is_named_by_its_reason_not_its_paths():

@@ -328,8 +328,8 @@ def plan(questions, seeds: dict, tables: dict, budget: Budget, dirs: dict, spent
             stops[q.key] = "every row decided"
             continue
         want = power.next_seeds(seeds[q.key], list(needs[q.key].values()), most)
-        while want > seeds[q.key] and growth_cost(q, want, granted, per_seed) > left:
-            want -= 1
+        while want > seeds[q.key] and growth_cost(q, want, granted, per_seed) > max(left, 0.0):
+            want -= 1  # free growth (runs on disk) even past the budget: a regenerated table keeps its seeds
         left -= growth_cost(q, want, granted, per_seed)
         for key in (q.a, q.b):
             granted[key] = max(granted[key], want)
