@@ -27,7 +27,7 @@ from reference.arguments import integer, number, output_path
 from reference.commandline import OneLineParser, guarded, interrupt_on_sigterm, writable
 from reference.outputs import RunIncomplete, set_differences
 from reference.ownership import OutputRefused, writer_lock
-from reference.scenes import SceneError, load_scene, parse_override
+from reference.scenes import CAP_VARIABLE, SceneError, load_scene, parse_override, step_cap
 
 if TYPE_CHECKING:  # the commands import the cross-validation only when they run
     from compare.crossval.result import XvalResult
@@ -230,6 +230,7 @@ MODULE_COMMANDS = {
     "movie": ("compare.viewers.movie", commands.movie, "render a run (or two side by side) as an MP4 or GIF movie"),
 }
 RESUMABLE = ("xval", "xval-all", "demo", "reproduce", "sweep")  # finished runs are found again and skipped
+LAUNCHES_RUNS = RESUMABLE + ("bench",)  # the commands whose runs $LEE1993_MAX_STEPS caps (said in one line)
 
 
 def bad_input() -> tuple:
@@ -253,6 +254,11 @@ def how_to_continue(args) -> str:
 def dispatch(args) -> int:
     """Run the subcommand; a failed subprocess of xval exits 2 when it was bad input, else 1."""
     from compare.crossval.xval import JobFailed
+    cap = step_cap() if args.command in LAUNCHES_RUNS else None
+    if cap is not None:
+        print(f"capped: {CAP_VARIABLE}={cap} cuts every run of this {args.command} to at most {cap} steps (transients "
+              "and windows scaled alike; run directories end in -capped-STEPS): not full runs", file=sys.stderr,
+              flush=True)
     try:
         if args.command in MODULE_COMMANDS:
             return importlib.import_module(MODULE_COMMANDS[args.command][0]).main(args)

@@ -27,6 +27,7 @@ from compare.studies.shared.common import Context
 from compare.studies.shared.plan import Runs
 from reference.outputs import RunIncomplete, read_meta
 from reference.ownership import check_replaceable, remove_output, write_manifest, writer_lock
+from reference.scenes import cap_report_line
 
 EXIT_OK = 0
 
@@ -115,9 +116,11 @@ REPORTS = {"paper": (STUDIES, "REPRODUCTION.md", "Reproduction of Lee (1993), *H
 def header(args, jobs: list, run_seconds: float, total_seconds: float, failed: list, title: str) -> str:
     mode = "quick (one seed, short runs, fewer points)" if args.quick else "full"
     flag = "" if args.report == "paper" else f" --report {args.report}"
+    capped = cap_report_line()
     lines = [
         f"# {title}",
         "",
+        *([capped, ""] if capped else []),
         f"Produced by `/usr/bin/python3 -m compare reproduce{flag} --out {args.out}{' --quick' if args.quick else ''}` "
         f"({mode}) on {platform.node() or 'this machine'}: {len(set(jobs))} runs taking {run_seconds / 60:.1f} min of "
         f"wall-clock in this command with {args.workers} parallel tasks (summed over restarts; this invocation "

@@ -42,15 +42,16 @@ def resolve_scene(args) -> dict:
     return command_line_scene(args.scene, args.overrides, args.steps)
 
 
-def command_line_scene(name: str, sets: list[str], steps: int | None = None) -> dict:
+def command_line_scene(name: str, sets: list[str], steps: int | None = None, uncapped: bool = False) -> dict:
     """Scene ``name`` (preset or .toml) with the ``KEY=VALUE`` texts of ``--set`` applied in order, then
     ``--steps`` (run.steps) when given: the one order of every command line. What the run's length implied
-    for its transient (:func:`reference.scenes.windows_of_run`) is said on stderr. Raises SceneError."""
+    for its transient (:func:`reference.scenes.windows_of_run`) is said on stderr. ``uncapped``: whatever
+    ``$LEE1993_MAX_STEPS`` says (``pack``: settling is no run). Raises SceneError."""
     overrides = dict(parse_override(text) for text in sets)
     if steps is not None:
         overrides["run.steps"] = steps
     notes = []
-    scene = load_scene(name, overrides, notes)
+    scene = load_scene(name, overrides, notes, uncapped=uncapped)
     for note in notes:
         print(f"note: {note}", file=sys.stderr)
     return scene
@@ -110,7 +111,7 @@ def command_list(args) -> int:
 
 def command_pack(args) -> int:
     args.steps, args.packing = None, None
-    scene = resolve_scene(args)
+    scene = command_line_scene(args.scene, args.overrides, uncapped=True)  # the same packing with or without a cap
     with writer_lock(args.out):
         check_new_file(args.out, args.force)
         with removed_on_error(args.out):  # also the directories made for it

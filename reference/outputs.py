@@ -27,6 +27,7 @@ import os
 import platform
 import shutil
 import socket
+import sys
 import time
 import zipfile
 import zlib
@@ -34,6 +35,8 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+
+from .scenes import CAP_VARIABLE
 
 PROJECT_VERSION = "0.2.0"  # 0.2: no heap_angle series (computed from the snapshots by compare/)
 SERIES_KEYS = ("t", "step", "phase", "wall_pos", "wall_force", "coordination", "n_contacts",
@@ -43,6 +46,16 @@ LEDGER_KEYS = ("potential_energy", "normal_elastic_energy", "tangential_elastic_
                "wall_work", "tangential_work")  # optional: runs of engines without a ledger lack them
 REQUIRED_META = ("engine", "engine_version", "law", "options", "integrator", "scene", "seed", "steps", "dt",
                  "wall_clock_s", "particle_steps_per_s", "status")
+
+
+def cap_line(scene: dict) -> str | None:
+    """The one line a run prints when ``$LEE1993_MAX_STEPS`` cut it (:func:`reference.scenes.capped`: the scene
+    records ``run.uncapped_steps``), or None for a full run."""
+    full = scene["run"].get("uncapped_steps", 0)
+    if not full:
+        return None
+    return (f"capped: {CAP_VARIABLE} cut this {scene['name']} run to {scene['run']['steps']} of its {full} steps "
+            "(transient and window scaled alike): not a full run")
 
 
 class RunIncomplete(RuntimeError):
@@ -91,6 +104,9 @@ class Recorder:
         self.radius = np.asarray(radius, float)
         self.meta = {**meta, "project_version": PROJECT_VERSION, "host": socket.gethostname(),
                      "python": platform.python_version(), "numpy": np.__version__, "status": "running"}
+        if self.scene["run"].get("uncapped_steps"):  # a capped run says so at the top of its meta.json
+            self.meta["step_cap"] = {"variable": CAP_VARIABLE, "steps": self.scene["run"]["steps"],
+                                     "uncapped_steps": self.scene["run"]["uncapped_steps"]}
         self.series = {key: [] for key in SERIES_KEYS}
         self.scheduled = []  # schedule_value per sample (runs with a schedule only)
         self.ledger = {key: [] for key in LEDGER_KEYS}  # per sample (runs with an energy ledger only)
@@ -109,6 +125,8 @@ class Recorder:
             self.meta.setdefault("resumed_from_steps", []).append(resumed_from)
             self.first_step = resumed_from
         write_json_atomic(meta_path, self.meta)
+        if cap_line(self.scene):
+            print(cap_line(self.scene), file=sys.stderr, flush=True)
         self.started = time.perf_counter()
 
     def sample(self, step: int, t: float, phase: float, wall_pos: np.ndarray, wall_force: np.ndarray,

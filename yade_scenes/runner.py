@@ -22,7 +22,7 @@ from collections import deque
 from pathlib import Path
 
 from reference.commandline import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, BadInput, child_dies_with_us, hint
-from reference.outputs import RunIncomplete, load_run, read_meta, write_json_atomic
+from reference.outputs import RunIncomplete, cap_line, load_run, read_meta, write_json_atomic
 from reference.ownership import OutputRefused, writer_lock
 from reference.packing import (PackingError, explicit_packing, file_hash, load_packing, make_packing,
                                save_packing)
@@ -302,6 +302,8 @@ def run_locked(args) -> int:
     except OSError as err:      # the packing could not be saved (a full disk)
         return unwritable(err, None)
     label = f"{job['scene']['name']} yade/{job['law']}"
+    if cap_line(job["scene"]):  # the worker's own line goes to its log
+        print(cap_line(job["scene"]), file=sys.stderr, flush=True)
     try:
         run_worker(job, out, label, quiet=args.quiet)
     except OSError as err:

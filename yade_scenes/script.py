@@ -36,7 +36,7 @@ from reference.commandline import EXIT_BAD_INPUT, BadInput, escape, one_line
 from reference.ownership import OutputRefused, check_file_output, starts_with
 from reference.engine import MAX_OVERLAP_RATIO
 from reference.particles import disc_masses
-from reference.scenes import drive
+from reference.scenes import CAP_VARIABLE, drive
 
 from . import build, lee_hook, sampler, yadeimport
 from .build import VERLET_FRACTION, harmonic_engines_params, materials_for, wall_start
@@ -61,7 +61,7 @@ CARRIED = (
 PROJECT_PACKAGES = ("reference", "compare", "yade_scenes")
 # what the carried code imports from elsewhere in the project, written into the script as literals
 PROJECT_CONSTANTS = {"WALLS": WALLS, "WALL_AXIS": WALL_AXIS, "WALL_KIND": WALL_KIND, "FIRST_PARTICLE": FIRST_PARTICLE,
-                     "MAX_OVERLAP_RATIO": MAX_OVERLAP_RATIO}
+                     "MAX_OVERLAP_RATIO": MAX_OVERLAP_RATIO, "CAP_VARIABLE": CAP_VARIABLE}
 TEMPLATE_IMPORTS = ("import os", "import sys", "import time", "from math import atan",
                     "from types import SimpleNamespace", "import numpy as np")
 

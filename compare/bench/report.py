@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from reference.scenes import cap_report_line
+
 SCENES = ("asym-shear", "vibrated-bottom")
 SWEEP = "sweep-mu-pw"
 TARGETS = (
@@ -84,7 +86,8 @@ def fmt_rate(x: float) -> str:
 
 
 def markdown(result: dict) -> str:
-    lines = ["# Benchmark results", "",
+    capped = cap_report_line()  # timings of capped runs: start-up weighs more
+    lines = ["# Benchmark results", "", *([capped, ""] if capped else []),
              f"Machine: {result['machine']['cpu']}, {result['machine']['cores']} cores, load average "
              f"{result['machine']['loadavg_start']} at start, {result['machine']['loadavg_end']} at end; "
              f"{result['machine']['numpy']}; {result['machine'].get('lammps', '')}. "

@@ -143,7 +143,7 @@ def set_overrides(run_set: RunSet, scene_name: str, over: dict) -> dict:
     window in steps: the same series at the same times, with 1/dt_factor as many steps between samples)."""
     if run_set.dt_factor == 1:
         return dict(over)
-    scene = load_scene(scene_name, over)
+    scene = load_scene(scene_name, over, uncapped=True)  # the full run's counts: its jobs are capped alike
     scale = 1.0 / run_set.dt_factor
     if abs(scale - round(scale)) > 1e-9:
         raise ValueError(f"dt_factor {run_set.dt_factor} is not 1/integer: the step counts would not scale")

@@ -9,6 +9,7 @@ from compare.crossval import figures
 from compare.crossval.comparison import RULE_TEXT, Comparison, VERDICT_TEXT, fmt, overall_text
 from compare.crossval.result import XvalResult
 from compare.crossval.tolerances import TRAJECTORY_HORIZON
+from reference.scenes import cap_report_line
 
 
 def markdown_table(c: Comparison) -> str:
@@ -84,7 +85,8 @@ def write_report(result: XvalResult, out: Path) -> Path:
         if result.engine is not None:
             values[labels["ref-c2c"]] = result.engine.values_a
         figs.append(figures.phase_profiles(values, fig_dir / "phase_profiles.png"))
-    lines = [f"# Cross-validation: {result.scene} ({law})", "",
+    capped = cap_report_line()
+    lines = [f"# Cross-validation: {result.scene} ({law})", "", *([capped, ""] if capped else []),
              f"- discs: {cfg.n}; steps: {cfg.steps}; seeds: {', '.join(map(str, cfg.seeds))}; "
              f"transient excluded: {cfg.transient} steps; quick: {result.quick}",
              f"- scene overrides (both engines): `{cfg.overrides}`",

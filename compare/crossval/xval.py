@@ -76,7 +76,7 @@ def settings(scene_name: str, quick: bool, seeds: int | None, steps: int | None,
     if quick:
         log(quick_text(scene_name, base, overrides, steps, seeds))
     notes = []
-    scene = load_scene(scene_name, over, notes)  # raises SceneError on bad input
+    scene = load_scene(scene_name, over, notes, uncapped=True)  # SceneError on bad input; the runs are capped
     for note in notes:
         log(note)
     n_steps = steps or base.get("steps") or scene["run"]["steps"]

@@ -117,12 +117,14 @@ def execute_yade_batch(sweep: Sweep, root: Path, workers: int = 2, allow_network
 
 
 # ------------------------------------------------------------------------------------------------------- dask
-def run_command(command: list[str], cwd: str, log: str) -> dict:
-    """Run one task's subprocess (on a dask worker); returns its exit status, duration, host and worker pid."""
+def run_command(command: list[str], cwd: str, log: str, cap: dict | None = None) -> dict:
+    """Run one task's subprocess (on a dask worker); returns its exit status, duration, host and worker pid.
+    ``cap``: the submitter's step cap (:func:`compare.execution.jobs.cap_env`), which the worker's own
+    environment does not hold."""
     started = time.perf_counter()
     Path(log).parent.mkdir(parents=True, exist_ok=True)
     with open(log, "w") as fh:
-        rc = subprocess.run(command, cwd=cwd, env=jobmod.child_env(), stdout=fh, stderr=subprocess.STDOUT,
+        rc = subprocess.run(command, cwd=cwd, env=jobmod.child_env(cap), stdout=fh, stderr=subprocess.STDOUT,
                             preexec_fn=child_dies_with_us()).returncode
     return {"rc": rc, "seconds": time.perf_counter() - started, "host": socket.gethostname(), "pid": os.getpid()}
 
@@ -148,7 +150,7 @@ def dask_client(address, workers: int):
 
 
 def submit(client, command: list[str], log: str):
-    return client.submit(run_command, command, str(jobmod.ROOT), log, pure=False)
+    return client.submit(run_command, command, str(jobmod.ROOT), log, jobmod.cap_env(), pure=False)
 
 
 def dask_packings(client, todo: list[Job], root: Path, log_dir: Path) -> int:

@@ -30,7 +30,7 @@ from pathlib import Path
 from compare.measured import hook_cost
 from reference.commandline import child_dies_with_us
 from reference.outputs import RunIncomplete, read_meta
-from reference.scenes import load_scene, unordered
+from reference.scenes import CAP_VARIABLE, load_scene, unordered
 
 PYTHON = "/usr/bin/python3" if Path("/usr/bin/python3").exists() else sys.executable  # Debian's, with YADE
 ROOT = Path(__file__).resolve().parents[2]  # the project root, above compare/execution/
@@ -77,9 +77,13 @@ class Job:
         return hashlib.sha256(spec.encode()).hexdigest()[:10]
 
     def run_dir(self, root: Path) -> Path:
+        """``ROOT/runs/SCENE/ENGINE/LABEL-sSEED-KEY``, with ``-capped-STEPS`` when ``$LEE1993_MAX_STEPS`` cuts the
+        run (:func:`reference.scenes.capped`): a capped run is never found where its full run belongs."""
         engine = f"{self.engine}-{self.law}" + (f"-{self.integrator}" if self.engine == "reference" else "")
         safe = "".join(c if c.isalnum() or c in "-_.=," else "_" for c in self.label)
-        return Path(root) / "runs" / Path(self.scene).stem / engine / f"{safe}-s{self.seed}-{self.key()}"
+        run = self.resolved()["run"]
+        cap = f"-capped-{run['steps']}" if run.get("uncapped_steps") else ""
+        return Path(root) / "runs" / Path(self.scene).stem / engine / f"{safe}-s{self.seed}-{self.key()}{cap}"
 
     def packing_file(self, root: Path) -> Path:
         scene = self.resolved()
@@ -221,11 +225,21 @@ def run_task(jobs: list[Job], command: list[str], root: Path, log_dir: Path) -> 
             for j in jobs]
 
 
-def child_env() -> dict:
-    """Environment of the job subprocesses: one thread each (the pool runs ``workers`` of them), unbuffered."""
+def child_env(cap: dict | None = None) -> dict:
+    """Environment of the job subprocesses: one thread each (the pool runs ``workers`` of them), unbuffered;
+    ``cap``: the submitting process's :func:`cap_env`, for a child on another host (a Dask worker)."""
     env = dict(os.environ, PYTHONUNBUFFERED="1", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    if cap is not None:  # the submitter's cap decides, not this host's
+        env.pop(CAP_VARIABLE, None)
+        env.update(cap)
     env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     return env
+
+
+def cap_env() -> dict:
+    """``{LEE1993_MAX_STEPS: value}`` when this process caps its runs, else {}: what a task sent to another host
+    carries, so that its run is cut as its job's run directory (:meth:`Job.run_dir`) says."""
+    return {CAP_VARIABLE: os.environ[CAP_VARIABLE]} if os.environ.get(CAP_VARIABLE, "").strip() else {}
 
 
 class Children:

@@ -141,7 +141,8 @@ def summarize(meta: dict, series: dict, weight: float) -> dict:
     first, last = analysis_window(scene, int(series["step"][-1]))
     obs = scene["observables"]
     other = "material" if obs["surface"] == "highest" else "highest"
-    out = {"run": {k: meta.get(k) for k in ("engine", "law", "seed", "steps_done", "dt")},
+    out = {"run": {**{k: meta.get(k) for k in ("engine", "law", "seed", "steps_done", "dt")},
+                   **({"step_cap": meta["step_cap"]} if "step_cap" in meta else {})},  # a capped run says so
            "scene": scene["name"], "window": {**describe_steps(scene, first, last),
                                               "text": window_text(scene, first, last)},
            "heap_angle": heap_summary(series, scene, obs["surface"], obs["stroboscopic"]),

@@ -40,8 +40,10 @@ def heap_line(label: str, h: dict) -> str:
 
 def text(path: str, s: dict) -> str:
     """The summary as a few lines of text."""
+    cap = s["run"].get("step_cap")
+    capped = f", capped by {cap['variable']}: not the {cap['uncapped_steps']} of a full run" if cap else ""
     lines = [f"{path}: {s['scene']} ({s['run']['engine']}/{s['run']['law']}, seed {s['run']['seed']}, "
-             f"{s['run']['steps_done']} steps)", f"  window: {s['window']['text']}"]
+             f"{s['run']['steps_done']} steps{capped})", f"  window: {s['window']['text']}"]
     for key in [k for k in s if k.startswith("heap_angle")]:
         lines.append(heap_line(key, s[key]))
     if "stroboscopic" in s:

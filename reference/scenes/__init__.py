@@ -9,6 +9,8 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import math
+import os
 import tomllib
 from pathlib import Path
 
@@ -21,7 +23,8 @@ WALL_AXIS = (0, 0, 1)                 # per wall: the coordinate that its plane 
 WALL_KIND = ("side", "side", "bottom")  # per wall: its contact parameter set
 
 __all__ = ["SceneError", "catalogue_text", "load_scene", "load_sweep", "list_presets", "list_sweeps", "apply_overrides",
-           "parse_override", "point_overrides", "scene_hash", "sweep_runs", "unordered", "WALLS", "WALL_AXIS", "WALL_KIND"]
+           "parse_override", "point_overrides", "scene_hash", "sweep_runs", "unordered", "WALLS", "WALL_AXIS", "WALL_KIND",
+           "CAP_VARIABLE", "cap_report_line", "capped", "step_cap"]
 
 
 def list_presets() -> dict[str, str]:
@@ -74,23 +77,85 @@ def raw_scene(name_or_path: str) -> dict:
     return read_toml(preset)
 
 
-def load_scene(name_or_path: str, overrides: dict | None = None, notes: list | None = None) -> dict:
+def load_scene(name_or_path: str, overrides: dict | None = None, notes: list | None = None,
+               uncapped: bool = False) -> dict:
     """Resolve a preset or scene file, after applying ``overrides`` (dotted key -> value), and check that a run
     of it fits in memory (:func:`.schema.check_memory`). Errors name the scene.
 
     Overrides that change the run's length but give no transient or window make those the run's own
-    (:func:`windows_of_run`); a line saying so is appended to ``notes`` (when given) for the caller to print."""
+    (:func:`windows_of_run`); a line saying so is appended to ``notes`` (when given) for the caller to print.
+    Then, when ``$LEE1993_MAX_STEPS`` is set, a longer run is cut to that many steps (:func:`capped`): the one
+    place where both engines, and every command that launches their runs, resolve a run's length. ``uncapped``:
+    the full run whatever the cap, for a caller that derives the overrides of runs from the scene (its runs are
+    cut when they load those overrides; a capped length fed back as ``run.steps`` would no longer hold the
+    scene's transient)."""
     raw = raw_scene(name_or_path)
     overrides = overrides or {}
     try:
+        if (raw.get("run") if isinstance(raw.get("run"), dict) else {}).get("uncapped_steps") \
+                or overrides.get("run.uncapped_steps"):
+            raise SceneError(f"'run.uncapped_steps' is set by {CAP_VARIABLE} only; to shorten a run give "
+                             f"run.steps (--steps), or set {CAP_VARIABLE}")
         implied, said = windows_of_run(raw, overrides)
-        scene = resolve(apply_overrides(raw, {**overrides, **implied}))
+        scene = capped(resolve(apply_overrides(raw, {**overrides, **implied})), None if uncapped else step_cap())
         check_memory(scene)
     except SceneError as err:
         raise SceneError(f"scene {name_or_path}: {err}") from None
     if notes is not None:
         notes += [f"scene {name_or_path}: {text}" for text in said]
     return scene
+
+
+CAP_VARIABLE = "LEE1993_MAX_STEPS"  # caps every run at this many driven steps (smoke tests, the README's test)
+
+
+def step_cap() -> int | None:
+    """The cap on every run's steps that ``$LEE1993_MAX_STEPS`` gives, or None when it is unset or empty.
+    Raises :class:`SceneError` for a value that is not a whole number >= 1."""
+    text = os.environ.get(CAP_VARIABLE, "").strip()
+    if not text:
+        return None
+    if not (text.isascii() and text.isdigit()) or int(text) < 1:
+        raise SceneError(f"{CAP_VARIABLE}={text!r}: give a whole number of steps >= 1 (or unset it for full runs)")
+    return int(text)
+
+
+def cap_report_line() -> str | None:
+    """The line a report written under ``$LEE1993_MAX_STEPS`` carries below its title (its runs are capped:
+    their directories say so, :meth:`compare.execution.jobs.Job.run_dir`), or None without the cap."""
+    cap = step_cap()
+    return None if cap is None else (f"**Capped runs: {CAP_VARIABLE}={cap} cut every run to at most {cap} steps.** "
+                                     "A smoke test of the commands, not results: run again without it.")
+
+
+def capped(scene: dict, cap: int | None) -> dict:
+    """``scene`` (resolved) with its run cut to ``cap`` steps when it is longer, else ``scene`` itself.
+
+    A capped scene gives its length in steps (run.travel and run.cycles dropped), keeps its transient, window
+    and schedule points as the same fractions of the run (in steps, floored: a transient of half the run stays
+    half of it), in a vibrated scene the transient and window in whole drive cycles (floored; a window of none
+    reaches to the end), so that every windowed observable works on a capped run that holds a cycle; keeps its
+    sampling; and records the run's own length as ``run.uncapped_steps``: the run's meta.json, which records the
+    scene, says so (:func:`reference.outputs.cap_line`), and so does every run directory and report made from
+    it. A packing is settled alike with and without the cap (settling is not a run)."""
+    from .drive import steps_per_cycle
+    full = scene["run"]["steps"]
+    if cap is None or full <= cap:
+        return scene
+    raw = copy.deepcopy(scene)
+    raw["run"].update(steps=cap, travel=0.0, cycles=0.0, uncapped_steps=full)
+    cycle = steps_per_cycle(scene)
+    for _, steps_key, travel_key, cycles_key in (TRANSIENT, WINDOW):
+        steps = raw["observables"][steps_key] * cap // full
+        if cycle is not None:
+            steps = math.floor(math.floor(steps / cycle) * cycle)
+        raw["observables"].update({steps_key: steps, travel_key: 0.0, cycles_key: 0.0})
+    if raw.get("schedule"):
+        raw["schedule"].update(steps=[s * cap // full for s in raw["schedule"]["steps"]], travel=[], cycles=[])
+    try:
+        return resolve(raw)
+    except SceneError as err:
+        raise SceneError(f"{CAP_VARIABLE}={cap} cuts the {full}-step run to {cap} steps, and then {err}") from None
 
 
 RUN_LENGTH, TRANSIENT, WINDOW = LENGTH_GROUPS

@@ -116,6 +116,9 @@ SCHEMA: dict = {
         "skin": Field(float, 0.02, "neighbour-list skin in cm (reference engine)", positive),
         "checkpoint_every": Field(int, 20000, "steps between checkpoints, taken at the next sample (reference engine)",
                                   positive),
+        "uncapped_steps": Field(int, 0, "the run's own steps when LEE1993_MAX_STEPS cut it to run.steps "
+                                "(reference.scenes.capped); 0 = a full run, whose resolved scene leaves the key out. "
+                                "Set by the cap only", non_negative),
     },
     "packing": {
         "ke_per_particle": Field(float, 1e-6, "settling ends when kinetic energy per disc falls below this [erg]",
@@ -199,6 +202,8 @@ def resolve(raw: dict, schema: dict = SCHEMA, prefix: str = "") -> dict:
     if not prefix:
         resolve_lengths(raw, out)
         resolve_schedule(raw.get("schedule", {}), out)
+        if not out["run"]["uncapped_steps"]:  # a full run: left out, so that its scene keeps its identity
+            del out["run"]["uncapped_steps"]
         check_scene(out)
     return out
 
