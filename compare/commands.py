@@ -1,5 +1,5 @@
 """The arguments of the subcommands of ``python3 -m compare`` that live in their own modules (reproduce, bench,
-sweep, summary, export, movie), each an ``add_arguments(parser)`` that its module re-exports.
+sweep, summary, export, movie, lammps), each an ``add_arguments(parser)`` that its module re-exports.
 
 They are kept here, apart from the commands, so that building the parser (``--help``, and every command line
 before it runs) imports no study, plotting or SciPy module: only this file and light modules (bench_report,
@@ -18,6 +18,8 @@ REPORTS = ("paper", "beyond")  # the keys of compare.reproduce.REPORTS (which st
 BENCH_GROUPS = ("reference", "yade", "yade-lee", "batch", "lammps", "sweep", "scaling", "profile")  # bench.GROUPS
 PANEL_INCHES = 4.0  # the width of each panel of a movie (compare.viewers.movie), which --dpi turns into pixels
 MAX_DPI = 1000      # a 4-inch panel is then 4000 px wide: beyond it a frame no longer fits a video encoder's limits
+MOVIE_DPI = 100     # a movie without --dpi has at least these pixels per inch: its 8-pt titles stay legible (11 px)
+MIN_DISC_PIXELS = 4.0  # and enough that its smallest disc is this many pixels across (compare.viewers.movie.movie_dpi)
 MAX_FPS = 1000.0    # a GIF's frame delay is counted in ms: faster than one frame per ms it cannot show
 
 
@@ -57,7 +59,7 @@ def sweep(parser: argparse.ArgumentParser) -> None:
                         help="which engine runs the table's jobs: " + " | ".join(ENGINES))
     parser.add_argument("--law", choices=("lee1993", "hertz-mindlin"),
                         help="contact law (default: the table's 'law' column; for a sweep TOML lee1993 with the "
-                             "reference, hertz-mindlin with YADE)")
+                             "reference and LAMMPS, hertz-mindlin with YADE; LAMMPS runs lee1993 only)")
     parser.add_argument("--executor", default="local", metavar="local|yade-batch|dask[=ADDRESS]",
                         help="local: thread pool of subprocesses (default); yade-batch: YADE's batch runner "
                              "(engine yade); dask: a distributed scheduler at ADDRESS, or a loopback LocalCluster")
@@ -106,5 +108,32 @@ def movie(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--every", type=integer(1), default=1, metavar="K", help="use every K-th snapshot (default 1)")
     parser.add_argument("--fps", type=number(0, MAX_FPS, above_minimum=True), default=10.0,
                         help="frames per second (default 10)")
-    parser.add_argument("--dpi", type=integer(10, MAX_DPI), default=100,
-                        help=f"pixels per inch (default 100); a panel is {PANEL_INCHES:g} in wide")
+    parser.add_argument("--dpi", type=integer(10, MAX_DPI), default=None,
+                        help=f"pixels per inch (default: at least {MOVIE_DPI}, and enough that the smallest disc is "
+                        f"{MIN_DISC_PIXELS:g} px across); a panel is {PANEL_INCHES:g} in wide")
+
+
+def lammps(parser: argparse.ArgumentParser) -> None:
+    """``python3 -m compare lammps run``: the options of the other engines' ``run`` where they mean the same."""
+    sub = parser.add_subparsers(dest="lammps_command", required=True)
+    run = sub.add_parser("run", help="run a preset or scene file in LAMMPS (Debian's lmp) and write a run directory",
+                         description="Run a scene in LAMMPS's GRANULAR package (Debian's lmp, serial) from the same "
+                                     "packing as the other engines and write a run directory in the project's format. "
+                                     "Eq. (1) as LAMMPS's granular model: compare/lammps/mapping.py (README, LAMMPS). "
+                                     "LAMMPS's shear spring is truncated at the Coulomb cap, so a scene that leaves "
+                                     "options.shear_history unset runs with 'truncated' (said on stderr); 'total' is "
+                                     "refused. No --integrator (velocity-Verlet) and no --resume (a run that stops "
+                                     "is marked failed; run it again).",
+                         epilog="Exit status: 0 complete, 1 failed (LAMMPS's error, a blow-up), 2 bad input (nothing "
+                                "written), 130 Ctrl-C.")
+    run.add_argument("scene", nargs="?", help="preset name (see 'python3 -m reference list') or a .toml scene file")
+    run.add_argument("--law", choices=("lee1993",), default="lee1993",
+                     help="the one law (default lee1993): Eq. (1) mapped onto pair granular and fix wall/gran")
+    run.add_argument("--steps", type=integer(1), help="driven steps (overrides run.steps)")
+    run.add_argument("--seed", type=seed_number, help="seed of the random packing (default 1; with --packing: the "
+                     "file's own seed)")
+    run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a scene value by its dotted key, e.g. contact.side.mu=3.0 (repeatable)")
+    run.add_argument("--packing", type=output_path, help="start from this packing file instead of making one")
+    run.add_argument("--out", type=output_path, help="run directory to write")
+    run.add_argument("--quiet", action="store_true", help="no progress output")
