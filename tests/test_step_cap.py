@@ -6,6 +6,7 @@ variable nothing changes."""
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
 
@@ -167,3 +168,16 @@ def test_settling_is_not_capped(tmp_path):
         assert done.returncode == 0, done.stderr
         files.append((tmp_path / name).read_bytes())
     assert files[0] == files[1]
+
+
+def test_a_capped_lammps_run_says_so_and_records_it(tmp_path):
+    """The third engine resolves its scene and writes its run like the others: the cap reaches it unchanged."""
+    if shutil.which("lmp") is None:
+        pytest.skip("LAMMPS (Debian's lmp) is not installed")
+    (tmp_path / "scene.toml").write_text(SWEEP_SCENE)
+    done = run_module("compare", "lammps", "run", tmp_path / "scene.toml", "--set", "options.shear_history=truncated",
+                      "--out", tmp_path / "run", "--quiet", env={CAP_VARIABLE: "120"})
+    assert done.returncode == 0, done.stderr
+    assert len(capped_lines(done.stderr)) == 1
+    meta = json.loads((tmp_path / "run" / "meta.json").read_text())
+    assert meta["step_cap"]["steps"] == 120 and meta["steps_done"] == 120
