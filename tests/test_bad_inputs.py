@@ -164,10 +164,20 @@ def test_random_scene_overrides_never_raise(tmp_path, capsys, overrides, scene):
 
 
 def test_a_note_before_the_error_is_allowed_and_the_error_stays_last(tmp_path, capsys):
-    """The case that found the rule above (Hypothesis: run.cycles = 0 on asym-shear): a note, then the error."""
-    code = reference_cli.main(["pack", "asym-shear", "--set", "run.cycles=0", "--out", str(tmp_path)])
+    """A shortened run's note, then the error (the --out directory is a file)."""
+    code = reference_cli.main(["pack", "asym-shear", "--set", "run.travel=0.2", "--out", str(tmp_path)])
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and err[-1].startswith("error: ") and all(line.startswith("note: ") for line in err[:-1]), err
+    assert code == 2 and len(err) == 2 and err[0].startswith("note: ") and err[1].startswith("error: "), err
+
+
+@pytest.mark.parametrize("key", ["run.cycles", "run.travel"])
+def test_a_run_length_of_zero_is_refused_naming_the_key(tmp_path, capsys, key):
+    """0 is the 'not given' value of run.travel and run.cycles: as an override it would drop the scene's length
+    and fall back to the default run.steps, so it is refused."""
+    code = reference_cli.main(["run", "asym-shear", "--set", f"{key}=0", "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and f"'{key}=0' gives the run no length" in err[0], err
+    assert not (tmp_path / "r").exists()
 
 
 def test_listing_into_a_closed_pipe_ends_quietly(tmp_path):

@@ -232,6 +232,9 @@ def apply_overrides(raw: dict, overrides: dict) -> dict:
             raise SceneError(f"override '{dotted}' names a table; give a leaf key such as '{dotted}.{next(iter(spec))}'")
         for group in LENGTH_GROUPS:  # a length given one way replaces the same length given another way
             if keys[0] == group[0] and keys[-1] in group[1:]:
+                if group == LENGTH_GROUPS[0] and keys[-1] != "steps" and value == 0:
+                    raise SceneError(f"override '{dotted}=0' gives the run no length (0 stands for 'not given'); "
+                                     f"give a positive {keys[-1]} or run.steps")
                 for other in group[1:]:
                     node.pop(other, None)
         node[keys[-1]] = value
