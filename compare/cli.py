@@ -95,6 +95,10 @@ def build_parser() -> argparse.ArgumentParser:
                     metavar="KEY", help="ask these questions of every preset (default the six: "
                     f"{' '.join(DEFAULT_XVAL_QUESTIONS)}; LAMMPS's, on demand: {' '.join(XVAL_QUESTIONS[6:])}; their "
                     "section 'Three engines' of XVAL.md)")
+    xa.add_argument("--max-seeds", type=integer(2), help="every preset's most seeds per question instead of its "
+                    "own (compare/crossval/presets.py; its caps per run set stay)")
+    xa.add_argument("--minutes", type=number(0, above_minimum=True),
+                    help="every preset's core-minutes of runs instead of its own (runs found in --out count)")
     for name, (_, add_arguments, text) in MODULE_COMMANDS.items():
         add_arguments(sub.add_parser(name, help=text))
     d = sub.add_parser("demo", help="decide in a few minutes whether YADE and the reference agree on the heap "
@@ -218,8 +222,11 @@ def command_xval_all(args) -> int:
     asked = tuple(QUESTIONS[key] for key in dict.fromkeys(args.questions))
     command = f"/usr/bin/python3 -m compare xval-all --out {args.out} --report-dir {args.report_dir}" + (
         "" if list(args.questions) == list(DEFAULT_XVAL_QUESTIONS) else f" --questions {' '.join(args.questions)}")
+    command += "".join(f" {flag} {value:g}" for flag, value in (("--max-seeds", args.max_seeds),
+                                                                ("--minutes", args.minutes)) if value is not None)
     with writer_lock(args.out):
-        results = presets.cross_validate_all(args.out, only=args.only, questions=asked,
+        results = presets.cross_validate_all(args.out, only=args.only, questions=asked, max_seeds=args.max_seeds,
+                                             core_minutes=args.minutes,
                                              done=lambda rs: xval_report.write_xval_table(rs, args.report_dir, command))
     print(f"table: {xval_report.write_xval_table(results, args.report_dir, command)}")
     verdicts = {a.table.verdict for r in results for a in r.asked.answers.values() if a.table is not None}

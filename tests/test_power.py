@@ -125,6 +125,11 @@ def test_the_budget_serves_questions_in_order_and_says_why_one_stopped(monkeypat
     assert new == {"one": 8, "two": 8} and stops["two"] == "the budget of core-minutes is spent"
     new, _, stops = questions.plan((q1, q2), {"one": 8, "two": 8}, tables, Budget(1e9, 10), dirs, 24.0)
     assert new["one"] == 8 and "more than the 10 seeds allowed" in stops["one"]
+    # at the most seeds with a row estimated to decide within them: the cap stopped it, not the core-minutes
+    tables["one"] = fake_table(0.6)
+    new, needs, stops = questions.plan((q1,), {"one": 8}, tables, Budget(1e9, 8), dirs, 24.0)
+    assert new == {"one": 8} and needs["one"]["heap_angle"] <= 8
+    assert stops["one"] == "it has the 8 seeds allowed, and its undecided rows were estimated to need no more"
 
 
 # -- run sets at half the time step ----------------------------------------------------------------------------
@@ -215,3 +220,13 @@ def test_a_failed_run_is_named_by_its_reason_not_its_paths():
                "overlap of 0.90 radii at step 22125 (bound 0.9); reduce run.dt or check the stiffnesses")
     assert questions.failure_reason(message) == "overlap of 0.90 radii at step 22125 (bound 0.9)"
     assert questions.failure_reason("exit 2; bad input") == "exit 2; bad input"
+
+
+def test_xval_all_replaces_every_presets_budget_where_given():
+    """--max-seeds and --minutes of xval-all: each preset's most seeds and core-minutes, its caps per set kept."""
+    from compare.crossval.presets import PRESETS, with_budget
+    slow = next(p for p in PRESETS if p.budget.caps)
+    wider = with_budget(slow, max_seeds=128)
+    assert wider.budget == Budget(slow.budget.core_minutes, 128, slow.budget.caps) and wider.label == slow.label
+    assert with_budget(slow, core_minutes=5.0).budget.max_seeds == slow.budget.max_seeds
+    assert with_budget(slow) is slow and slow.budget.max_seeds != 128  # the preset itself is unchanged

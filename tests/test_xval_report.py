@@ -70,14 +70,27 @@ def test_the_three_engines_section_reads_the_lammps_questions_beside_the_law(tmp
     assert section[0] == "## Three engines"
     assert section[-2] == ("| vibrated-bottom | θ **DISAGREE**; f_s(φ) agree (10 seeds) | θ agree; f_s(φ) "
                            "inconclusive (10 seeds) | θ **DISAGREE**; f_s(φ) **DISAGREE** (10 seeds) |")
-    assert "Of 12 rows in 6 tables" in "\n".join(xval_report.summary([res]))  # the six only
+    summary = "\n".join(xval_report.summary([res]))
+    assert "| lammps-engine | lammps-vs-yade-native |" in summary and "Of 16 rows in 8 tables" in summary
     text = xval_report.write_xval_table([res], tmp_path, "cmd").read_text()
     assert text.index("## Three engines") < text.index("## The time step") < text.index("### LAMMPS engine:")
     assert "A = reference lee1993+leapfrog, truncated shear history, B = LAMMPS lee1993, truncated shear history" in text
     alone = result({}, LAMMPS_QUESTIONS[:1])
     assert xval_report.three_engines([alone])[-2] == "| vibrated-bottom | not asked | θ agree; f_s(φ) agree (10 seeds) | not asked |"
     assert xval_report.native_distance([alone]) == [] and xval_report.three_engines([result({})]) == []
-    assert xval_report.summary([alone]) == ["None of the default questions was asked (`--questions`)."]
+    assert xval_report.summary([alone])[0] == "| preset | lammps-engine |"
+
+
+def test_the_title_and_introduction_name_the_questions_asked():
+    """The default six are three questions (the engine, the law, the integrator and its time step); asked with
+    LAMMPS's two beside the law, the report says so instead; every question xval-all offers has its words."""
+    assert set(xval_report.QUESTION_WORDS) == set(QUESTIONS)
+    title, intro = xval_report.asked_words([q.key for q in PRESET_QUESTIONS])
+    assert title == "the engine, the law and the integrator" and intro.startswith("Three questions per preset")
+    title, intro = xval_report.asked_words(["law", "lammps-engine", "lammps-vs-yade-native"])
+    assert title == "the law and the third engine (LAMMPS)" and intro.startswith("Two questions per preset")
+    assert "**lammps-engine**" in intro and "**engine**" not in intro and "**integrator**" not in intro
+    assert xval_report.asked_words(["gear-dt"])[1].startswith("One question per preset")
 
 
 def test_xval_all_offers_every_question_by_key_and_asks_the_six_by_default():

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import resource
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from compare.crossval.questions import PRESET_QUESTIONS, PRESET_SETS, Asked, Budget, Question, ask
@@ -124,15 +124,23 @@ def answer_preset(preset: Preset, out: Path, parallel: int = 2,
                         (cpu_seconds() - cpu0) / 60)
 
 
+def with_budget(preset: Preset, max_seeds: int | None = None, core_minutes: float | None = None) -> Preset:
+    """``preset`` with its budget's most seeds and core-minutes replaced where given (its caps per set kept)."""
+    given = {k: v for k, v in (("max_seeds", max_seeds), ("core_minutes", core_minutes)) if v is not None}
+    return replace(preset, budget=replace(preset.budget, **given)) if given else preset
+
+
 def cross_validate_all(out: Path, parallel: int = 2, only: list[str] | None = None, done=None,
-                       questions: tuple[Question, ...] = PRESET_QUESTIONS) -> list[PresetResult]:
-    """The ``questions`` of every preset of :data:`PRESETS` (``only`` these labels), in order; ``done(results)``
-    after each, so that the table of what is finished can be written."""
+                       questions: tuple[Question, ...] = PRESET_QUESTIONS, max_seeds: int | None = None,
+                       core_minutes: float | None = None) -> list[PresetResult]:
+    """The ``questions`` of every preset of :data:`PRESETS` (``only`` these labels), in order, each within its
+    budget (``max_seeds``, ``core_minutes``: every preset's instead, where given); ``done(results)`` after each,
+    so that the table of what is finished can be written."""
     results = []
     for preset in PRESETS:
         if only and preset.label not in only:
             continue
-        results.append(answer_preset(preset, out, parallel, questions))
+        results.append(answer_preset(with_budget(preset, max_seeds, core_minutes), out, parallel, questions))
         if done is not None:
             done(results)
     return results

@@ -350,4 +350,6 @@ def stop_reason(needs: dict, seeds: int, want: int, most: int) -> str:
         return ""
     if all(k > most for k in needs.values()):
         return f"its undecided rows need more than the {most} seeds allowed"
+    if seeds >= most:  # the estimate (80 % power) was met and the row is still open: no more seeds allowed
+        return f"it has the {most} seeds allowed, and its undecided rows were estimated to need no more"
     return "the budget of core-minutes is spent"

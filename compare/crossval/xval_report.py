@@ -10,7 +10,7 @@ from compare.crossval import power
 from compare.crossval.comparison import RULE_TEXT, Comparison, fmt, overall_text
 from compare.crossval.decision import ALPHA_EQUIVALENCE, ALPHA_FAMILY, t_quantile
 from compare.crossval.presets import PresetResult
-from compare.crossval.questions import LAMMPS_QUESTIONS, PRESET_QUESTIONS, PRESET_SETS, Answer
+from compare.crossval.questions import LAMMPS_QUESTIONS, PRESET_SETS, Answer
 from compare.crossval.report import verdict_cell
 from compare.plotting import label_points
 from reference.scenes import cap_report_line
@@ -20,7 +20,34 @@ from reference.scenes import cap_report_line
 HEADLINE = ("heap_angle", "c(phi)", "f_s(phi)", "fs_net", "fs_cos", "F_left_x", "F_left_y", "F_right_x",
             "F_right_y", "F_bottom_y")
 
-DEFAULT_KEYS = tuple(q.key for q in PRESET_QUESTIONS)  # the summary matrix's columns (when asked)
+# What each question asks, in the report's words; the four integrator tables are one question (the integrator
+# and the time step), LAMMPS's two another (the third engine). Key -> (group, the group's name in the title, its
+# sentence in the report's introduction).
+INTEGRATOR = ("the integrator", "**integrator** — the reference's Eq. (1), Gear against leapfrog at the paper's dt "
+              "and at dt/2, and each integrator at dt against dt/2")
+LAMMPS = ("the third engine (LAMMPS)", "**lammps-engine** — the reference's Eq. (1) + leapfrog with the truncated "
+          "shear history against LAMMPS's Eq. (1), one model up to LAMMPS's radius classes, so these must agree; "
+          "**lammps-vs-yade-native** — LAMMPS against YADE's native Hertz–Mindlin")
+QUESTION_WORDS = {
+    "engine": ("the engine", "**engine** — the reference's Eq. (1) + leapfrog against YADE's Eq. (1) (the hook), "
+                             "the same dynamics by tier 1, so these must agree"),
+    "law": ("the law", "**law** — the reference's Eq. (1) + leapfrog against YADE's native Hertz–Mindlin"),
+    "integrator": INTEGRATOR, "integrator-half": INTEGRATOR, "leapfrog-dt": INTEGRATOR, "gear-dt": INTEGRATOR,
+    "lammps-engine": LAMMPS, "lammps-vs-yade-native": LAMMPS,
+}
+COUNT_WORDS = ("No", "One", "Two", "Three", "Four")
+
+
+def asked_words(keys) -> tuple[str, str]:
+    """The report's title phrase and introduction for the questions ``keys`` asked (in their order), e.g. for the
+    default six: 'the engine, the law and the integrator' and 'Three questions per preset, ...'."""
+    groups = list(dict.fromkeys(QUESTION_WORDS[k] for k in keys))
+    names = [g[0] for g in groups]
+    title = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+    count = COUNT_WORDS[len(groups)] if len(groups) < len(COUNT_WORDS) else str(len(groups))
+    intro = (f"{count} question{'s' if len(groups) != 1 else ''} per preset, asked as tables of two run sets from "
+             "the same packings (compare/crossval/questions.py): " + "; ".join(g[1] for g in groups) + ".")
+    return title, intro
 # The three engines' view: the question of each pair of engines and its column title, and the rows read from it
 # (the heap angle; the phase-resolved shear wall force of the vibrated presets, the sheared ones' mean wall forces).
 THREE_ENGINES = (("law", "reference vs YADE native"), ("lammps-engine", "reference (truncated history) vs LAMMPS"),
@@ -104,13 +131,10 @@ def summary_cell(answer: Answer) -> str:
 
 
 def summary(results: list[PresetResult]) -> list[str]:
-    """The matrix of presets × the default questions asked, and the shares the issue of a deciding tier 2 asks
-    for (LAMMPS's questions have their own matrix: :func:`three_engines`)."""
-    keys = [k for k in results[0].asked.answers if k in DEFAULT_KEYS]
-    if not keys:
-        return ["None of the default questions was asked (`--questions`)."]
-    titles = {k: results[0].asked.answers[k].question.key for k in keys}
-    lines = ["| preset | " + " | ".join(titles[k] for k in keys) + " |", "|---|" + "---|" * len(keys)]
+    """The matrix of presets × the questions asked, and the shares of decided rows counted over all of them
+    (the three engines' headline rows have their own matrix too: :func:`three_engines`)."""
+    keys = list(results[0].asked.answers)
+    lines = ["| preset | " + " | ".join(keys) + " |", "|---|" + "---|" * len(keys)]
     for res in results:
         lines.append(f"| {res.label} | " + " | ".join(summary_cell(res.asked.answers[k]) for k in keys) + " |")
     tables = [res.asked.answers[k].table for res in results for k in keys if res.asked.answers[k].table is not None]
@@ -266,18 +290,15 @@ def write_xval_table(results: list[PresetResult], report_dir: Path, command: str
     core = {res.label: power.core_minutes([d for ds in res.asked.dirs.values() for d in ds]) for res in results}
     figure = forest(results, report_dir / "figures" / "xval_forest.png")
     capped = cap_report_line()
-    lines = ["# Tier 2 on every preset: the engine, the law and the integrator, each with seeds sized by power", "",
+    title, intro = asked_words(results[0].asked.answers)
+    lines = [f"# Tier 2 on every preset: {title}, each with seeds sized by power", "",
              *([capped, ""] if capped else []),
              f"Generated by `{command}` ({sum(r.minutes for r in results):.0f} min wall-clock on this 2-core machine; "
              f"{sum(r.cpu_minutes for r in results):.0f} CPU-minutes in this invocation, runs and analysis; runs "
              "found complete in --out are reused). The runs took "
              f"{sum(core.values()):.0f} core-minutes (each run's share of its batch's wall-clock, from its meta.json: "
              + "; ".join(f"{k}: {v:.0f}" for k, v in core.items()) + ").", "",
-             "Three questions per preset, each a table of two run sets from the same packings "
-             "(compare/crossval/questions.py): **engine** — the reference's Eq. (1) + leapfrog against YADE's "
-             "Eq. (1) (the hook), the same dynamics by tier 1, so these must agree; **law** — the same reference "
-             "against YADE's native Hertz–Mindlin; **integrator** — the reference's Eq. (1), Gear against "
-             "leapfrog at the paper's dt and at dt/2, and each integrator at dt against dt/2.", "",
+             intro, "",
              f"Verdicts (compare/crossval/decision.py, floors in compare/crossval/tolerances.py): *agree* when the "
              f"equivalence test shows |A − B| below the floor (TOST at {ALPHA_EQUIVALENCE:.0%}: the bound "
              "|A − B| + t se_c within it); *disagree* when |A − B| is beyond the floor and shown non-zero by a "
