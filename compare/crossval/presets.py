@@ -19,12 +19,12 @@ a smaller budget. Runs found complete in ``--out`` are reused, so a second invoc
 ``--out`` only adds what the first could not.
 
 The LAMMPS questions are not among the default six: they add two sets, ``lammps`` and ``ref-lf-trunc``. Measured
-(compare/bench/measured.json, ``lammps_jobs``; a load of 7 on 2 cores), a LAMMPS seed costs 4.2 s at 'asym-shear,
-v_s = 10' and 25 s at 'vibrated-box' at these protocols, ~21 s at sym-shear and ~3.5 min at 'asym-shear, v_s = 0.2'
-by the same particle-steps/s; ref-lf-trunc costs what ref-lf does (1–4 core-s a seed batched, 40 s at v_s = 0.2).
-At the seeds the *law* question took in compare/reproduction/XVAL.md (16, 16, 12, 24, 24 and 4, in the order of
-:data:`PRESETS`) that is ~1 + 1 + 5 + 10 + 8 + 14 ≈ 39 core-minutes of LAMMPS and ~6 of the reference; the seeds
-by power of the two questions (served after the six, within the same budgets) decide the rest.
+on their committed run (compare/reproduction/three-engines/XVAL.md; both cores busy with its own runs only), a
+LAMMPS seed takes 0.4-0.9 core-s at the v_s = 10 presets, 3.4 s in the vibrated boxes, 4.4 s at sym-shear and 43 s
+at 'asym-shear, v_s = 0.2'; ref-lf-trunc costs what ref-lf does (0.3-2 core-s a seed batched, 19 s at v_s = 0.2)
+and YADE's native law 0.6-5 s (58 s at v_s = 0.2). So these questions are cheap where the hook is not: their
+report is asked with ``--max-seeds 128`` (every preset's most seeds; core-minutes as each preset's), which only
+the v_s = 0.2 preset's core-minutes bound.
 """
 from __future__ import annotations
 
