@@ -84,7 +84,9 @@ def reproduce(args) -> int:
     sections = []
     for study, plan in zip(studies, plans):
         log(f"analysing {study.TITLE}")
-        sections.append(f"## {study.TITLE}\n\n{study.analyse(ctx, Runs(plan, Path(args.out)))}")
+        body = study.analyse(ctx, Runs(plan, Path(args.out)))
+        tail = "".join(f"\n\n{t}" for t in section_failures(plan, report.failed))
+        sections.append(f"## {study.TITLE}\n\n{body}{tail}")
     text = header(args, jobs, run_seconds, time.perf_counter() - started, report.failed, title) + \
         "\n\n".join(sections)
     report_dir.mkdir(parents=True, exist_ok=True)
@@ -113,6 +115,22 @@ REPORTS = {"paper": (STUDIES, "REPRODUCTION.md", "Reproduction of Lee (1993), *H
                                            "the drift of the sheared heap")}
 
 
+def failure_line(outcome) -> str:
+    """One failed run, as the report lists it: engine/law scene `label` seed N: the message's last part."""
+    j = outcome.job
+    return f"- {j.engine}/{j.law} {j.scene} `{j.label}` seed {j.seed}: {outcome.message.split(': ', 2)[-1]}"
+
+
+def section_failures(plan, failed: list) -> list[str]:
+    """The paragraph a study's section ends with when runs of its plan failed (none otherwise): a section states
+    what its table lacks, not only the report's header."""
+    own = set(plan.jobs)
+    mine = [o for o in failed if o.job in own]
+    if not mine:
+        return []
+    return [f"{len(mine)} run(s) of this section failed and are left out of it:\n" + "\n".join(map(failure_line, mine))]
+
+
 def header(args, jobs: list, run_seconds: float, total_seconds: float, failed: list, title: str) -> str:
     mode = "quick (one seed, short runs, fewer points)" if args.quick else "full"
     flag = "" if args.report == "paper" else f" --report {args.report}"
@@ -132,8 +150,7 @@ def header(args, jobs: list, run_seconds: float, total_seconds: float, failed: l
     lines += PAPER_PROTOCOL if args.report == "paper" else BEYOND_PROTOCOL
     if failed:
         lines += ["", f"**{len(failed)} run(s) failed**; their table cells show '—':"]
-        lines += [f"- {o.job.engine}/{o.job.law} {o.job.scene} `{o.job.label}` seed {o.job.seed}: "
-                  f"{o.message.split(': ', 2)[-1]}" for o in failed]
+        lines += [failure_line(o) for o in failed]
     return "\n".join(lines) + "\n\n"
 
 

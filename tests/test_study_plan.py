@@ -74,3 +74,22 @@ def test_a_study_asking_for_an_undeclared_run_stops_the_reproduction(tmp_path, m
     assert "0 runs" in (tmp_path / "out" / "REPRODUCTION.md").read_text()  # declared, not run: shown as missing
     with pytest.raises(UndeclaredRun, match="mu_pw=0.6"):
         run_reproduce(tmp_path, monkeypatch, fake_study(("reference", "mu_pw=0.6")))
+
+
+def test_a_section_lists_the_failed_runs_of_its_own_plan(tmp_path, monkeypatch):
+    """A failed run shows '—' in its study's table; the study's section says which run and why (as the header
+    does for the whole report), and another study's section does not."""
+    study = fake_study(("reference", "mu_pw=0.5"))
+    other = types.SimpleNamespace(__name__="compare.studies.other", TITLE="other",
+                                  plan=lambda quick: Plan.of([("x", job("reference", "sym-shear", 7))]),
+                                  analyse=lambda ctx, runs: "other table")
+    failed = types.SimpleNamespace(job=job("reference", "asym-shear", 1), message="run x: seed 1: overlap of 5 radii")
+    monkeypatch.setitem(reproduce.REPORTS, "paper", ([study, other],) + reproduce.REPORTS["paper"][1:])
+    monkeypatch.setattr(reproduce, "execute", lambda jobs, out, workers, log: types.SimpleNamespace(failed=[failed]))
+    monkeypatch.setattr(reproduce, "header", lambda *args: "")
+    args = argparse.Namespace(out=tmp_path / "out", report_dir=None, only=None, report="paper", quick=True, workers=1)
+    assert reproduce.reproduce(args) == 0
+    fake, rest = (tmp_path / "out" / "REPRODUCTION.md").read_text().split("## other")
+    assert ("1 run(s) of this section failed and are left out of it:\n- reference/lee1993 asym-shear `base` seed 1: "
+            "overlap of 5 radii") in fake
+    assert "failed" not in rest
