@@ -73,11 +73,15 @@ def test_the_three_engines_section_reads_the_lammps_questions_beside_the_law(tmp
     summary = "\n".join(xval_report.summary([res]))
     assert "| lammps-engine | lammps-vs-yade-native |" in summary and "Of 16 rows in 8 tables" in summary
     text = xval_report.write_xval_table([res], tmp_path, "cmd").read_text()
-    assert text.index("## Three engines") < text.index("## The time step") < text.index("### LAMMPS engine:")
+    assert text.index("## Three engines") < text.index("## The time step") < text.index("## The native law") \
+        < text.index("### LAMMPS engine:")
     assert "A = reference lee1993+leapfrog, truncated shear history, B = LAMMPS lee1993, truncated shear history" in text
     alone = result({}, LAMMPS_QUESTIONS[:1])
     assert xval_report.three_engines([alone])[-2] == "| vibrated-bottom | not asked | θ agree; f_s(φ) agree (10 seeds) | not asked |"
     assert xval_report.native_distance([alone]) == [] and xval_report.three_engines([result({})]) == []
+    assert xval_report.time_step_findings([alone]) == []  # no integrator table: no line of empty words
+    alone_text = xval_report.write_xval_table([alone], tmp_path / "alone", "cmd").read_text()
+    assert "## The time step" not in alone_text and "## The native law" not in alone_text
     assert xval_report.summary([alone])[0] == "| preset | lammps-engine |"
 
 

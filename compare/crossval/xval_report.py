@@ -164,6 +164,8 @@ def time_step_findings(results: list[PresetResult]) -> list[str]:
                 continue
             heads = [row_of(c, n) for n in ("heap_angle", "f_s(phi)") if row_of(c, n) is not None]
             words.append(f"{what}: " + ", ".join(f"{r.name} {r.verdict}" for r in heads) + f" ({counts(c)})")
+        if not words:  # none of the integrator's tables asked of this preset
+            continue
         lines.append(f"- **{res.label}**: {'; '.join(words)}. {leapfrog_verdict(ans.get('leapfrog-dt'))}.")
     return lines
 
@@ -315,10 +317,13 @@ def write_xval_table(results: list[PresetResult], report_dir: Path, command: str
     if figure is not None:
         lines += [f"![headline differences against their floors](figures/{figure.name})", ""]
     lines += three_engines(results)
-    lines += ["## The time step and the integrator", ""] + time_step_findings(results) + [""]
-    lines += ["## The native law's distance from Eq. (1)", "", "From the law tables below:", ""] + \
-        native_distance(results) + ["", f"The native model differs from Eq. (1) by: {MODEL_CAUSES}. Where each is "
-                                    "expected to act:", ""] + [f"- {m}" for m in MECHANISMS] + [""]
+    steps, native = time_step_findings(results), native_distance(results)
+    if steps:
+        lines += ["## The time step and the integrator", ""] + steps + [""]
+    if native:
+        lines += ["## The native law's distance from Eq. (1)", "", "From the law tables below:", ""] + native + \
+            ["", f"The native model differs from Eq. (1) by: {MODEL_CAUSES}. Where each is expected to act:", ""] + \
+            [f"- {m}" for m in MECHANISMS] + [""]
     for res in results:
         p, cfg = res.preset, res.settings
         lines += [f"## {p.label}", "", f"{cfg.n} discs, {cfg.steps} steps at the paper's dt; {p.note}; pilot "
