@@ -270,7 +270,7 @@ def forest(results: list[PresetResult], path: Path) -> Path | None:
             label_points(ax, [r.difference / r.threshold], [y], [row_count(entry[3], r)])
         ax.axvspan(-1, 1, color="tab:green", alpha=0.08)
         ax.axvline(0, color="k", lw=0.5)
-        ax.set_xlabel(f"(A − B) / floor (dimensionless); bar: {1 - 2 * ALPHA_EQUIVALENCE:.0%} t-interval, "
+        ax.set_xlabel(f"(A − B) / floor (dimensionless)\nbar: {1 - 2 * ALPHA_EQUIVALENCE:.0%} t-interval, "
                       f"± t({1 - ALPHA_EQUIVALENCE:g}, ν) × s.e. of A − B", fontsize=8)
         ax.set_title(title, fontsize=9)
     axes[0].set_yticks(range(len(entries)))
