@@ -152,3 +152,23 @@ def test_floors_and_one_row_through_the_rule():
 def test_trajectory_tolerances_sit_between_engine_and_parameter_signals():
     assert tol.geometric_tolerance(tol.SIGNAL_POSITION) < tol.POSITION < tol.SIGNAL_POSITION / 10
     assert tol.geometric_tolerance(tol.SIGNAL_FORCE) < tol.TRAJECTORY_FORCE < tol.SIGNAL_FORCE / 10
+
+
+def test_a_paired_table_says_whether_its_dropped_packings_are_like_the_kept_ones(runs):
+    """B's run on packing p3 failed, so the paired table drops A's run there; the selection check reads A's heap
+    angle on p3 against A's kept runs: a packing of another heap (30° against 20°) shows as many se, one like the
+    others as a fraction of one; an unpaired table (no packings recorded) has no check."""
+    def side(name, thetas):
+        return [runs(f"{name}{k}", theta=t, seed=k, noise=0.3, meta={"packing": {"hash": f"p{k}"}})
+                for k, t in enumerate(thetas)]
+    b = side("b", [20.0, 20.5, 19.5])
+    for last, sign in ((30.0, "+"), (20.0, None)):
+        a = side(f"a{int(last)}-", [20.0, 20.5, 19.5, last])
+        c = comparison.compare_paths(a, b)
+        assert c.pairing == "paired on 3 packings (1 run(s) without a partner dropped)"
+        (line,) = c.selection
+        assert line.startswith("Selection check: A's heap_angle on the 1 packing(s) dropped ")
+        assert " on the 3 kept (difference " in line
+        size = float(line.rsplit("(difference ", 1)[1].split(", ")[1].split(" se")[0])
+        assert (size > 5.0) if sign else (abs(size) < 2.0), line
+    assert comparison.compare_paths([runs("u1"), runs("u2", seed=1)], [runs("u3", seed=2)]).selection == []

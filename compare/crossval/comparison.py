@@ -106,6 +106,7 @@ class Comparison:
     values_a: dict = field(default_factory=dict)
     values_b: dict = field(default_factory=dict)
     pairing: str = ""  # how the differences were formed: "paired on K packings ..." or "unpaired (Welch) ..."
+    selection: list = field(default_factory=list)  # lines of :func:`selection_check`, one per side that lost pairs
 
     @property
     def verdict(self) -> str:
@@ -399,10 +400,13 @@ def compare_sets(a: list[Run], b: list[Run], transient: int | None = None, only:
     table (:func:`compare.crossval.decision.table_verdicts`). ``observed``: a cache of :func:`observe_all` by
     run directory, for a caller that compares the same runs (read from disk, unchanged) in several tables."""
     check_comparable(a, b)
+    given_a, given_b = a, b
     a, b, pairing = shared_packings(a, b)
     per_a, per_b = [observe_cached(r, transient, observed) for r in a], [observe_cached(r, transient, observed)
                                                                          for r in b]
     paired = pairing.startswith("paired")
+    selection = [line for side, given, runs, kept in (("A", given_a, a, per_a), ("B", given_b, b, per_b)) if paired
+                 for line in selection_check(side, without(given, runs), kept, transient, observed)]
     names = [k for k in per_a[0] if all(k in p for p in per_a + per_b) and (only is None or k in only)
              and k not in skip]
     va = {k: combine([p[k] for p in per_a]) for k in names}
@@ -417,7 +421,31 @@ def compare_sets(a: list[Run], b: list[Run], transient: int | None = None, only:
     if "c(phi)" in va:
         window += f"; phase averages over {va['c(phi)'].window_text}"
     return Comparison(set_label(a), set_label(b), rows, window, differences(a[0].meta, b[0].meta), va, vb,
-                      pairing)
+                      pairing, selection)
+
+
+def without(runs: list[Run], kept: list[Run]) -> list[Run]:
+    """The runs of ``runs`` that are not in ``kept`` (by identity: a table's runs are the objects it was given)."""
+    ids = {id(r) for r in kept}
+    return [r for r in runs if id(r) not in ids]
+
+
+def selection_check(side: str, lone: list[Run], kept: list[dict], transient: int | None,
+                    observed: dict | None) -> list[str]:
+    """Are the packings a paired table dropped (the other side's run failed) like the ones it kept? One line:
+    this side's heap angle on the dropped packings (its runs there completed) against its mean on the kept ones,
+    the difference in its standard errors (seed means, :func:`combine`). Several se say the failures picked
+    packings of another heap, so the table is a selection; none when nothing was dropped or no heap angle."""
+    name = "heap_angle"
+    dropped = [v[name] for v in (observe_cached(r, transient, observed) for r in lone) if name in v]
+    if not dropped or not kept or name not in kept[0]:
+        return []
+    out, ins = combine(dropped), combine([v[name] for v in kept])
+    diff, se = out.mean - ins.mean, math.hypot(out.se, ins.se)
+    size = f"{diff / se:+.1f} se" if se > 0 and math.isfinite(se) else "no error"
+    return [f"Selection check: {side}'s {name} on the {len(dropped)} packing(s) dropped {fmt(out.mean, 0)} ± "
+            f"{fmt(out.se, 0)} {out.unit} against {fmt(ins.mean, 0)} ± {fmt(ins.se, 0)} on the {len(kept)} kept "
+            f"(difference {fmt(diff, 0)}, {size})."]
 
 
 def observe_cached(run: Run, transient: int | None, observed: dict | None) -> dict[str, Value]:

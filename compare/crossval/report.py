@@ -15,6 +15,7 @@ from reference.scenes import cap_report_line
 def markdown_table(c: Comparison) -> str:
     lines = [f"A = `{c.label_a}`, B = `{c.label_b}`; window: {c.window}", "",
              f"Differences {c.pairing or 'unpaired'}. {RULE_TEXT[0].upper() + RULE_TEXT[1:]}.", "",
+             *[text for check in c.selection for text in (check, "")],
              "| observable | A ± se | B ± se | A − B | se_c | bound | detectable | floor | verdict | note |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in c.rows:

@@ -99,6 +99,7 @@ def question_section(answer: Answer) -> list[str]:
     lines = head + [f"Differences {c.pairing}; window: {c.window}."]
     if answer.failed:
         lines.append(f"Failed runs (left out with their pair): {'; '.join(answer.failed)}.")
+    lines += c.selection
     if c.names("inconclusive"):
         lines.append(f"Seeds stopped at {answer.seeds}: {answer.stop or 'no round left'}.")
     lines += ["", "| observable | A | B | A − B | se_c | r | bound | detectable | floor | verdict | to decide |",
@@ -307,7 +308,8 @@ def write_xval_table(results: list[PresetResult], report_dir: Path, command: str
              f"t-test at the level Holm's rule gives it, {ALPHA_FAMILY:.0%} family-wise per table; *inconclusive* "
              f"otherwise. {RULE_TEXT[0].upper() + RULE_TEXT[1:]}. Differences are paired per packing (se_c from the "
              "per-packing differences, ν = pairs − 1; r: their correlation); a run that failed is left out with its "
-             "pair, and its table lists it.", "",
+             "pair, and its table lists it with a selection check: the other side's heap angle on the packings "
+             "dropped against its mean on those kept (compare/crossval/comparison.py: selection_check).", "",
              "Seeds by power (compare/crossval/power.py): each preset starts from a pilot and grows in rounds; a "
              "row's seeds to decide are estimated from the runs so far (the seeds at which its TOST bound, or its "
              "Holm-level t-test, would pass with 80 % probability were the present difference and spread the "
