@@ -128,7 +128,8 @@ def section_failures(plan, failed: list) -> list[str]:
     mine = [o for o in failed if o.job in own]
     if not mine:
         return []
-    return [f"{len(mine)} run(s) of this section failed and are left out of it:\n" + "\n".join(map(failure_line, mine))]
+    return [f"{len(mine)} run(s) of this section failed and are left out of it:\n"
+            + "\n".join(map(failure_line, mine))]
 
 
 def header(args, jobs: list, run_seconds: float, total_seconds: float, failed: list, title: str) -> str:

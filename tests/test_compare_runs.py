@@ -162,7 +162,7 @@ def test_a_paired_table_says_whether_its_dropped_packings_are_like_the_kept_ones
         return [runs(f"{name}{k}", theta=t, seed=k, noise=0.3, meta={"packing": {"hash": f"p{k}"}})
                 for k, t in enumerate(thetas)]
     b = side("b", [20.0, 20.5, 19.5])
-    for last, sign in ((30.0, "+"), (20.0, None)):
+    for last, other_heap in ((30.0, True), (20.0, False)):
         a = side(f"a{int(last)}-", [20.0, 20.5, 19.5, last])
         c = comparison.compare_paths(a, b)
         assert c.pairing == "paired on 3 packings (1 run(s) without a partner dropped)"
@@ -170,5 +170,5 @@ def test_a_paired_table_says_whether_its_dropped_packings_are_like_the_kept_ones
         assert line.startswith("Selection check: A's heap_angle on the 1 packing(s) dropped ")
         assert " on the 3 kept (difference " in line
         size = float(line.rsplit("(difference ", 1)[1].split(", ")[1].split(" se")[0])
-        assert (size > 5.0) if sign else (abs(size) < 2.0), line
+        assert (size > 5.0) if other_heap else (abs(size) < 2.0), line
     assert comparison.compare_paths([runs("u1"), runs("u2", seed=1)], [runs("u3", seed=2)]).selection == []

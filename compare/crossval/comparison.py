@@ -405,8 +405,6 @@ def compare_sets(a: list[Run], b: list[Run], transient: int | None = None, only:
     per_a, per_b = [observe_cached(r, transient, observed) for r in a], [observe_cached(r, transient, observed)
                                                                          for r in b]
     paired = pairing.startswith("paired")
-    selection = [line for side, given, runs, kept in (("A", given_a, a, per_a), ("B", given_b, b, per_b)) if paired
-                 for line in selection_check(side, without(given, runs), kept, transient, observed)]
     names = [k for k in per_a[0] if all(k in p for p in per_a + per_b) and (only is None or k in only)
              and k not in skip]
     va = {k: combine([p[k] for p in per_a]) for k in names}
@@ -415,6 +413,8 @@ def compare_sets(a: list[Run], b: list[Run], transient: int | None = None, only:
     tests = [row_test(k, va[k], vb[k], weight, [p[k] for p in per_a] if paired else None,
                       [p[k] for p in per_b] if paired else None) for k in names]
     verdicts = dc.table_verdicts(tests)
+    selection = [line for side, given, runs, kept in (("A", given_a, a, va), ("B", given_b, b, vb)) if paired
+                 for line in selection_check(side, without(given, runs), kept.get("heap_angle"), transient, observed)]
     rows = [build_row(k, va[k], vb[k], t, v, len(names)) for k, t, v in zip(names, tests, verdicts)]
     window = "; ".join(sorted({without_seeds(va["heap_angle"].window_text),
                                without_seeds(vb["heap_angle"].window_text)})) if "heap_angle" in va else ""
@@ -430,22 +430,23 @@ def without(runs: list[Run], kept: list[Run]) -> list[Run]:
     return [r for r in runs if id(r) not in ids]
 
 
-def selection_check(side: str, lone: list[Run], kept: list[dict], transient: int | None,
+def selection_check(side: str, lone: list[Run], kept: Value | None, transient: int | None,
                     observed: dict | None) -> list[str]:
     """Are the packings a paired table dropped (the other side's run failed) like the ones it kept? One line:
-    this side's heap angle on the dropped packings (its runs there completed) against its mean on the kept ones,
-    the difference in its standard errors (seed means, :func:`combine`). Several se say the failures picked
-    packings of another heap, so the table is a selection; none when nothing was dropped or no heap angle."""
+    this side's heap angle on the dropped packings (its runs there completed) against ``kept``, its seed mean on
+    the kept ones, the difference in their standard errors (seed means, :func:`combine`). Several se say the
+    failures picked packings of another heap, so the table is a selection; a description, not a verdict. None
+    when nothing was dropped or the table has no heap angle."""
     name = "heap_angle"
     dropped = [v[name] for v in (observe_cached(r, transient, observed) for r in lone) if name in v]
-    if not dropped or not kept or name not in kept[0]:
+    if not dropped or kept is None:
         return []
-    out, ins = combine(dropped), combine([v[name] for v in kept])
-    diff, se = out.mean - ins.mean, math.hypot(out.se, ins.se)
+    out = combine(dropped)
+    diff, se = out.mean - kept.mean, math.hypot(out.se, kept.se)
     size = f"{diff / se:+.1f} se" if se > 0 and math.isfinite(se) else "no error"
     return [f"Selection check: {side}'s {name} on the {len(dropped)} packing(s) dropped {fmt(out.mean, 0)} ± "
-            f"{fmt(out.se, 0)} {out.unit} against {fmt(ins.mean, 0)} ± {fmt(ins.se, 0)} on the {len(kept)} kept "
-            f"(difference {fmt(diff, 0)}, {size})."]
+            f"{fmt(out.se, 0)} {out.unit} against {fmt(kept.mean, 0)} ± {fmt(kept.se, 0)} on the "
+            f"{len(kept.per_run)} kept (difference {fmt(diff, 0)}, {size})."]
 
 
 def observe_cached(run: Run, transient: int | None, observed: dict | None) -> dict[str, Value]:
